@@ -1,0 +1,7 @@
+# dlc's simulator output (scripts/make_synthetic.py), KITTI layout plus clean/, labels/, imu.txt.
+_target_: dlc.io.KittiSequence
+root: datasets/synthetic
+sequence: "00"
+nonfinite: raise
+allow_empty: false
+skip_bad_frames: false

@@ -1,0 +1,1 @@
+"""Geometry helpers: SE(3), neighbour search, normals, curvature, voxels."""

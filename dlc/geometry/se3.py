@@ -1,0 +1,83 @@
+"""SE(3) helpers on ``float64 (..., 4, 4)`` homogeneous matrices.
+
+Poses inside dlc are ``world_T_lidar``: they map points from the LiDAR frame into the
+world frame (metres). Angles are radians unless a name says ``deg``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+def make_pose(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Build ``(4, 4)`` from a ``(3, 3)`` rotation and a ``(3,)`` translation in metres."""
+    pose = np.eye(4)
+    pose[:3, :3] = rotation
+    pose[:3, 3] = translation
+    return pose
+
+
+def inverse(pose: np.ndarray) -> np.ndarray:
+    """Inverse of one or many rigid transforms ``(..., 4, 4)`` (exact, no general inverse)."""
+    rot_t = np.swapaxes(pose[..., :3, :3], -1, -2)
+    out = np.zeros_like(pose, dtype=np.float64)
+    out[..., :3, :3] = rot_t
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", rot_t, pose[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def transform_points(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply ``(4, 4)`` to ``(N, 3+)`` points; extra columns (intensity, ...) pass through."""
+    out = np.array(points, copy=True)
+    xyz = points[:, :3].astype(np.float64)
+    out[:, :3] = (xyz @ pose[:3, :3].T + pose[:3, 3]).astype(points.dtype)
+    return out
+
+
+def yaw_of(pose: np.ndarray) -> np.ndarray:
+    """Heading (rotation about z, radians in (-pi, pi]) of ``(..., 4, 4)`` poses."""
+    return np.arctan2(pose[..., 1, 0], pose[..., 0, 0])
+
+
+def rotz(yaw: float) -> np.ndarray:
+    """``(3, 3)`` rotation about z by ``yaw`` radians."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_angle(rotation: np.ndarray) -> np.ndarray:
+    """Angle (radians) of ``(..., 3, 3)`` rotations, robust near 0 and pi."""
+    trace = np.trace(rotation, axis1=-2, axis2=-1)
+    return np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
+
+
+def exp_so3(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrices from rotation vectors ``(..., 3)`` (axis * angle, radians)."""
+    return (
+        Rotation.from_rotvec(np.asarray(rotvec).reshape(-1, 3))
+        .as_matrix()
+        .reshape(*np.shape(rotvec)[:-1], 3, 3)
+    )
+
+
+def relative(pose_a: np.ndarray, pose_b: np.ndarray) -> np.ndarray:
+    """``a_T_b = inverse(world_T_a) @ world_T_b``."""
+    return inverse(pose_a) @ pose_b
+
+
+def cam_to_lidar(poses_cam: np.ndarray, tr: np.ndarray) -> np.ndarray:
+    """KITTI pose-frame conversion, camera -> LiDAR: ``T_lidar = Tr^-1 · T_cam · Tr``.
+
+    ``poses_cam`` are KITTI ground-truth poses ``cam0_world_T_cam0`` (``(T, 4, 4)``),
+    ``tr`` is the ``(4, 4)`` ``cam0_T_lidar`` from ``calib.txt``. The result is
+    ``world_T_lidar`` with the world frame anchored at the first LiDAR pose's frame.
+    This is the one place the conversion lives; :func:`lidar_to_cam` is its inverse.
+    """
+    return inverse(tr) @ poses_cam @ tr
+
+
+def lidar_to_cam(poses_lidar: np.ndarray, tr: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`cam_to_lidar`: ``T_cam = Tr · T_lidar · Tr^-1``."""
+    return tr @ poses_lidar @ inverse(tr)

@@ -1,0 +1,71 @@
+"""The frame type every dataloader returns, and the sequence interface."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Frame:
+    """One LiDAR scan.
+
+    Attributes:
+        index: frame number inside its sequence.
+        time: scan time in seconds since the start of the sequence.
+        points: ``float32 (N, 4)`` x, y, z (metres, sensor frame), intensity.
+        timestamps: ``float64 (N,)`` per-point time in seconds relative to ``time``, or None.
+        labels: ``uint32 (N,)`` SemanticKITTI-style labels (noise class in the lower 16 bits), or None.
+        clean: ``float32 (M, 4)`` noise-free returns (simulator only), or None.
+    """
+
+    index: int
+    time: float
+    points: np.ndarray
+    timestamps: np.ndarray | None = None
+    labels: np.ndarray | None = None
+    clean: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
+class Sequence:
+    """Interface of a LiDAR sequence: ``len()``, ``seq[i] -> Frame``, ``poses``, ``imu``.
+
+    Subclasses set ``name``, ``times`` (``float64 (T,)`` seconds), ``poses``
+    (``float64 (T, 4, 4)`` world_T_lidar or None), ``imu`` (``(M, 7)`` t, gyro xyz rad/s,
+    accel xyz m/s², or None) and ``path``, and implement :meth:`load_frame`.
+    """
+
+    name: str = ""
+    path: Path
+    times: np.ndarray
+    poses: np.ndarray | None = None
+    imu: np.ndarray | None = None
+    meta: dict
+    skip_bad_frames: bool = False
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def load_frame(self, index: int) -> Frame:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def __getitem__(self, index: int) -> Frame:
+        n = len(self)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError(f"frame {index} out of range for {self.name!r} with {n} frames")
+        return self.load_frame(index)
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self[i]
+
+    def frame_path(self, index: int) -> Path:  # pragma: no cover - interface
+        """Path of the file that holds frame ``index`` (for error messages)."""
+        raise NotImplementedError

@@ -1,0 +1,122 @@
+"""A folder of scans (``.bin`` / ``.pcd`` / ``.ply``), sorted naturally, with optional poses."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+from natsort import natsorted
+
+from dlc.errors import DataError
+from dlc.geometry.se3 import make_pose
+from dlc.io.frame import Frame, Sequence
+from dlc.io.kitti import read_pose_matrix_file, read_scan, read_times
+from dlc.io.pcd import read_pcd_points
+from dlc.io.ply import read_ply_points
+from dlc.io.validation import check_count, check_scan
+
+SCAN_SUFFIXES = (".bin", ".pcd", ".ply")
+
+
+def read_any_scan(path: str | Path, *, nonfinite: str = "raise", allow_empty: bool = False):
+    """Read one scan from ``.bin`` (KITTI float32 x4), ``.pcd`` or ``.ply`` as ``(N, 4)``."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".bin":
+        return read_scan(path, nonfinite=nonfinite, allow_empty=allow_empty)
+    if suffix == ".pcd":
+        points = read_pcd_points(path)
+    elif suffix == ".ply":
+        points = read_ply_points(path)
+    else:
+        raise DataError(path, f"unsupported scan type {suffix!r}; use one of {SCAN_SUFFIXES}")
+    return check_scan(points, path, nonfinite=nonfinite, allow_empty=allow_empty)
+
+
+def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a TUM trajectory (``t x y z qx qy qz qw``) as ``(times (T,), poses (T, 4, 4))``."""
+    from scipy.spatial.transform import Rotation
+
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(path, "pose file does not exist")
+    try:
+        data = np.loadtxt(path, ndmin=2, comments="#")
+    except ValueError as err:
+        raise DataError(path, f"not a TUM trajectory ({err})") from None
+    if data.shape[1] != 8:
+        raise DataError(path, f"a TUM trajectory has 8 columns, got {data.shape[1]}")
+    rot = Rotation.from_quat(data[:, 4:8]).as_matrix()
+    poses = np.stack([make_pose(r, t) for r, t in zip(rot, data[:, 1:4], strict=True)])
+    return data[:, 0], poses
+
+
+class GenericFolderSequence(Sequence):
+    """Scans in one folder, naturally sorted (``scan2`` before ``scan10``).
+
+    Args:
+        path: folder holding ``.bin`` / ``.pcd`` / ``.ply`` scans (one type or mixed).
+        poses: optional pose file in the LiDAR frame: KITTI ``3x4`` rows or TUM (``.tum``
+            suffix or ``poses_format="tum"``). world_T_lidar, no calibration applied.
+        times: optional ``times.txt``; otherwise frames are ``scan_period_s`` apart.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        poses: str | Path | None = None,
+        times: str | Path | None = None,
+        *,
+        poses_format: str = "auto",
+        nonfinite: str = "raise",
+        allow_empty: bool = False,
+        skip_bad_frames: bool = False,
+        scan_period_s: float = 0.1,
+    ):
+        self.path = Path(path).expanduser()
+        self.name = self.path.name
+        self.nonfinite = nonfinite
+        self.allow_empty = allow_empty
+        self.skip_bad_frames = skip_bad_frames
+        self.meta = {}
+        self.imu = None
+        if not self.path.is_dir():
+            raise DataError(self.path, "scan folder does not exist (set dataset.path)")
+        self.scan_paths = natsorted(
+            (p for p in self.path.iterdir() if p.suffix.lower() in SCAN_SUFFIXES), key=str
+        )
+        if not self.scan_paths:
+            raise DataError(self.path, f"no scans with suffix {SCAN_SUFFIXES} found")
+        n = len(self.scan_paths)
+        if times is not None:
+            self.times = read_times(times)
+            check_count(times, "times file", len(self.times), n, "scans")
+        else:
+            self.times = np.arange(n, dtype=np.float64) * scan_period_s
+        self.poses = None
+        if poses is not None:
+            poses = Path(poses)
+            fmt = poses_format
+            if fmt == "auto":
+                fmt = "tum" if poses.suffix.lower() == ".tum" else "kitti"
+            if fmt == "tum":
+                stamps, self.poses = read_tum_poses(poses)
+                if times is None and len(stamps) == n:
+                    self.times = stamps - stamps[0]
+            elif fmt == "kitti":
+                self.poses = read_pose_matrix_file(poses)
+            else:
+                raise DataError(poses, f"unknown poses_format {fmt!r} (kitti, tum or auto)")
+            check_count(poses, "pose file", len(self.poses), n, "scans")
+        elif (self.path / "poses.txt").is_file():
+            warnings.warn(f"{self.path}/poses.txt found but not used: pass poses=", stacklevel=2)
+
+    def frame_path(self, index: int) -> Path:
+        return self.scan_paths[index]
+
+    def load_frame(self, index: int) -> Frame:
+        points = read_any_scan(
+            self.scan_paths[index], nonfinite=self.nonfinite, allow_empty=self.allow_empty
+        )
+        return Frame(index=index, time=float(self.times[index]), points=points)

@@ -1,0 +1,59 @@
+"""Checks of loaded scans. Bad input fails early with a :class:`DataError` naming the file."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from dlc.errors import DataError
+
+
+def check_scan(
+    points: np.ndarray,
+    path: str | Path,
+    *,
+    nonfinite: str = "raise",
+    allow_empty: bool = False,
+) -> np.ndarray:
+    """Validate a ``(N, 4)`` scan read from ``path``.
+
+    Args:
+        nonfinite: ``"raise"`` (default) or ``"drop"`` rows with NaN/inf (a warning counts them).
+        allow_empty: accept a scan with no points.
+
+    Returns the (possibly filtered) scan; ``keep`` mask is not returned since labels of
+    dropped rows are filtered by :func:`finite_rows` callers.
+    """
+    if points.ndim != 2 or points.shape[1] != 4:
+        raise DataError(path, f"expected an (N, 4) scan, got shape {points.shape}")
+    finite = np.isfinite(points).all(axis=1)
+    bad = int((~finite).sum())
+    if bad:
+        if nonfinite == "drop":
+            warnings.warn(f"{path}: dropped {bad} rows with NaN/inf values", stacklevel=3)
+            points = points[finite]
+        elif nonfinite == "raise":
+            rows = np.flatnonzero(~finite)[:5].tolist()
+            raise DataError(
+                path,
+                f"{bad} rows contain NaN/inf (first rows {rows}); "
+                "set dataset.nonfinite=drop to drop them",
+            )
+        else:
+            raise ValueError(f"nonfinite must be 'raise' or 'drop', got {nonfinite!r}")
+    if len(points) == 0 and not allow_empty:
+        raise DataError(path, "scan is empty (0 points)")
+    return points
+
+
+def finite_rows(points: np.ndarray) -> np.ndarray:
+    """Mask of rows without NaN/inf."""
+    return np.isfinite(points).all(axis=1)
+
+
+def check_count(path: str | Path, what: str, got: int, expected: int, expected_what: str) -> None:
+    """Raise when two counts that must agree (scans vs poses vs times) differ."""
+    if got != expected:
+        raise DataError(path, f"{what} has {got} entries but there are {expected} {expected_what}")
