@@ -74,10 +74,12 @@ def cam_to_lidar(poses_cam: np.ndarray, tr: np.ndarray) -> np.ndarray:
     ``tr`` is the ``(4, 4)`` ``cam0_T_lidar`` from ``calib.txt``. The result is
     ``world_T_lidar`` with the world frame anchored at the first LiDAR pose's frame.
     This is the one place the conversion lives; :func:`lidar_to_cam` is its inverse.
+    KITTI's ``Tr`` is orthonormal only to ~1e-7, so it is inverted as a general matrix: the
+    two conversions then undo each other to float64 precision.
     """
-    return inverse(tr) @ poses_cam @ tr
+    return np.linalg.inv(tr) @ poses_cam @ tr
 
 
 def lidar_to_cam(poses_lidar: np.ndarray, tr: np.ndarray) -> np.ndarray:
     """Inverse of :func:`cam_to_lidar`: ``T_cam = Tr · T_lidar · Tr^-1``."""
-    return tr @ poses_lidar @ inverse(tr)
+    return tr @ poses_lidar @ np.linalg.inv(tr)

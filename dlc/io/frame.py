@@ -17,7 +17,8 @@ class Frame:
         time: scan time in seconds since the start of the sequence.
         points: ``float32 (N, 4)`` x, y, z (metres, sensor frame), intensity.
         timestamps: ``float64 (N,)`` per-point time in seconds relative to ``time``, or None.
-        labels: ``uint32 (N,)`` SemanticKITTI-style labels (noise class in the lower 16 bits), or None.
+        labels: ``uint32 (N,)`` SemanticKITTI-style labels (noise class in the lower
+            16 bits), or None.
         clean: ``float32 (M, 4)`` noise-free returns (simulator only), or None.
     """
 

@@ -204,9 +204,12 @@ def read_pose_matrix_file(path: str | Path) -> np.ndarray:
 
 
 def write_pose_matrix_file(path: str | Path, poses: np.ndarray) -> None:
-    """Write ``(T, 4, 4)`` poses as KITTI ``3x4`` rows (``%.9e``), without conversion."""
+    """Write ``(T, 4, 4)`` poses as KITTI ``3x4`` rows without conversion.
+
+    17 significant digits (``%.16e``), so reading the file back gives the same float64 values.
+    """
     poses = np.asarray(poses, dtype=np.float64)
-    text = "".join(" ".join(f"{v:.9e}" for v in p[:3, :].reshape(-1)) + "\n" for p in poses)
+    text = "".join(" ".join(f"{v:.16e}" for v in p[:3, :].reshape(-1)) + "\n" for p in poses)
     _atomic_write_bytes(Path(path), text.encode())
 
 

@@ -60,7 +60,7 @@ class PlyElement:
 
 @dataclass
 class PlyHeader:
-    """Parsed PLY header: format (``ascii``, ``binary_little_endian``, ...), elements, data offset."""
+    """Parsed PLY header: format (``ascii``, ``binary_*_endian``), elements, data offset."""
 
     fmt: str
     elements: list[PlyElement]
@@ -165,7 +165,7 @@ def _ascii_element(path: Path, element: PlyElement, rows: list[list[bytes]]) -> 
     result: dict[str, list] = {name: [] for name, _, _ in element.properties}
     for row in rows:
         pos = 0
-        for name, dt, lt in element.properties:
+        for name, _dt, lt in element.properties:
             if lt is None:
                 result[name].append(float(row[pos]))
                 pos += 1
@@ -201,7 +201,7 @@ def _binary_list_element(path: Path, element: PlyElement, order: str, offset: in
         raise DataError(path, f"file is truncated in element {element.name!r}")
     data = np.frombuffer(buf, dtype=dtype)
     result = {}
-    for name, dt, lt in element.properties:
+    for name, _dt, lt in element.properties:
         if lt is not None:
             counts = data[name + "__n"]
             if counts.size and np.any(counts != counts[0]):
@@ -282,7 +282,7 @@ def write_ply(
 def _ascii_values(row) -> list[str]:
     values = []
     for value in row.tolist():
-        if isinstance(value, tuple | list):
+        if isinstance(value, tuple | list | np.ndarray):
             values.extend(str(v) for v in value)
         else:
             values.append(repr(value) if isinstance(value, float) else str(value))
@@ -292,7 +292,7 @@ def _ascii_values(row) -> list[str]:
 def write_mesh(
     path: str | Path, vertices: np.ndarray, triangles: np.ndarray, materials: np.ndarray
 ) -> None:
-    """Write a triangle mesh (vertices in metres, world frame) with one ``uint8`` material per face."""
+    """Write a triangle mesh (vertices in metres, world frame), one ``uint8`` material per face."""
     vertices = np.asarray(vertices, dtype=np.float64)
     write_ply(
         path,

@@ -1,0 +1,194 @@
+"""Neighbour search behind one narrow interface, with backends chosen by name.
+
+Callers build an index with :func:`build` (``backend="kdtree"`` today; an octree backend is
+registered later with :func:`register_backend`) and use only the methods of
+:class:`NeighborIndex`:
+
+- ``radius(queries, r)``: all neighbours within ``r`` metres (ragged),
+- ``knn(queries, k)``: the ``k`` nearest neighbours (distances, indices),
+- ``sample_within(queries, r, k, rng)``: ``k`` random neighbours within ``r``, padded by
+  repetition when fewer exist, as a dense ``int64 (Q, k)`` array,
+- ``sample_two_radii(queries, (r_s, r_l), (k_s, k_l), rng)``: both scales from one search.
+
+Distances are Euclidean in the frame of the indexed points (metres).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from dlc.errors import ConfigError
+
+#: Default cap on the candidates considered by the sampling queries (nearest first).
+DEFAULT_MAX_CANDIDATES = 128
+
+
+def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
+    """A ``numpy`` generator from a generator, a seed or None (fresh entropy)."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    return np.random.default_rng(rng)
+
+
+def _xyz(points: np.ndarray, what: str) -> np.ndarray:
+    pts = np.asarray(points)
+    if pts.ndim != 2 or pts.shape[1] < 3:
+        raise ValueError(f"{what} must be (N, >=3) points, got shape {pts.shape}")
+    return np.ascontiguousarray(pts[:, :3], dtype=np.float64)
+
+
+def sample_from_candidates(
+    idx: np.ndarray, valid: np.ndarray, k: int, fallback: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """Pick ``k`` random entries per row among the ``valid`` candidates of ``idx`` ``(Q, K)``.
+
+    Without replacement when a row has >= ``k`` valid candidates; otherwise all of them,
+    repeated cyclically (in random order) up to ``k``. Rows without any valid candidate get
+    ``fallback`` (``(Q,)``, e.g. the nearest point). Returns ``int64 (Q, k)``.
+    """
+    q, kk = idx.shape
+    if q == 0:
+        return np.zeros((0, k), dtype=np.int64)
+    keys = rng.random((q, kk))
+    keys[~valid] = np.inf  # invalid candidates sort last
+    order = np.argsort(keys, axis=1)
+    count = valid.sum(axis=1)
+    pos = np.arange(k)[None, :] % np.maximum(count, 1)[:, None]  # cyclic padding
+    picked_col = np.take_along_axis(order, pos, axis=1)
+    out = np.take_along_axis(idx, picked_col, axis=1).astype(np.int64)
+    empty = count == 0
+    if empty.any():
+        out[empty] = fallback[empty, None]
+    return out
+
+
+class NeighborIndex:
+    """Interface every neighbour-search backend implements (see the module docstring)."""
+
+    points: np.ndarray  #: ``float64 (N, 3)`` indexed points
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+        raise NotImplementedError
+
+    def _bounded_knn(
+        self, queries: np.ndarray, k: int, r: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``k`` nearest within ``r``: distances (inf when missing) and indices (``len`` when
+        missing). Backends may override with a faster native query."""
+        d, i = self.knn(queries, k)
+        miss = d > r
+        d = np.where(miss, np.inf, d)
+        i = np.where(miss, len(self), i)
+        return d, i
+
+    def sample_within(
+        self,
+        queries: np.ndarray,
+        r: float,
+        k: int,
+        rng: np.random.Generator | int | None = None,
+        max_candidates: int = DEFAULT_MAX_CANDIDATES,
+    ) -> np.ndarray:
+        """``k`` random neighbours within ``r`` per query, ``int64 (Q, k)``.
+
+        Sampling is among the ``max_candidates`` nearest points inside the ball; fewer than
+        ``k`` are padded by repetition; an empty ball yields the nearest point.
+        """
+        return self.sample_two_radii(queries, (r,), (k,), rng, max_candidates)[0]
+
+    def sample_two_radii(
+        self,
+        queries: np.ndarray,
+        radii: Sequence[float],
+        ks: Sequence[int],
+        rng: np.random.Generator | int | None = None,
+        max_candidates: int = DEFAULT_MAX_CANDIDATES,
+    ) -> list[np.ndarray]:
+        """Random neighbours at several radii (ascending or not) from one search.
+
+        Returns one ``int64 (Q, k_s)`` array per radius. Works for any number of radii;
+        the name reflects D-Net's two scales.
+        """
+        if len(radii) != len(ks) or not radii:
+            raise ValueError(f"radii {radii} and ks {ks} must be non-empty and equally long")
+        if any(r <= 0 for r in radii) or any(k < 1 for k in ks):
+            raise ValueError(f"radii must be > 0 and ks >= 1, got {radii}, {ks}")
+        if len(self) == 0:
+            raise ValueError("cannot sample neighbours from an empty index")
+        q = _xyz(queries, "queries")
+        gen = as_rng(rng)
+        kk = int(min(max(max_candidates, max(ks)), len(self)))
+        d, i = self._bounded_knn(q, kk, max(radii))
+        nearest = i[:, 0].copy()
+        if (nearest == len(self)).any():  # no point inside the largest ball: use the nearest
+            _, nn = self.knn(q, 1)
+            nearest = np.where(nearest == len(self), nn[:, 0], nearest)
+        return [sample_from_candidates(i, d <= r, k, nearest, gen) for r, k in zip(radii, ks)]
+
+
+class KDTreeIndex(NeighborIndex):
+    """scipy ``cKDTree`` backend. ``workers`` threads per query (-1: all cores)."""
+
+    def __init__(self, points: np.ndarray, leafsize: int = 16, workers: int = -1):
+        self.points = _xyz(points, "points")
+        self.workers = workers
+        self.tree = cKDTree(self.points, leafsize=leafsize, balanced_tree=False, compact_nodes=False)
+
+    def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:
+        """Indices (sorted, ``int64``) of all points within ``r`` of each query."""
+        q = _xyz(queries, "queries")
+        lists = self.tree.query_ball_point(q, r, workers=self.workers, return_sorted=True)
+        return [np.asarray(x, dtype=np.int64) for x in lists]
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(Q, k)`` distances (ascending) and indices of the ``k`` nearest points.
+
+        ``k`` larger than the cloud repeats the farthest point, so shapes stay dense.
+        """
+        if k < 1:
+            raise ValueError(f"k must be >= 1, got {k}")
+        if len(self) == 0:
+            raise ValueError("knn on an empty index")
+        q = _xyz(queries, "queries")
+        kk = min(k, len(self))
+        d, i = self.tree.query(q, k=kk, workers=self.workers)
+        d = np.asarray(d).reshape(len(q), kk)
+        i = np.asarray(i, dtype=np.int64).reshape(len(q), kk)
+        if kk < k:
+            d = np.concatenate([d, np.repeat(d[:, -1:], k - kk, 1)], 1)
+            i = np.concatenate([i, np.repeat(i[:, -1:], k - kk, 1)], 1)
+        return d, i
+
+    def _bounded_knn(
+        self, queries: np.ndarray, k: int, r: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        d, i = self.tree.query(queries, k=k, distance_upper_bound=r, workers=self.workers)
+        return np.asarray(d).reshape(len(queries), k), np.asarray(i, np.int64).reshape(
+            len(queries), k
+        )
+
+
+BACKENDS: dict[str, Callable[..., NeighborIndex]] = {"kdtree": KDTreeIndex}
+
+
+def register_backend(name: str, factory: Callable[..., NeighborIndex]) -> None:
+    """Make ``factory(points, **kwargs) -> NeighborIndex`` available as ``backend=name``."""
+    BACKENDS[name] = factory
+
+
+def build(points: np.ndarray, backend: str = "kdtree", **kwargs) -> NeighborIndex:
+    """Build a neighbour index over ``(N, >=3)`` points with the named backend."""
+    if backend not in BACKENDS:
+        raise ConfigError(
+            f"unknown neighbour-search backend {backend!r}; available: {sorted(BACKENDS)}"
+        )
+    return BACKENDS[backend](points, **kwargs)

@@ -1,0 +1,30 @@
+"""Voxel-grid helpers (metres)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def voxel_keys(points: np.ndarray, voxel_size: float) -> np.ndarray:
+    """Integer voxel coordinates ``int64 (N, 3)`` of ``(N, >=3)`` points."""
+    if voxel_size <= 0:
+        raise ValueError(f"voxel_size must be > 0, got {voxel_size}")
+    return np.floor(np.asarray(points)[:, :3] / voxel_size).astype(np.int64)
+
+
+def voxel_downsample_indices(
+    points: np.ndarray, voxel_size: float, rng: np.random.Generator | None = None
+) -> np.ndarray:
+    """Indices (sorted) of one point per occupied voxel: the first, or a random one with ``rng``."""
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    keys = voxel_keys(points, voxel_size)
+    order = rng.permutation(n) if rng is not None else np.arange(n)
+    _, first = np.unique(keys[order], axis=0, return_index=True)
+    return np.sort(order[first])
+
+
+def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
+    """One point (the first) per voxel; keeps all columns."""
+    return np.asarray(points)[voxel_downsample_indices(points, voxel_size)]

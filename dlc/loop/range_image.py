@@ -1,0 +1,239 @@
+"""Sensor-agnostic spherical projection of a scan into a range image.
+
+Row ``v`` grows downward from the upper elevation limit, column ``u`` grows with azimuth
+``atan2(y, x)`` from -pi (``u = 0``) to +pi, so a rotation of the scan by ``+yaw`` about z
+shifts the image by ``+yaw / (2 pi) * W`` columns (circularly). Ranges are metres, angles
+degrees in the configs. The projection comes from a sensor config (``configs/sensor/*.yaml``),
+from explicit numbers, or is inferred from a scan's elevation angles (``sensor=auto``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from dlc.errors import ConfigError, DataError
+
+# Key aliases accepted from sensor configs (first match wins).
+_ROW_KEYS = ("rows", "beams", "channels", "n_beams", "num_beams", "lasers")
+_UP_KEYS = ("fov_up_deg", "fov_up", "elevation_max_deg", "max_elevation_deg", "vfov_max_deg")
+_DOWN_KEYS = ("fov_down_deg", "fov_down", "elevation_min_deg", "min_elevation_deg", "vfov_min_deg")
+_RANGE_KEYS = ("max_range", "max_range_m", "range_max")
+
+
+def _pick(cfg: Mapping[str, Any], keys: tuple[str, ...], default: Any = None) -> Any:
+    for key in keys:
+        if key in cfg and cfg[key] is not None:
+            return cfg[key]
+    return default
+
+
+@dataclass(frozen=True)
+class RangeProjection:
+    """A spherical projection grid.
+
+    Attributes:
+        rows, cols: image size in pixels.
+        fov_up_deg, fov_down_deg: elevation of the top and bottom image edges (degrees).
+        max_range: returns beyond this range (metres) are dropped.
+        min_range: returns closer than this (metres, the ego vehicle) are dropped.
+    """
+
+    rows: int = 64
+    cols: int = 360
+    fov_up_deg: float = 3.0
+    fov_down_deg: float = -25.0
+    max_range: float = 80.0
+    min_range: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.rows < 1 or self.cols < 1:
+            raise ConfigError(f"range image size must be positive, got {self.rows}x{self.cols}")
+        if not self.fov_up_deg > self.fov_down_deg:
+            raise ConfigError(
+                f"fov_up_deg ({self.fov_up_deg}) must be above fov_down_deg ({self.fov_down_deg})"
+            )
+        if not self.max_range > self.min_range >= 0:
+            raise ConfigError(f"need max_range > min_range >= 0, got {self.max_range}")
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.rows, self.cols
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_config(
+        cls, cfg: Mapping[str, Any] | None, cols: int | None = None, rows: int | None = None
+    ) -> RangeProjection:
+        """From a sensor config. ``cols``/``rows`` override the image size (e.g. the network's).
+
+        Accepts ``rows|beams|channels``, ``fov_up_deg|elevation_max_deg``,
+        ``fov_down_deg|elevation_min_deg``, ``max_range``; an explicit list of beam
+        elevations (``elevations_deg``) also works.
+        """
+        cfg = dict(cfg or {})
+        if "projection" in cfg and isinstance(cfg["projection"], Mapping):
+            cfg = {**cfg, **cfg["projection"]}
+        elev = cfg.get("elevations_deg") or cfg.get("beam_elevations_deg")
+        up = _pick(cfg, _UP_KEYS)
+        down = _pick(cfg, _DOWN_KEYS)
+        n_rows = _pick(cfg, _ROW_KEYS)
+        if elev is not None and len(elev) > 0:
+            elev = np.asarray(elev, dtype=np.float64)
+            up = float(elev.max()) if up is None else up
+            down = float(elev.min()) if down is None else down
+            n_rows = len(elev) if n_rows is None else n_rows
+        if up is None or down is None or n_rows is None:
+            raise ConfigError(
+                "sensor config needs rows (beams) and vertical field of view "
+                f"(fov_up_deg/fov_down_deg or elevations_deg); got keys {sorted(cfg)}"
+            )
+        up, down = float(up), float(down)
+        # Pad the vertical field of view by half a beam so the outer beams land inside.
+        half = 0.5 * (up - down) / max(int(n_rows) - 1, 1)
+        return cls(
+            rows=int(rows if rows is not None else n_rows),
+            cols=int(cols if cols is not None else cfg.get("cols", 360)),
+            fov_up_deg=up + half,
+            fov_down_deg=down - half,
+            max_range=float(_pick(cfg, _RANGE_KEYS, 80.0)),
+            min_range=float(cfg.get("min_range", 1.0)),
+        )
+
+    @classmethod
+    def infer(
+        cls, points: np.ndarray, cols: int = 360, max_range: float = 80.0, rows: int | None = None
+    ) -> RangeProjection:
+        """``sensor=auto``: the vertical field of view and beam count from a scan's elevations.
+
+        Beams are counted as the peaks of a fine elevation histogram (rotating LiDARs); for
+        non-repetitive patterns (no clear rings) the row count falls back to the field of view
+        at 0.5 degree per row.
+        """
+        xyz = np.asarray(points)[:, :3].astype(np.float64)
+        r = np.linalg.norm(xyz, axis=1)
+        ok = (r > 1.0) & (r < max_range)
+        if ok.sum() < 100:
+            raise DataError("<scan>", f"sensor=auto needs >= 100 valid returns, got {ok.sum()}")
+        el = np.degrees(np.arcsin(xyz[ok, 2] / r[ok]))
+        up, down = float(np.percentile(el, 99.9)), float(np.percentile(el, 0.1))
+        if rows is None:
+            hist, _ = np.histogram(el, bins=np.arange(down - 0.5, up + 0.55, 0.05))
+            smooth = np.convolve(hist, np.ones(3) / 3, mode="same")
+            peaks = (smooth[1:-1] > smooth[:-2]) & (smooth[1:-1] >= smooth[2:])
+            peaks &= smooth[1:-1] > 0.2 * np.median(smooth[smooth > 0])
+            n_peaks = int(peaks.sum())
+            # Clear rings: each peak should hold many points; otherwise treat as non-repetitive.
+            rows = n_peaks if 4 <= n_peaks <= 256 else int(np.ceil((up - down) / 0.5))
+        return cls.from_config(
+            {"rows": rows, "fov_up_deg": up, "fov_down_deg": down, "max_range": max_range},
+            cols=cols,
+        )
+
+    # ------------------------------------------------------------------ projection
+    def pixel_coords(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows, columns (int64) and ranges (float64, metres) of ``(N, 3+)`` points.
+
+        Points outside the range limits get row -1.
+        """
+        xyz = np.asarray(points)[:, :3].astype(np.float64)
+        r = np.linalg.norm(xyz, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            el = np.degrees(np.arcsin(np.clip(xyz[:, 2] / np.maximum(r, 1e-9), -1, 1)))
+        az = np.arctan2(xyz[:, 1], xyz[:, 0])
+        v = np.floor((self.fov_up_deg - el) / (self.fov_up_deg - self.fov_down_deg) * self.rows)
+        u = np.floor((az + np.pi) / (2 * np.pi) * self.cols).astype(np.int64) % self.cols
+        v = v.astype(np.int64)
+        bad = (r < self.min_range) | (r > self.max_range) | (v < 0) | (v >= self.rows)
+        v[bad] = -1
+        return v, u, r
+
+    def fraction_inside(self, points: np.ndarray) -> float:
+        """Fraction of in-range returns whose elevation falls inside the image rows."""
+        xyz = np.asarray(points)[:, :3].astype(np.float64)
+        r = np.linalg.norm(xyz, axis=1)
+        ok = (r >= self.min_range) & (r <= self.max_range)
+        if not ok.any():
+            return 0.0
+        v, _, _ = self.pixel_coords(xyz[ok])
+        return float((v >= 0).mean())
+
+    def check_fits(self, points: np.ndarray, min_fraction: float = 0.8, name: str = "<scan>"):
+        """Raise :class:`DataError` when the projection's field of view does not fit the scan."""
+        frac = self.fraction_inside(points)
+        if frac < min_fraction:
+            raise DataError(
+                name,
+                f"only {frac:.0%} of the returns fall inside the sensor projection "
+                f"(elevation {self.fov_down_deg:.1f}..{self.fov_up_deg:.1f} deg); "
+                "choose the right sensor= config or sensor=auto",
+            )
+
+    def project(self, points: np.ndarray) -> dict[str, np.ndarray]:
+        """Range image of ``(N, 3+)`` points: the closest return per pixel.
+
+        Returns ``range`` (float32 (H, W), metres, 0 where empty), ``intensity`` (float32,
+        0 where empty, column 3 of the scan or 0), ``index`` (int64, -1 where empty).
+        """
+        v, u, r = self.pixel_coords(points)
+        keep = np.flatnonzero(v >= 0)
+        order = keep[np.argsort(-r[keep], kind="stable")]  # far first, near overwrites
+        flat = v[order] * self.cols + u[order]
+        index = np.full(self.rows * self.cols, -1, dtype=np.int64)
+        index[flat] = order
+        index = index.reshape(self.rows, self.cols)
+        valid = index >= 0
+        rng = np.zeros((self.rows, self.cols), dtype=np.float32)
+        rng[valid] = r[index[valid]]
+        inten = np.zeros((self.rows, self.cols), dtype=np.float32)
+        pts = np.asarray(points)
+        if pts.shape[1] > 3:
+            inten[valid] = pts[index[valid], 3]
+        return {"range": rng, "intensity": inten, "index": index}
+
+    def image(self, points: np.ndarray, channels: tuple[str, ...] = ("range", "intensity")):
+        """Network input ``float32 (C, H, W)``: normalised range (r / max_range), intensity
+        (scaled to 0..1 when it looks like 0..255), validity mask; chosen by ``channels``."""
+        proj = self.project(points)
+        out = []
+        for ch in channels:
+            if ch == "range":
+                out.append(proj["range"] / self.max_range)
+            elif ch == "intensity":
+                inten = proj["intensity"]
+                if inten.size and inten.max() > 1.5:
+                    inten = inten / 255.0
+                out.append(inten)
+            elif ch == "mask":
+                out.append((proj["index"] >= 0).astype(np.float32))
+            elif ch == "height":
+                z = np.zeros_like(proj["range"])
+                valid = proj["index"] >= 0
+                z[valid] = np.asarray(points)[proj["index"][valid], 2] / 10.0
+                out.append(z)
+            else:
+                raise ConfigError(f"unknown range-image channel {ch!r} (range|intensity|mask|height)")
+        return np.stack(out).astype(np.float32)
+
+
+def projection_from_sensor(
+    sensor: Mapping[str, Any] | str | None,
+    points: np.ndarray | None = None,
+    cols: int | None = None,
+    rows: int | None = None,
+) -> RangeProjection:
+    """The projection for ``sensor=`` (a config mapping, or ``"auto"`` with a sample scan)."""
+    name = sensor if isinstance(sensor, str) else (sensor or {}).get("name")
+    if name == "auto" or (isinstance(sensor, Mapping) and sensor.get("auto")):
+        if points is None:
+            raise ConfigError("sensor=auto needs a sample scan to infer the projection from")
+        return RangeProjection.infer(points, cols=cols or 360, rows=rows)
+    if isinstance(sensor, str):
+        raise ConfigError(f"sensor {sensor!r}: pass the sensor config mapping, or 'auto'")
+    return RangeProjection.from_config(sensor, cols=cols, rows=rows)
