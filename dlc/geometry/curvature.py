@@ -79,7 +79,9 @@ def surface_variation(points: np.ndarray, k: int = 16, backend: str = "kdtree") 
     return pca_normals(points, k=k, backend=backend, return_variation=True)[1]
 
 
-def curvature_weights(curvature: np.ndarray, floor: float = 0.2, quantile: float = 0.95) -> np.ndarray:
+def curvature_weights(
+    curvature: np.ndarray, floor: float = 0.2, quantile: float = 0.95
+) -> np.ndarray:
     """Normalised curvature weights σ in ``[floor, 1]`` for L_Geo.
 
     ``|κ|`` is divided by its ``quantile`` (robust max) and clipped to [0, 1], then mapped to

@@ -79,9 +79,7 @@ class NeighborIndex:
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
 
-    def _bounded_knn(
-        self, queries: np.ndarray, k: int, r: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def _bounded_knn(self, queries: np.ndarray, k: int, r: float) -> tuple[np.ndarray, np.ndarray]:
         """``k`` nearest within ``r``: distances (inf when missing) and indices (``len`` when
         missing). Backends may override with a faster native query."""
         d, i = self.knn(queries, k)
@@ -132,7 +130,10 @@ class NeighborIndex:
         if (nearest == len(self)).any():  # no point inside the largest ball: use the nearest
             _, nn = self.knn(q, 1)
             nearest = np.where(nearest == len(self), nn[:, 0], nearest)
-        return [sample_from_candidates(i, d <= r, k, nearest, gen) for r, k in zip(radii, ks)]
+        return [
+            sample_from_candidates(i, d <= r, k, nearest, gen)
+            for r, k in zip(radii, ks, strict=True)
+        ]
 
 
 class KDTreeIndex(NeighborIndex):
@@ -141,7 +142,9 @@ class KDTreeIndex(NeighborIndex):
     def __init__(self, points: np.ndarray, leafsize: int = 16, workers: int = -1):
         self.points = _xyz(points, "points")
         self.workers = workers
-        self.tree = cKDTree(self.points, leafsize=leafsize, balanced_tree=False, compact_nodes=False)
+        self.tree = cKDTree(
+            self.points, leafsize=leafsize, balanced_tree=False, compact_nodes=False
+        )
 
     def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:
         """Indices (sorted, ``int64``) of all points within ``r`` of each query."""
@@ -168,9 +171,7 @@ class KDTreeIndex(NeighborIndex):
             i = np.concatenate([i, np.repeat(i[:, -1:], k - kk, 1)], 1)
         return d, i
 
-    def _bounded_knn(
-        self, queries: np.ndarray, k: int, r: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def _bounded_knn(self, queries: np.ndarray, k: int, r: float) -> tuple[np.ndarray, np.ndarray]:
         d, i = self.tree.query(queries, k=k, distance_upper_bound=r, workers=self.workers)
         return np.asarray(d).reshape(len(queries), k), np.asarray(i, np.int64).reshape(
             len(queries), k

@@ -1,0 +1,4 @@
+# Neighbour search backend (dlc.geometry.neighbors.build). kdtree = scipy cKDTree.
+backend: kdtree
+leafsize: 16
+workers: -1
