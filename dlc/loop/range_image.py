@@ -218,7 +218,9 @@ class RangeProjection:
                 z[valid] = np.asarray(points)[proj["index"][valid], 2] / 10.0
                 out.append(z)
             else:
-                raise ConfigError(f"unknown range-image channel {ch!r} (range|intensity|mask|height)")
+                raise ConfigError(
+                    f"unknown range-image channel {ch!r} (range|intensity|mask|height)"
+                )
         return np.stack(out).astype(np.float32)
 
 

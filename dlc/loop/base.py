@@ -1,0 +1,138 @@
+"""One interface for every loop-closure detector (``loop=`` group).
+
+A detector keeps a database of keyframes. The SLAM loop and the evaluation call, per new
+keyframe, ``query(kf)`` (candidates among the database, outside the exclusion window of the
+most recent ``exclude_recent`` keyframes) and then ``add(kf)``.
+
+Keyframes: anything with ``id`` (int), ``pose`` (``float64 (4, 4)`` world_T_lidar, unused by
+the detectors themselves) and points: ``local_map`` (``float32 (N, 4)`` in the keyframe's
+LiDAR frame, :class:`dlc.slam.keyframes.Keyframe`) or ``points``. :class:`SimpleKeyframe` is
+the minimal implementation used when keyframes are built from ground-truth poses.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from dlc.errors import DataError
+
+
+class LoopCandidate(NamedTuple):
+    """A detector's answer: database keyframe id, score (higher = more likely a loop) and the
+    candidate's yaw in the query frame (radians; ``query_T_cand ~ rotz(yaw)``, the initial
+    guess for scan-to-map ICP)."""
+
+    candidate_id: int
+    score: float
+    yaw: float
+
+
+@runtime_checkable
+class KeyframeLike(Protocol):
+    id: int
+    pose: np.ndarray
+
+
+@dataclass
+class SimpleKeyframe:
+    """Minimal keyframe: ``id``, ``pose`` (world_T_lidar) and ``points`` (sensor frame)."""
+
+    id: int
+    pose: np.ndarray
+    points: np.ndarray
+    time: float = 0.0
+
+
+def keyframe_points(kf: Any) -> np.ndarray:
+    """The keyframe's cloud (``local_map`` if it has one, else ``points``), ``(N, 4)``."""
+    pts = getattr(kf, "local_map", None)
+    if pts is None:
+        pts = getattr(kf, "points", None)
+    if pts is None:
+        raise DataError(f"<keyframe {getattr(kf, 'id', '?')}>", "has neither local_map nor points")
+    pts = np.asarray(pts)
+    if pts.ndim != 2 or pts.shape[1] < 3:
+        raise DataError(f"<keyframe {kf.id}>", f"points must be (N, 3+), got {pts.shape}")
+    if pts.shape[1] == 3:
+        pts = np.concatenate([pts, np.zeros((len(pts), 1), pts.dtype)], axis=1)
+    return pts
+
+
+class LoopDetector(ABC):
+    """Base class: database bookkeeping, the exclusion window and the too-few-points guard.
+
+    Args:
+        exclude_recent: the most recent keyframes that may not be candidates.
+        min_points: keyframes with fewer returns get no descriptor (never candidates, queries
+            return ``[]``).
+        top_k: how many candidates ``query`` returns at most.
+    """
+
+    name = "base"
+
+    def __init__(self, exclude_recent: int = 50, min_points: int = 100, top_k: int = 1):
+        self.exclude_recent = int(exclude_recent)
+        self.min_points = int(min_points)
+        self.top_k = int(top_k)
+        self.ids: list[int] = []  # database order (insertion)
+        self._skipped: set[int] = set()
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def _usable(self, pts: np.ndarray) -> bool:
+        return len(pts) >= self.min_points
+
+    def n_searchable(self) -> int:
+        """Database entries outside the exclusion window (candidates for the next query)."""
+        return max(len(self.ids) - self.exclude_recent, 0)
+
+    def add(self, keyframe: Any) -> None:
+        """Insert a keyframe into the database."""
+        pts = keyframe_points(keyframe)
+        if not self._usable(pts):
+            self._skipped.add(int(keyframe.id))
+            self._add_empty(int(keyframe.id))
+        else:
+            self._add(int(keyframe.id), pts)
+        self.ids.append(int(keyframe.id))
+
+    def query(self, keyframe: Any, k: int | None = None) -> list[LoopCandidate]:
+        """Best candidates for ``keyframe`` (not added), best first; ``[]`` when no database
+        entry is outside the exclusion window or the keyframe has too few points."""
+        k = self.top_k if k is None else int(k)
+        pts = keyframe_points(keyframe)
+        if self.n_searchable() == 0 or not self._usable(pts):
+            return []
+        out = self._query(int(keyframe.id), pts, k)
+        return sorted(out, key=lambda c: -c.score)[:k]
+
+    # --- implementations -------------------------------------------------------------
+    @abstractmethod
+    def _add(self, kf_id: int, points: np.ndarray) -> None: ...
+
+    def _add_empty(self, kf_id: int) -> None:
+        """Called for a keyframe without a descriptor; keep database positions aligned."""
+        raise NotImplementedError
+
+    @abstractmethod
+    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]: ...
+
+
+class NoLoopDetector(LoopDetector):
+    """``loop=none``: never proposes a candidate."""
+
+    name = "none"
+
+    def _add(self, kf_id: int, points: np.ndarray) -> None:
+        pass
+
+    def _add_empty(self, kf_id: int) -> None:
+        pass
+
+    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]:
+        return []

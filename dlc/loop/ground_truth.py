@@ -1,0 +1,243 @@
+"""Loop-closure ground truth from poses: by distance and by overlap (OverlapNet), with yaw.
+
+Conventions: poses are ``world_T_lidar`` ``float64 (N, 4, 4)``; times in seconds. The
+relative yaw of a (query, candidate) pair is ``yaw_of(inverse(pose_q) @ pose_c)`` in radians,
+i.e. the candidate's heading in the query frame: a scan rotated by ``+yaw`` about z relative to
+the candidate has relative yaw ``+yaw``. A revisit is *opposite-direction* when
+``|yaw| > 90 deg``, else *same-direction*.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from dlc.geometry.se3 import inverse, transform_points, yaw_of
+from dlc.loop.range_image import RangeProjection
+
+
+def select_keyframes(
+    poses: np.ndarray, min_distance: float = 1.0, every: int | None = None
+) -> np.ndarray:
+    """Indices of keyframes along a trajectory: every ``every``-th frame, else a new keyframe
+    each time the sensor moved ``min_distance`` metres from the previous keyframe."""
+    n = len(poses)
+    if every is not None and every > 0:
+        return np.arange(0, n, int(every))
+    keep = [0]
+    last = poses[0, :3, 3]
+    for i in range(1, n):
+        if np.linalg.norm(poses[i, :3, 3] - last) >= min_distance:
+            keep.append(i)
+            last = poses[i, :3, 3]
+    return np.asarray(keep, dtype=np.int64)
+
+
+def relative_yaw(pose_query: np.ndarray, pose_cand: np.ndarray) -> np.ndarray:
+    """Yaw (radians, (-pi, pi]) of the candidate in the query frame; broadcasts over poses."""
+    return yaw_of(inverse(pose_query) @ pose_cand)
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray:
+    """Wrap radians to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def overlap(
+    query_points: np.ndarray,
+    cand_points: np.ndarray,
+    query_T_cand: np.ndarray,
+    projection: RangeProjection,
+    tolerance: float = 1.0,
+) -> float:
+    """OverlapNet's overlap: project the candidate scan into the query's range image with the
+    relative pose; the fraction of valid query pixels whose ranges agree within ``tolerance``
+    metres (0 when the query image is empty)."""
+    rq = projection.project(query_points)["range"]
+    pts = transform_points(query_T_cand, np.asarray(cand_points)[:, :3])
+    rc = projection.project(pts)["range"]
+    valid_q = rq > 0
+    n = int(valid_q.sum())
+    if n == 0:
+        return 0.0
+    agree = valid_q & (rc > 0) & (np.abs(rq - rc) < tolerance)
+    return float(agree.sum()) / n
+
+
+@dataclass
+class LoopGroundTruth:
+    """Per-keyframe loop ground truth of one sequence.
+
+    Attributes:
+        ids: keyframe ids (frame indices), ``int64 (N,)``.
+        poses: ``float64 (N, 4, 4)`` world_T_lidar of the keyframes.
+        times: keyframe times, seconds.
+        max_distance: a candidate within this distance (metres) is a true loop.
+        min_time_gap: candidates must be older than the query by more than this (seconds).
+        positives: per query, the indices (into ``ids``) of its true loop candidates.
+        overlaps: optional ``{(query, cand): overlap}`` for pairs whose overlap was computed.
+    """
+
+    ids: np.ndarray
+    poses: np.ndarray
+    times: np.ndarray
+    max_distance: float = 4.0
+    min_time_gap: float = 30.0
+    positives: list[np.ndarray] = field(default_factory=list)
+    overlaps: dict[tuple[int, int], float] = field(default_factory=dict)
+
+    @property
+    def has_loop(self) -> np.ndarray:
+        """``bool (N,)``: the query has at least one true loop candidate."""
+        return np.array([len(p) > 0 for p in self.positives], dtype=bool)
+
+    def is_true(self, query: int, cand: int) -> bool:
+        """Whether keyframe ``cand`` is a true loop for ``query`` (indices into ``ids``)."""
+        return bool(np.isin(cand, self.positives[query]))
+
+    def yaw(self, query: int, cand: int) -> float:
+        """Ground-truth relative yaw of a pair (radians)."""
+        return float(relative_yaw(self.poses[query], self.poses[cand]))
+
+    def direction(self, query: int) -> str:
+        """'same' or 'opposite' revisit of a query with a loop, judged on its nearest positive."""
+        pos = self.positives[query]
+        if len(pos) == 0:
+            return "none"
+        d = np.linalg.norm(self.poses[pos, :3, 3] - self.poses[query, :3, 3], axis=1)
+        return "opposite" if abs(self.yaw(query, int(pos[np.argmin(d)]))) > np.pi / 2 else "same"
+
+
+def distance_ground_truth(
+    ids: np.ndarray,
+    poses: np.ndarray,
+    times: np.ndarray,
+    max_distance: float = 4.0,
+    min_time_gap: float = 30.0,
+) -> LoopGroundTruth:
+    """Loops by distance: candidate within ``max_distance`` metres, older than the query by
+    more than ``min_time_gap`` seconds."""
+    pos = poses[:, :3, 3]
+    tree = cKDTree(pos)
+    positives = []
+    for q in range(len(ids)):
+        near = np.asarray(tree.query_ball_point(pos[q], max_distance), dtype=np.int64)
+        near = near[times[near] < times[q] - min_time_gap]
+        positives.append(np.sort(near))
+    return LoopGroundTruth(
+        ids=np.asarray(ids, dtype=np.int64),
+        poses=np.asarray(poses, dtype=np.float64),
+        times=np.asarray(times, dtype=np.float64),
+        max_distance=max_distance,
+        min_time_gap=min_time_gap,
+        positives=positives,
+    )
+
+
+def overlap_ground_truth(
+    gt: LoopGroundTruth,
+    load_points,
+    projection: RangeProjection,
+    threshold: float = 0.3,
+    search_radius: float = 15.0,
+    tolerance: float = 1.0,
+) -> LoopGroundTruth:
+    """Re-label ``gt`` by overlap: candidates within ``search_radius`` metres (and the time gap)
+    are positives when their overlap with the query exceeds ``threshold``.
+
+    ``load_points(i)`` returns the ``(N, 3+)`` scan of keyframe ``i`` (index into ``gt.ids``).
+    """
+    pos = gt.poses[:, :3, 3]
+    tree = cKDTree(pos)
+    cache: dict[int, np.ndarray] = {}
+
+    def pts(i: int) -> np.ndarray:
+        if i not in cache:
+            cache[i] = load_points(i)
+        return cache[i]
+
+    positives, overlaps = [], {}
+    for q in range(len(gt.ids)):
+        near = np.asarray(tree.query_ball_point(pos[q], search_radius), dtype=np.int64)
+        near = near[gt.times[near] < gt.times[q] - gt.min_time_gap]
+        keep = []
+        for c in near:
+            ov = overlap(
+                pts(q), pts(int(c)), inverse(gt.poses[q]) @ gt.poses[c], projection, tolerance
+            )
+            overlaps[(q, int(c))] = ov
+            if ov > threshold:
+                keep.append(int(c))
+        positives.append(np.asarray(sorted(keep), dtype=np.int64))
+    return LoopGroundTruth(
+        ids=gt.ids,
+        poses=gt.poses,
+        times=gt.times,
+        max_distance=gt.max_distance,
+        min_time_gap=gt.min_time_gap,
+        positives=positives,
+        overlaps=overlaps,
+    )
+
+
+def cache_key(**params) -> str:
+    """A short hash of the parameters that define a ground truth (for cache file names)."""
+    blob = json.dumps(params, sort_keys=True, default=str).encode()
+    return hashlib.sha1(blob).hexdigest()[:12]
+
+
+def save_ground_truth(path: str | Path, gt: LoopGroundTruth) -> None:
+    """Write ``gt`` to an ``.npz`` (atomic rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lens = np.array([len(p) for p in gt.positives], dtype=np.int64)
+    flat = np.concatenate(gt.positives) if len(gt.positives) else np.zeros(0, np.int64)
+    ov_keys = np.array(list(gt.overlaps.keys()), dtype=np.int64).reshape(-1, 2)
+    ov_vals = np.array(list(gt.overlaps.values()), dtype=np.float64)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(
+        tmp,
+        ids=gt.ids,
+        poses=gt.poses,
+        times=gt.times,
+        params=np.array([gt.max_distance, gt.min_time_gap]),
+        lens=lens,
+        flat=flat.astype(np.int64),
+        ov_keys=ov_keys,
+        ov_vals=ov_vals,
+    )
+    tmp.replace(path)
+
+
+def load_ground_truth(path: str | Path) -> LoopGroundTruth:
+    """Read a ground truth written by :func:`save_ground_truth`."""
+    z = np.load(path)
+    splits = np.cumsum(z["lens"])[:-1]
+    positives = list(np.split(z["flat"], splits)) if len(z["lens"]) else []
+    overlaps = {
+        (int(a), int(b)): float(v) for (a, b), v in zip(z["ov_keys"], z["ov_vals"], strict=False)
+    }
+    return LoopGroundTruth(
+        ids=z["ids"],
+        poses=z["poses"],
+        times=z["times"],
+        max_distance=float(z["params"][0]),
+        min_time_gap=float(z["params"][1]),
+        positives=positives,
+        overlaps=overlaps,
+    )
+
+
+def cached_ground_truth(path: str | Path | None, build) -> LoopGroundTruth:
+    """Load the ground truth at ``path`` if it exists, else ``build()`` it and save it there."""
+    if path is not None and Path(path).exists():
+        return load_ground_truth(path)
+    gt = build()
+    if path is not None:
+        save_ground_truth(path, gt)
+    return gt
