@@ -152,6 +152,7 @@ class Backend(ABC):
 
     def finish(self) -> None:
         """Final optimisation when the run ends (no-op where the estimate is current)."""
+        return None
 
     # -- reading the estimate -------------------------------------------------------------
     def pose(self, key: int) -> np.ndarray:
