@@ -1,0 +1,12 @@
+# Loop verification by multi-scale KISS-ICP registration against a voxel hash map, seeded with the detector's yaw.
+_target_: dlc.slam.verification.LoopVerifier
+method: kiss
+voxel_size_m: 0.5
+max_correspondence_m: [3.0, 1.0, 0.5]
+inlier_distance_m: 0.5
+min_fitness: 0.5
+min_structure_fitness: 0.5   # inlier fraction of wall/pole points (the ground matches anywhere)
+structure_max_abs_nz: 0.7
+max_rmse_m: 0.3
+min_points: 100
+max_iterations: null   # 30 for open3d, 500 for kiss

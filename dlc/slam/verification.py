@@ -1,0 +1,178 @@
+"""Loop verification: register the query keyframe's cloud against the candidate's local map.
+
+The detector's yaw initialises the registration (``candidate_T_query`` = rotation about z,
+no translation). Two registration methods, one result type:
+
+- ``open3d``: multi-scale point-to-plane ICP (Open3D), correspondences shrinking per stage;
+- ``kiss``: KISS-ICP's robust point-to-point registration against a voxel hash map.
+
+A loop is accepted when the fraction of query points with a correspondence within
+``inlier_distance_m`` (fitness), their RMSE, and the fitness of the *structure* points
+(normals away from vertical: walls, poles, trunks — the points that pin x, y and yaw) pass
+the thresholds. The structure test matters: the ground plane alone matches almost anywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
+
+from dlc.errors import ConfigError
+from dlc.geometry.se3 import make_pose, rotz, transform_points
+from dlc.geometry.voxel import voxel_downsample
+
+
+@dataclass
+class VerificationResult:
+    """Outcome of one loop verification.
+
+    ``candidate_T_query`` maps query-frame points into the candidate frame (metres);
+    ``fitness`` is the inlier fraction of query points, ``rmse_m`` their RMS distance,
+    ``structure_fitness`` the inlier fraction among non-horizontal-surface points.
+    """
+
+    accepted: bool
+    fitness: float
+    rmse_m: float
+    candidate_T_query: np.ndarray
+    reason: str = ""
+    structure_fitness: float = 0.0
+
+
+@dataclass
+class LoopVerifier:
+    """Scan-to-map verification of loop candidates.
+
+    Args:
+        method: ``open3d`` (point-to-plane ICP) or ``kiss`` (KISS-ICP registration).
+        voxel_size_m: downsampling of both clouds before registration.
+        max_correspondence_m: per-stage correspondence distances, coarse to fine.
+        inlier_distance_m: distance under which a query point counts as an inlier.
+        min_fitness: minimum inlier fraction to accept.
+        min_structure_fitness: minimum inlier fraction among structure points (|n_z| below
+            ``structure_max_abs_nz``); skipped when the query has fewer than ``min_points``.
+        max_rmse_m: maximum inlier RMSE to accept.
+        min_points: clouds with fewer points are rejected without registration.
+        max_iterations: iterations per stage (None: 30 for open3d, 500 for kiss, whose
+            point-to-point steps converge more slowly).
+    """
+
+    method: str = "open3d"
+    voxel_size_m: float = 0.5
+    max_correspondence_m: tuple[float, ...] = (3.0, 1.0, 0.5)
+    inlier_distance_m: float = 0.5
+    min_fitness: float = 0.5
+    min_structure_fitness: float = 0.5
+    structure_max_abs_nz: float = 0.7
+    max_rmse_m: float = 0.3
+    min_points: int = 100
+    max_iterations: int | None = None
+
+    def __post_init__(self):
+        if self.method not in ("open3d", "kiss"):
+            raise ConfigError(f"verification.method={self.method!r}: use 'open3d' or 'kiss'")
+        if self.max_iterations is None:
+            self.max_iterations = 30 if self.method == "open3d" else 500
+        self.max_correspondence_m = tuple(float(d) for d in self.max_correspondence_m)
+
+    def verify(
+        self,
+        query_points: np.ndarray,
+        candidate_map: np.ndarray,
+        initial_yaw_rad: float = 0.0,
+        initial_guess: np.ndarray | None = None,
+    ) -> VerificationResult:
+        """Register ``query_points`` (query frame) to ``candidate_map`` (candidate frame).
+
+        ``initial_guess`` (candidate_T_query) overrides the yaw-only initialisation.
+        """
+        guess = (
+            make_pose(rotz(initial_yaw_rad), np.zeros(3))
+            if initial_guess is None
+            else (np.asarray(initial_guess, dtype=np.float64))
+        )
+        query = _downsample(query_points, self.voxel_size_m)
+        target = _downsample(candidate_map, self.voxel_size_m)
+        if len(query) < self.min_points or len(target) < self.min_points:
+            return VerificationResult(False, 0.0, np.inf, guess, "too few points")
+        if self.method == "open3d":
+            pose = self._icp_open3d(query, target, guess)
+        else:
+            pose = self._icp_kiss(query, target, guess)
+        # Score against the full-resolution map: voxel-thinned targets inflate distances.
+        fitness, rmse, structure = self.score(query, np.asarray(candidate_map)[:, :3], pose)
+        accepted = (
+            fitness >= self.min_fitness
+            and rmse <= self.max_rmse_m
+            and (structure is None or structure >= self.min_structure_fitness)
+        )
+        structure = -1.0 if structure is None else structure
+        reason = (
+            ""
+            if accepted
+            else (f"fitness {fitness:.2f}, structure fitness {structure:.2f}, rmse {rmse:.2f} m")
+        )
+        return VerificationResult(accepted, fitness, rmse, pose, reason, structure)
+
+    def score(self, query: np.ndarray, target: np.ndarray, pose: np.ndarray):
+        """Inlier fraction, inlier RMSE (metres) and structure-point inlier fraction (None
+        when the query has too few structure points) of ``pose @ query`` against ``target``."""
+        moved = transform_points(pose, query[:, :3].astype(np.float64))
+        dist, _ = cKDTree(target[:, :3]).query(moved, distance_upper_bound=self.inlier_distance_m)
+        inliers = np.isfinite(dist)
+        fitness = float(inliers.mean()) if len(dist) else 0.0
+        rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else np.inf
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(moved))
+        cloud.estimate_normals(
+            o3d.geometry.KDTreeSearchParamHybrid(radius=3 * self.voxel_size_m, max_nn=20)
+        )
+        structure_mask = np.abs(np.asarray(cloud.normals)[:, 2]) < self.structure_max_abs_nz
+        if structure_mask.sum() < self.min_points:
+            return fitness, rmse, None
+        return fitness, rmse, float(inliers[structure_mask].mean())
+
+    def _icp_open3d(self, query: np.ndarray, target: np.ndarray, guess: np.ndarray):
+        src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(query[:, :3].astype(np.float64)))
+        dst = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(target[:, :3].astype(np.float64)))
+        dst.estimate_normals(
+            o3d.geometry.KDTreeSearchParamHybrid(radius=3 * self.voxel_size_m, max_nn=20)
+        )
+        pose = guess
+        criteria = o3d.pipelines.registration.ICPConvergenceCriteria(
+            max_iteration=self.max_iterations
+        )
+        for distance in self.max_correspondence_m:
+            result = o3d.pipelines.registration.registration_icp(
+                src,
+                dst,
+                distance,
+                pose,
+                o3d.pipelines.registration.TransformationEstimationPointToPlane(
+                    o3d.pipelines.registration.TukeyLoss(k=distance)
+                ),
+                criteria,
+            )
+            pose = np.asarray(result.transformation)
+        return pose
+
+    def _icp_kiss(self, query: np.ndarray, target: np.ndarray, guess: np.ndarray):
+        from kiss_icp.mapping import VoxelHashMap
+        from kiss_icp.registration import Registration
+
+        voxel_map = VoxelHashMap(self.voxel_size_m, 1e4, 20)
+        voxel_map.add_points(target[:, :3].astype(np.float64))
+        registration = Registration(self.max_iterations, 1e-4, 2)
+        pose = guess
+        for distance in self.max_correspondence_m:
+            pose = registration.align_points_to_map(
+                query[:, :3].astype(np.float64), voxel_map, pose, distance, distance / 3
+            )
+        return pose
+
+
+def _downsample(points: np.ndarray, voxel_size_m: float) -> np.ndarray:
+    xyz = np.asarray(points)[:, :3].astype(np.float64)
+    return voxel_downsample(xyz, voxel_size_m) if len(xyz) and voxel_size_m > 0 else xyz

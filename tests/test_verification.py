@@ -1,0 +1,52 @@
+"""Loop verification accepts a true loop under a yaw offset and rejects a wrong place."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points
+from dlc.slam.verification import LoopVerifier
+
+
+def structured_scene(seed: int, n: int = 40000) -> np.ndarray:
+    """Ground plane + a few walls and boxes, distinct per seed (metres)."""
+    rng = np.random.default_rng(seed)
+    parts = [np.column_stack([rng.uniform(-30, 30, n), rng.uniform(-30, 30, n), np.zeros(n)])]
+    for _ in range(6):
+        cx, cy = rng.uniform(-20, 20, 2)
+        w, d, h = rng.uniform(2, 8), rng.uniform(0.5, 6), rng.uniform(2, 6)
+        m = n // 6
+        face = rng.integers(0, 4, m)
+        u, v = rng.uniform(0, 1, m), rng.uniform(0, h, m)
+        x = np.where(face < 2, cx + (u - 0.5) * w, cx + np.where(face == 2, -w / 2, w / 2))
+        y = np.where(face < 2, cy + np.where(face == 0, -d / 2, d / 2), cy + (u - 0.5) * d)
+        parts.append(np.column_stack([x, y, v]))
+    pts = np.concatenate(parts)
+    return np.column_stack([pts, np.zeros(len(pts))]).astype(np.float32)
+
+
+@pytest.mark.parametrize("method", ["open3d", "kiss"])
+def test_true_loop_accepted_with_yaw_guess(method):
+    world = structured_scene(0)
+    candidate_T_query = make_pose(rotz(np.deg2rad(100)), [1.5, -1.0, 0.05])
+    query = transform_points(inverse(candidate_T_query), world)
+    noise = np.random.default_rng(1).normal(scale=0.02, size=(len(query), 3))
+    query[:, :3] += noise.astype(np.float32)
+    verifier = LoopVerifier(method=method)
+    result = verifier.verify(query, world, initial_yaw_rad=np.deg2rad(95))
+    assert result.accepted, result.reason
+    np.testing.assert_allclose(result.candidate_T_query[:3, 3], [1.5, -1.0, 0.05], atol=0.1)
+    yaw = np.arctan2(result.candidate_T_query[1, 0], result.candidate_T_query[0, 0])
+    assert np.rad2deg(yaw) == pytest.approx(100, abs=0.5)
+
+
+def test_wrong_place_rejected():
+    result = LoopVerifier().verify(structured_scene(3), structured_scene(4))
+    assert not result.accepted
+    assert result.structure_fitness < 0.5
+
+
+def test_too_few_points_rejected():
+    result = LoopVerifier().verify(np.zeros((10, 4), np.float32), structured_scene(0))
+    assert not result.accepted and result.reason == "too few points"
