@@ -1,0 +1,22 @@
+# Local maps of dlc's synthetic sequences (scripts/make_synthetic.py): train 10-18, val 19.
+source: synthetic
+root: datasets/synthetic
+train_sequences: ["10", "11", "12", "13", "14", "15", "16", "17", "18"]
+val_sequences: ["19"]
+window: 5                  # scans per local map (ending at the keyframe)
+stride: 10                 # frames between keyframes
+voxel_m: 0.05
+sigma_floor: 0.2           # curvature weight of flat regions in L_Geo
+max_maps_per_sequence_train: null
+max_maps_per_sequence_val: 4
+patches_per_map: 4         # samples per map and epoch
+val_patches_per_map: 2
+cache_dir: datasets/cache/denoise
+prepare: true              # build every cached map before training
+patch:
+  n_query: 512
+  n_context: 1536
+  n_gt: 768
+  noise_centre_prob: 0.3
+  views: 2                 # two augmented copies of each patch
+  augment: {yaw: true, tilt_deg: 5.0, scale: [0.9, 1.1], jitter_m: 0.005}

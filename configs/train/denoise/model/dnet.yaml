@@ -1,0 +1,14 @@
+# dlc.models.DenoiseNetConfig (DESIGN.md method step 2). Radii in metres.
+k_small: 16
+k_large: 16
+r_small: 0.3
+r_large: 1.0
+widths: [16, 64, 256]     # per-scale MLP, max-pooled over the neighbours
+lstm_hidden: 128          # LSTM over the two scales
+head: [128, 64]           # -> displacement (3), normal (3), outlier logit (1)
+max_disp: 0.3             # |displacement| bound, metres (tanh)
+ray_feature: true         # beyond the paper: (q - p) along the sensor ray
+intensity_feature: true   # beyond the paper: intensity of neighbours and point
+range_scale: 50.0
+max_candidates: 128       # nearest candidates inside the ball that are sampled from
+backend: kdtree           # neighbour search backend (configs/geometry/neighbors)

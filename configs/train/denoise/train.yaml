@@ -1,0 +1,22 @@
+# python train.py denoise [overrides]  -- D-Net training (dlc.train.denoise_task).
+# Shared groups (trainer, geometry, ...) come from the configs/ root on the search path.
+defaults:
+  - model: dnet
+  - loss: full
+  - data: synthetic
+  - trainer: default
+  - experiment: cpu
+  - _self_
+
+task: denoise
+resume: false
+out_dir: outputs/train/denoise/${now:%Y-%m-%d}/${now:%H-%M-%S}
+
+hydra:
+  run:
+    dir: ${out_dir}
+  sweep:
+    dir: ${out_dir}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  job:
+    chdir: false

@@ -1,0 +1,338 @@
+"""Denoising samples: local maps -> random patches with two augmented views.
+
+A **local map** is the scans ``[kf - window + 1, kf]`` of a sequence transformed into the
+keyframe's sensor frame with the ground-truth poses (noisy input points with their noise
+labels, and the clean returns as target), voxel-thinned. Its preprocessing (clean normals by
+PCA toward the keyframe sensor, Zhang 2008 curvature weights) is cached on disk as ``.npz``
+so epochs after the first only draw patches.
+
+A **sample** is a patch around a random centre: the ``n_context`` nearest noisy points
+(the first ``n_query`` of them are the queries), their two-scale neighbour indices, the clean
+points within the query radius (``n_gt``, padded, with a mask), per-query noise targets and
+ground-truth normals; two independently augmented views (rotation, scaling, jitter).
+Randomness comes from ``(seed, epoch, index)`` only, so runs and resumes are reproducible.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections import OrderedDict
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from dlc.data.augment import AugmentConfig, inject_noise, random_similarity
+from dlc.errors import DataError
+from dlc.geometry.curvature import curvature_weights, normal_section_curvature
+from dlc.geometry.neighbors import build
+from dlc.geometry.normals import pca_normals
+from dlc.geometry.se3 import inverse, transform_points
+from dlc.geometry.voxel import voxel_downsample_indices
+from dlc.io.labels import is_noise, noise_label
+
+
+@dataclass
+class LocalMap:
+    """A preprocessed local map in its keyframe's sensor frame (metres).
+
+    ``points`` ``float32 (N, 4)`` noisy input; ``labels`` ``uint16 (N,)`` noise labels;
+    ``clean`` ``float32 (M, 3)``; ``clean_normals`` ``float32 (M, 3)`` (toward the sensor);
+    ``clean_sigma`` ``float32 (M,)`` normalised curvature weights for L_Geo.
+    """
+
+    points: np.ndarray
+    labels: np.ndarray
+    clean: np.ndarray
+    clean_normals: np.ndarray
+    clean_sigma: np.ndarray
+    name: str = ""
+
+    def save(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez(tmp, points=self.points, labels=self.labels, clean=self.clean,
+                 clean_normals=self.clean_normals, clean_sigma=self.clean_sigma,
+                 name=np.array(self.name))  # fmt: skip
+        tmp.replace(path)
+
+    @classmethod
+    def load(cls, path: Path) -> LocalMap:
+        with np.load(path) as z:
+            return cls(z["points"], z["labels"], z["clean"], z["clean_normals"],
+                       z["clean_sigma"], str(z["name"]))  # fmt: skip
+
+
+def make_local_map(
+    points: np.ndarray,
+    labels: np.ndarray,
+    clean: np.ndarray,
+    name: str = "",
+    voxel_m: float = 0.05,
+    normal_k: int = 16,
+    sigma_floor: float = 0.2,
+    seed: int = 0,
+) -> LocalMap:
+    """Preprocess raw ``(N, 4)`` noisy points + labels and ``(M, >=3)`` clean points."""
+    rng = np.random.default_rng(seed)
+    if voxel_m > 0:
+        keep = voxel_downsample_indices(points, voxel_m, rng)
+        points, labels = points[keep], labels[keep]
+        clean = clean[voxel_downsample_indices(clean, voxel_m, rng)]
+    clean = np.ascontiguousarray(clean[:, :3], dtype=np.float32)
+    if len(clean) < 8 or len(points) < 8:
+        raise ValueError(f"local map {name!r} too small ({len(points)} noisy, {len(clean)} clean)")
+    index = build(clean)
+    normals = pca_normals(clean, k=normal_k, index=index)
+    curv = normal_section_curvature(clean, normals, k=normal_k, index=index)
+    return LocalMap(
+        points=np.ascontiguousarray(points, dtype=np.float32),
+        labels=noise_label(labels),
+        clean=clean,
+        clean_normals=normals,
+        clean_sigma=curvature_weights(curv, floor=sigma_floor),
+        name=name,
+    )
+
+
+def sequence_local_map(
+    seq, keyframe: int, window: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Raw local map of ``seq`` (a :class:`dlc.io.Sequence` with poses, labels and clean
+    returns) at frame ``keyframe``: scans ``keyframe-window+1 .. keyframe`` in its frame."""
+    if seq.poses is None:
+        raise DataError(seq.path, "denoising local maps need ground-truth poses")
+    kf_inv = inverse(seq.poses[keyframe])
+    pts, labs, cln = [], [], []
+    for i in range(max(0, keyframe - window + 1), keyframe + 1):
+        f = seq[i]
+        if f.labels is None or f.clean is None:
+            raise DataError(seq.frame_path(i), "denoising needs labels/ and clean/ for every scan")
+        rel = kf_inv @ seq.poses[i]
+        pts.append(transform_points(rel, f.points))
+        labs.append(f.labels)
+        cln.append(transform_points(rel, f.clean)[:, :3])
+    return np.concatenate(pts), np.concatenate(labs), np.concatenate(cln)
+
+
+@dataclass
+class PatchConfig:
+    """Patch sampling (``configs/train/denoise/data/*.yaml``)."""
+
+    n_query: int = 512
+    n_context: int = 1536
+    n_gt: int = 768
+    noise_centre_prob: float = 0.3  # centre a patch on a noise point this often
+    views: int = 2
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+
+
+def _cache_key(obj) -> str:
+    return hashlib.sha1(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+class LocalMapCache:
+    """Build-once, load-later local maps under ``cache_dir`` (``.npz`` per map), with a small
+    in-memory LRU of loaded maps and their kd-trees."""
+
+    def __init__(self, cache_dir: str | Path, keep_in_memory: int = 64):
+        self.cache_dir = Path(cache_dir)
+        self.keep = keep_in_memory
+        self._mem: OrderedDict[str, tuple[LocalMap, object, object]] = OrderedDict()
+
+    def path(self, key: str) -> Path:
+        return self.cache_dir / f"{key}.npz"
+
+    def get(self, key: str, build_fn) -> tuple[LocalMap, object, object]:
+        if key in self._mem:
+            self._mem.move_to_end(key)
+            return self._mem[key]
+        p = self.path(key)
+        if p.is_file():
+            lm = LocalMap.load(p)
+        else:
+            lm = build_fn()
+            lm.save(p)
+        item = (lm, build(lm.points), build(lm.clean))
+        self._mem[key] = item
+        while len(self._mem) > self.keep:
+            self._mem.popitem(last=False)
+        return item
+
+
+class DenoisePatches(Dataset):
+    """Patches of local maps for D-Net training; see the module docstring.
+
+    Args:
+        maps: ``[(key, build_fn)]`` -- a cache key and a function returning a :class:`LocalMap`.
+        model_cfg: radii / neighbour counts (a :class:`dlc.models.DenoiseNetConfig`).
+        patch: patch settings; ``patches_per_map`` samples per map and epoch.
+        cache_dir: where preprocessed maps are stored.
+    """
+
+    def __init__(self, maps, model_cfg, patch: PatchConfig, patches_per_map: int = 8,
+                 cache_dir: str | Path = "datasets/cache/denoise", seed: int = 0,
+                 fixed: bool = False):  # fmt: skip
+        self.maps = list(maps)
+        if not self.maps:
+            raise DataError(Path(cache_dir), "no local maps to train on")
+        self.model_cfg = model_cfg
+        self.patch = patch
+        self.per_map = patches_per_map
+        self.cache = LocalMapCache(cache_dir)
+        self.seed = seed
+        self.fixed = fixed  # validation: same patches every epoch
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return len(self.maps) * self.per_map
+
+    def prepare(self, progress: bool = True) -> None:
+        """Build every cached map now (with a progress bar) instead of on first use."""
+        from tqdm.auto import tqdm
+
+        for key, fn in tqdm(self.maps, desc="local maps", disable=not progress):
+            if not self.cache.path(key).is_file():
+                fn().save(self.cache.path(key))
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        key, fn = self.maps[i // self.per_map]
+        lm, noisy_idx, clean_idx = self.cache.get(key, fn)
+        rng = np.random.default_rng([self.seed, 0 if self.fixed else self.epoch, i])
+        return patch_sample(lm, noisy_idx, clean_idx, self.model_cfg, self.patch, rng)
+
+
+def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
+                 rng: np.random.Generator) -> dict[str, torch.Tensor]:  # fmt: skip
+    """One training sample (tensors with a leading ``views`` dimension) from a local map."""
+    noise = is_noise(lm.labels)
+    if noise.any() and rng.random() < pcfg.noise_centre_prob:
+        centre = lm.points[rng.choice(np.flatnonzero(noise)), :3]
+    else:
+        centre = lm.points[rng.integers(len(lm.points)), :3]
+    _, ctx = noisy_idx.knn(centre[None], pcfg.n_context)
+    ctx = ctx[0]
+    pts = lm.points[ctx]
+    q = pts[: pcfg.n_query, :3]
+    radius = float(np.linalg.norm(q - centre, axis=1).max()) + 0.05
+    gt_ids = np.asarray(clean_idx.radius(centre[None], radius)[0])
+    if len(gt_ids) == 0:
+        _, gt_ids = clean_idx.knn(centre[None], 1)
+        gt_ids = gt_ids[0]
+    gt_ids = rng.permutation(gt_ids)[: pcfg.n_gt]
+    gt_mask = np.zeros(pcfg.n_gt, bool)
+    gt_mask[: len(gt_ids)] = True
+    gt_ids = np.resize(gt_ids, pcfg.n_gt)
+    _, nn_clean = clean_idx.knn(q, 1)
+    normal_gt = lm.clean_normals[nn_clean[:, 0]]
+    views = []
+    for _ in range(pcfg.views):
+        rot, scale = random_similarity(rng, pcfg.augment)
+        xyz = (pts[:, :3].astype(np.float64) @ rot.T) * scale
+        xyz += rng.normal(0, pcfg.augment.jitter_m, xyz.shape)
+        xyz = xyz.astype(np.float32)
+        small, large = build(xyz).sample_two_radii(
+            xyz[: pcfg.n_query],
+            (mcfg.r_small, mcfg.r_large),
+            (mcfg.k_small, mcfg.k_large),
+            rng,
+            mcfg.max_candidates,
+        )
+        views.append({
+            "xyz": xyz,
+            "intensity": pts[:, 3].astype(np.float32),
+            "nbr_small": small,
+            "nbr_large": large,
+            "gt": ((lm.clean[gt_ids].astype(np.float64) @ rot.T) * scale).astype(np.float32),
+            "gt_mask": gt_mask,
+            "gt_sigma": lm.clean_sigma[gt_ids],
+            "noise": noise[ctx[: pcfg.n_query]].astype(np.float32),
+            "normal_gt": (normal_gt.astype(np.float64) @ rot.T).astype(np.float32),
+        })  # fmt: skip
+    return {k: torch.from_numpy(np.stack([v[k] for v in views])) for k in views[0]}
+
+
+# ----------------------------------------------------------------------------- sources
+
+
+def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int = 5, stride: int = 10,
+                   voxel_m: float = 0.05, max_maps_per_sequence: int | None = None,
+                   sigma_floor: float = 0.2) -> list:  # fmt: skip
+    """``(key, build_fn)`` local maps of KITTI-layout sequences with labels/ and clean/."""
+    from dlc.io import KittiSequence
+
+    out = []
+    for name in sequences:
+        seq = KittiSequence(root, str(name))
+        kfs = list(range(window - 1, len(seq), stride))
+        if max_maps_per_sequence:
+            kfs = kfs[:: max(1, len(kfs) // max_maps_per_sequence)][:max_maps_per_sequence]
+        for kf in kfs:
+            params = {"src": str(Path(seq.path).resolve()), "kf": kf, "window": window,
+                      "voxel": voxel_m, "sigma_floor": sigma_floor, "v": 1}  # fmt: skip
+
+            def fn(seq=seq, kf=kf, name=name):
+                p, lab, c = sequence_local_map(seq, kf, window)
+                return make_local_map(
+                    p, lab, c, f"{name}/{kf:06d}", voxel_m, sigma_floor=sigma_floor
+                )
+
+            out.append((f"syn_{name}_{kf:06d}_{_cache_key(params)}", fn))
+    return out
+
+
+def paris_maps(path: str | Path, tile_size_m: float = 20.0, sensor_height_m: float = 2.0,
+               noise: dict | None = None, voxel_m: float = 0.05, max_tiles: int | None = None,
+               seed: int = 0, sigma_floor: float = 0.2) -> list:  # fmt: skip
+    """``(key, build_fn)`` local maps from Paris-rue-Madame tiles with injected noise.
+
+    Each tile (already centred by :class:`dlc.io.ParisRueMadame`) is shifted so that a virtual
+    sensor ``sensor_height_m`` above the tile's median height sits at the origin, then the
+    point-cloud noise models of :func:`dlc.data.augment.inject_noise` are applied.
+    """
+    from dlc.io import ParisRueMadame
+
+    prm = ParisRueMadame(path)
+    out = []
+    for t, patch in enumerate(prm.tiles(tile_size_m)):
+        if max_tiles is not None and t >= max_tiles:
+            break
+        params = {
+            "src": str(Path(path).resolve()),
+            "tile": patch.tile,
+            "size": tile_size_m,
+            "h": sensor_height_m,
+            "noise": noise,
+            "voxel": voxel_m,
+            "seed": seed,
+        }
+
+        def fn(patch=patch, t=t):
+            clean = patch.points.copy()
+            clean[:, 2] -= sensor_height_m
+            noisy, labels = inject_noise(clean, np.random.default_rng([seed, t]), **(noise or {}))
+            return make_local_map(noisy, labels, clean[:, :3], f"paris/{patch.tile}", voxel_m,
+                                  sigma_floor=sigma_floor)  # fmt: skip
+
+        out.append((f"paris_{patch.tile[0]}_{patch.tile[1]}_{_cache_key(params)}", fn))
+    return out
+
+
+def patch_config(cfg) -> PatchConfig:
+    """A :class:`PatchConfig` from a plain/OmegaConf mapping."""
+    d = dict(cfg or {})
+    aug = dict(d.pop("augment", {}) or {})
+    if "scale" in aug:
+        aug["scale"] = tuple(aug["scale"])
+    return PatchConfig(**d, augment=AugmentConfig(**aug))
+
+
+__all__ = ["LocalMap", "DenoisePatches", "PatchConfig", "make_local_map", "patch_config",
+           "paris_maps", "sequence_local_map", "synthetic_maps"]  # fmt: skip

@@ -1,0 +1,147 @@
+"""The D-Net training task (``python train.py denoise``): model + losses + patch datasets."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from dlc.errors import ConfigError
+from dlc.losses.denoise import DenoiseLoss
+from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
+from dlc.train.trainer import Task, TaskSetup
+
+
+def flatten_views(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """``(B, V, ...)`` -> ``(B*V, ...)`` patches."""
+    return {k: v.reshape(-1, *v.shape[2:]) for k, v in batch.items()}
+
+
+class DenoiseTask(Task):
+    """D-Net + :class:`DenoiseLoss`; validation reports the loss terms, outlier
+    precision/recall/F1 at logit 0 and the inlier Chamfer distance (metres)."""
+
+    monitor = "loss"
+    monitor_mode = "min"
+    model_name = "DenoiseNet"
+
+    def __init__(self, model: DenoiseNet, loss: DenoiseLoss):
+        super().__init__()
+        self.model = model
+        self.loss = loss
+        self._last_batch: dict | None = None
+
+    def model_config(self) -> dict:
+        return self.model.config_dict()
+
+    def run(self, batch: dict[str, torch.Tensor]) -> tuple[dict, dict]:
+        b = flatten_views(batch)
+        p, c, _ = b["xyz"].shape
+        q = b["nbr_small"].shape[1]
+        offset = (torch.arange(p, device=b["xyz"].device) * c)[:, None]
+        query = (offset + torch.arange(q, device=offset.device)).reshape(-1)
+        out = self.model(
+            b["xyz"].reshape(-1, 3),
+            b["intensity"].reshape(-1),
+            query,
+            (b["nbr_small"] + offset[:, :, None]).reshape(-1, b["nbr_small"].shape[-1]),
+            (b["nbr_large"] + offset[:, :, None]).reshape(-1, b["nbr_large"].shape[-1]),
+        )
+        out = {k: v.reshape(p, q, *v.shape[1:]) for k, v in out.items()}
+        return out, b
+
+    def training_step(self, batch):
+        out, b = self.run(batch)
+        return self.loss(out, b)
+
+    def validation_step(self, batch) -> dict[str, float]:
+        out, b = self.run(batch)
+        terms = self.loss(out, b)
+        pred = out["logit"] > 0
+        truth = b["noise"] > 0.5
+        tp = float((pred & truth).sum())
+        fp = float((pred & ~truth).sum())
+        fn = float((~pred & truth).sum())
+        prec = tp / max(tp + fp, 1.0)
+        rec = tp / max(tp + fn, 1.0)
+        d = torch.cdist(out["points"].float(), b["gt"].float())
+        d = d.masked_fill(~b["gt_mask"][:, None, :].bool(), float("inf"))
+        keep = ~pred & truth.logical_not()
+        chamfer = float(d.min(2).values[keep].mean()) if keep.any() else 0.0
+        self._last_batch = {k: v[:1].detach().cpu() for k, v in out.items()}
+        self._last_batch["xyz"] = (
+            b["xyz"][:1, :q].detach().cpu() if (q := out["points"].shape[1]) else None
+        )
+        self._last_batch["noise"] = b["noise"][:1].detach().cpu()
+        return {**{k: float(v) for k, v in terms.items()}, "precision": prec, "recall": rec,
+                "f1": 2 * prec * rec / max(prec + rec, 1e-9), "chamfer_m": chamfer}  # fmt: skip
+
+    def log_images(self, writer, step: int) -> None:
+        """Top view of one validation patch: input coloured by label, output by prediction."""
+        if self._last_batch is None:
+            return
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        lb = self._last_batch
+        xyz = lb["xyz"][0].numpy()
+        pts = lb["points"][0].numpy()
+        fig, ax = plt.subplots(1, 2, figsize=(8, 4), dpi=80)
+        ax[0].scatter(xyz[:, 0], xyz[:, 1], s=2, c=lb["noise"][0].numpy(), cmap="coolwarm")
+        ax[0].set_title("input (red: noise label)")
+        ax[1].scatter(pts[:, 0], pts[:, 1], s=2, c=(lb["logit"][0] > 0).numpy(), cmap="coolwarm")
+        ax[1].set_title("output (red: predicted outlier)")
+        for a in ax:
+            a.set_aspect("equal")
+        fig.tight_layout()
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+        plt.close(fig)
+        writer.add_image("val/patch", img, step, dataformats="HWC")
+
+
+def _maps(data_cfg, split: str) -> list:
+    from dlc.data.denoise_dataset import paris_maps, synthetic_maps
+
+    src = data_cfg.source
+    if src == "synthetic":
+        seqs = data_cfg[f"{split}_sequences"]
+        return synthetic_maps(data_cfg.root, [str(s) for s in seqs], data_cfg.window,
+                              data_cfg.stride, data_cfg.voxel_m,
+                              data_cfg.get(f"max_maps_per_sequence_{split}"),
+                              data_cfg.sigma_floor)  # fmt: skip
+    if src == "paris":
+        files = data_cfg[f"{split}_files"]
+        out = []
+        for f in files:
+            out += paris_maps(f, data_cfg.tile_size_m, data_cfg.sensor_height_m,
+                              dict(data_cfg.noise) if data_cfg.get("noise") else None,
+                              data_cfg.voxel_m, data_cfg.get("max_tiles"),
+                              sigma_floor=data_cfg.sigma_floor)  # fmt: skip
+        return out
+    raise ConfigError(f"data.source must be synthetic|paris, got {src!r}")
+
+
+def make_denoise_task(cfg) -> TaskSetup:
+    """Factory used by ``train.py denoise``: builds model, loss and train/val datasets."""
+    from omegaconf import OmegaConf
+
+    from dlc.data.denoise_dataset import DenoisePatches, patch_config
+
+    mcfg = DenoiseNetConfig.from_any(OmegaConf.to_container(cfg.model, resolve=True))
+    torch.manual_seed(int(cfg.trainer.seed))
+    model = DenoiseNet(mcfg)
+    lcfg = OmegaConf.to_container(cfg.loss, resolve=True)
+    lcfg.pop("name", None)
+    loss = DenoiseLoss(**lcfg)
+    d = cfg.data
+    pcfg = patch_config(OmegaConf.to_container(d.patch, resolve=True))
+    train = DenoisePatches(_maps(d, "train"), mcfg, pcfg, d.patches_per_map, d.cache_dir,
+                           seed=int(cfg.trainer.seed))  # fmt: skip
+    val = DenoisePatches(_maps(d, "val"), mcfg, pcfg, d.val_patches_per_map, d.cache_dir,
+                         seed=12345, fixed=True)  # fmt: skip
+    if d.get("prepare", True):
+        train.prepare()
+        val.prepare()
+    return TaskSetup(DenoiseTask(model, loss), train, val)
