@@ -1,0 +1,16 @@
+# KISS-ICP scan-to-map odometry (dlc.slam.odometry.KissOdometry). Defaults = KISS-ICP's own.
+_target_: dlc.slam.odometry.KissOdometry
+max_range_m: 100.0
+min_range_m: 0.0
+voxel_size_m: null          # null: max_range_m / 100 (KISS-ICP's rule)
+max_points_per_voxel: 20
+deskew: true                # from per-point timestamps when the dataset has them
+max_num_iterations: 500
+convergence_criterion: 1.0e-4
+max_num_threads: 0          # 0: all cores (TBB)
+initial_threshold_m: 2.0
+min_motion_th_m: 0.1
+fixed_threshold_m: null
+imu: false                  # true: gyro (imu.txt) as rotation prior and for deskewing
+min_points: 100             # fewer points: not registered, pose predicted (constant velocity)
+pose_reference: frame_time  # frame_time (ground-truth convention) | sweep_end (KISS-ICP raw)

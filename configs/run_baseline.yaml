@@ -1,0 +1,18 @@
+# python scripts/run_baseline.py method=kiss_slam dataset=kitti dataset.root=ROOT \
+#     dataset.sequence=00 out_dir=DIR          (method=kiss_icp: bare KISS-ICP)
+defaults:
+  - dataset: kitti
+  - method: kiss_slam
+  - odometry: kiss_icp   # KISS-ICP settings shared by every method
+  - _self_
+
+out_dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+scan_correction: auto    # as in run_slam.yaml: the same input points for every method
+progress: true
+plots: true
+
+hydra:
+  run:
+    dir: ${out_dir}
+  job:
+    chdir: false

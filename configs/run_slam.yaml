@@ -1,0 +1,21 @@
+# python scripts/run_slam.py dataset=kitti dataset.root=ROOT dataset.sequence=00 \
+#     pipeline=odometry out_dir=DIR          (dataset=synthetic / dataset=generic dataset.path=...)
+defaults:
+  - dataset: kitti
+  - odometry: kiss_icp
+  - pipeline: odometry
+  - _self_
+
+out_dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+# Sensor-specific scan correction, applied to the input of every method alike:
+#   auto: kitti_hdl64 for dataset=kitti recordings (no simulator meta.yaml), none otherwise
+#   kitti_hdl64: KISS-ICP's vertical-angle fix of KITTI's HDL-64E calibration; none: off
+scan_correction: auto
+progress: true
+plots: true
+
+hydra:
+  run:
+    dir: ${out_dir}
+  job:
+    chdir: false

@@ -1,0 +1,48 @@
+"""Gyroscope integration between scans (the rotation prior of the LiDAR-inertial odometry).
+
+IMU samples are ``(M, 7)`` rows ``t wx wy wz ax ay az`` (seconds since the sequence start,
+rad/s, m/s²) in the LiDAR frame (``imu.txt``; IMU frame == LiDAR frame).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dlc.geometry.se3 import exp_so3
+
+
+class GyroIntegrator:
+    """Integrates the angular rate over time intervals; the rate is held piecewise constant
+    from each sample to the next (zero-order hold), the first/last sample extends outward.
+
+    Args:
+        imu: ``(M, 7)`` samples, times non-decreasing.
+        bias: ``(3,)`` gyro bias in rad/s subtracted from every sample.
+    """
+
+    def __init__(self, imu: np.ndarray, bias: np.ndarray | None = None):
+        imu = np.asarray(imu, dtype=np.float64)
+        if imu.ndim != 2 or imu.shape[1] != 7 or len(imu) == 0:
+            raise ValueError(f"IMU samples must be a non-empty (M, 7) array, got {imu.shape}")
+        self.t = imu[:, 0]
+        self.gyro = imu[:, 1:4] - (np.zeros(3) if bias is None else np.asarray(bias))
+
+    def covers(self, t0: float, t1: float) -> bool:
+        """True when ``[t0, t1]`` lies within the recorded samples."""
+        return bool(self.t[0] <= t0 and t1 <= self.t[-1])
+
+    def rotation(self, t0: float, t1: float) -> np.ndarray:
+        """``(3, 3)`` rotation ``R_{t0 t1}``: body at ``t1`` expressed in the body at ``t0``."""
+        if t1 < t0:
+            return self.rotation(t1, t0).T
+        # sample k holds on [t_k, t_{k+1}); intersect those intervals with [t0, t1]
+        k0 = max(int(np.searchsorted(self.t, t0, side="right")) - 1, 0)
+        k1 = max(int(np.searchsorted(self.t, t1, side="left")), k0 + 1)
+        starts = self.t[k0:k1].copy()
+        starts[0] = t0
+        ends = np.minimum(np.append(self.t[k0 + 1 : k1], t1), t1)
+        dt = np.clip(ends - starts, 0.0, None)
+        rot = np.eye(3)
+        for step in exp_so3(self.gyro[k0:k1] * dt[:, None]):
+            rot = rot @ step
+        return rot

@@ -1,0 +1,258 @@
+"""KISS-ICP odometry behind dlc's frame/pose conventions (a thin wrapper over ``kiss_icp.KissICP``).
+
+What the wrapper adds to ``KissICP.register_frame``:
+
+- input: a :class:`dlc.io.Frame` (``float32 (N, 4)`` points, per-point timestamps in seconds
+  relative to the frame time). KISS-ICP normalises timestamps per scan to [0, 1] and deskews to
+  the **end** of the sweep; we hand it normalised stamps and convert its pose back to the
+  **frame time** (timestamp 0, the time of the ground-truth pose) with :func:`sweep_to_frame_time`.
+- the range crop is done here (same rule as KISS-ICP), so the deskewed points KISS-ICP returns
+  line up index by index with our points: intensities and labels travel with them.
+- ``imu=true``: the gyro integrated between two scans replaces the rotation of the
+  constant-velocity prediction, which KISS-ICP uses both as the ICP initial guess and to deskew.
+- scans with fewer than ``min_points`` points are not registered: the pose coasts on the
+  constant-velocity model and the frame is reported ``degenerate``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from kiss_icp.config import KISSConfig
+from kiss_icp.config.config import (
+    AdaptiveThresholdConfig,
+    DataConfig,
+    MappingConfig,
+    RegistrationConfig,
+)
+from kiss_icp.kiss_icp import KissICP
+
+from dlc.errors import ConfigError
+from dlc.geometry.se3 import make_pose
+from dlc.io.frame import Frame
+from dlc.slam.imu import GyroIntegrator
+from dlc.slam.motion import scale_motion
+
+SCAN_CORRECTIONS = ("none", "kitti_hdl64")
+# strictly inside KISS-ICP's own (min_range, max_range) crop, so it never drops one of ours
+_RANGE_MARGIN_M = 1e-6
+
+
+def correct_scan(points: np.ndarray, correction: str) -> np.ndarray:
+    """Sensor-specific point correction, applied identically to every method's input.
+
+    ``kitti_hdl64``: KISS-ICP's vertical-angle fix for KITTI's HDL-64E intrinsic calibration
+    (from IMLS-SLAM / CT-ICP; its KITTI loader applies it). It belongs to the real KITTI
+    recordings only: never apply it to other sensors or to simulated HDL-64 scans.
+    """
+    if correction == "none":
+        return points
+    if correction == "kitti_hdl64":
+        from kiss_icp.pybind import kiss_icp_pybind
+
+        xyz = np.asarray(
+            kiss_icp_pybind._correct_kitti_scan(
+                kiss_icp_pybind._Vector3dVector(points[:, :3].astype(np.float64))
+            )
+        )
+        out = points.copy()
+        out[:, :3] = xyz
+        return out
+    raise ConfigError(f"scan_correction={correction!r}: choose one of {SCAN_CORRECTIONS}")
+
+
+def normalised_stamps(stamps: np.ndarray | None) -> tuple[np.ndarray, float]:
+    """Per-scan timestamps for KISS-ICP and the sweep fraction back to the frame time.
+
+    Returns ``(stamps in [0, 1], fraction)``; ``fraction = t_max / (t_max - t_min)`` is how many
+    sweep lengths lie between the frame time (t = 0) and KISS-ICP's reference (the last point).
+    Without usable stamps (None, empty, or all equal) returns an empty array and 0.
+    """
+    if stamps is None or len(stamps) == 0:
+        return np.zeros(0), 0.0
+    lo, hi = float(stamps.min()), float(stamps.max())
+    if not hi - lo > 1e-9:
+        return np.zeros(0), 0.0
+    return (stamps - lo) / (hi - lo), hi / (hi - lo)
+
+
+def sweep_to_frame_time(pose_sweep_end: np.ndarray, delta: np.ndarray, fraction: float):
+    """Pose at the frame time from KISS-ICP's end-of-sweep pose.
+
+    ``delta`` is the motion over one sweep that KISS-ICP deskewed with (its constant-velocity
+    prediction ``last_delta`` at the time of the call), ``fraction`` from
+    :func:`normalised_stamps`: ``pose @ exp(-fraction * log(delta))``.
+    """
+    if fraction == 0.0:
+        return pose_sweep_end
+    return pose_sweep_end @ scale_motion(delta, -fraction)
+
+
+def kiss_config(
+    *,
+    max_range_m: float = 100.0,
+    min_range_m: float = 0.0,
+    voxel_size_m: float | None = None,
+    max_points_per_voxel: int = 20,
+    deskew: bool = True,
+    max_num_iterations: int = 500,
+    convergence_criterion: float = 1e-4,
+    max_num_threads: int = 0,
+    initial_threshold_m: float = 2.0,
+    min_motion_th_m: float = 0.1,
+    fixed_threshold_m: float | None = None,
+) -> KISSConfig:
+    """KISS-ICP's pydantic config from our Hydra ``odometry`` fields (same defaults as KISS-ICP;
+    ``voxel_size_m=None`` -> ``max_range_m / 100`` as in ``kiss_icp.config.load_config``)."""
+    if max_range_m <= min_range_m:
+        raise ConfigError(f"odometry.max_range_m={max_range_m} must exceed min_range_m")
+    return KISSConfig(
+        data=DataConfig(max_range=max_range_m, min_range=min_range_m, deskew=deskew),
+        mapping=MappingConfig(
+            voxel_size=voxel_size_m if voxel_size_m is not None else max_range_m / 100.0,
+            max_points_per_voxel=max_points_per_voxel,
+        ),
+        registration=RegistrationConfig(
+            max_num_iterations=max_num_iterations,
+            convergence_criterion=convergence_criterion,
+            max_num_threads=max_num_threads,
+        ),
+        adaptive_threshold=AdaptiveThresholdConfig(
+            fixed_threshold=fixed_threshold_m,
+            initial_threshold=initial_threshold_m,
+            min_motion_th=min_motion_th_m,
+        ),
+    )
+
+
+@dataclass
+class OdometryResult:
+    """Odometry output of one frame.
+
+    Attributes:
+        pose: ``(4, 4)`` world_T_lidar at the frame time (world = LiDAR frame of frame 0).
+        sweep_pose: ``(4, 4)`` world_T_lidar at KISS-ICP's reference (end of sweep), the frame
+            in which ``deskewed`` is expressed.
+        deskewed: ``float64 (M, 3)`` motion-compensated points (range-cropped).
+        keep: ``(N,)`` bool mask of the input points that ``deskewed`` holds, in order (None
+            when the correspondence was lost).
+        degenerate: True when the scan had too few points and the pose was predicted.
+    """
+
+    pose: np.ndarray
+    sweep_pose: np.ndarray
+    deskewed: np.ndarray
+    keep: np.ndarray | None
+    degenerate: bool = False
+
+
+class KissOdometry:
+    """KISS-ICP scan-to-map odometry in dlc's conventions (see the module docstring).
+
+    Args: the KISS-ICP settings of :func:`kiss_config`, plus
+        imu: use the gyro of ``imu`` samples (set with :meth:`set_imu`) as rotation prior.
+        min_points: scans with fewer points (after the range crop) are not registered.
+        pose_reference: ``"frame_time"`` (ground-truth convention) or ``"sweep_end"``
+            (KISS-ICP's raw output).
+    """
+
+    def __init__(
+        self,
+        *,
+        imu: bool = False,
+        min_points: int = 100,
+        pose_reference: str = "frame_time",
+        **kiss_settings,
+    ):
+        if pose_reference not in ("frame_time", "sweep_end"):
+            raise ConfigError(f"odometry.pose_reference={pose_reference!r}: frame_time|sweep_end")
+        self.config = kiss_config(**kiss_settings)
+        self.kiss = KissICP(self.config)
+        self.use_imu = imu
+        self.min_points = int(min_points)
+        self.pose_reference = pose_reference
+        self.gyro: GyroIntegrator | None = None
+        self._prev_ref_time: float | None = None
+        self._registered = 0
+        self._sweep_offset = 0.0
+
+    def set_imu(self, imu: np.ndarray | None) -> None:
+        """Give the IMU samples of the sequence (``(M, 7)``); ignored unless ``imu=true``."""
+        if not self.use_imu:
+            return
+        if imu is None:
+            warnings.warn(
+                "odometry.imu=true but the sequence has no imu.txt: LiDAR only", stacklevel=2
+            )
+            self.gyro = None
+            return
+        self.gyro = GyroIntegrator(imu)
+
+    def crop(self, points: np.ndarray) -> np.ndarray:
+        """Mask of points inside (min_range, max_range), strictly inside KISS-ICP's own crop."""
+        r = np.linalg.norm(points[:, :3].astype(np.float64), axis=1)
+        data = self.config.data
+        return (r > data.min_range + _RANGE_MARGIN_M) & (r < data.max_range - _RANGE_MARGIN_M)
+
+    def register(self, frame: Frame, points: np.ndarray | None = None) -> OdometryResult:
+        """Register one frame; ``points`` overrides ``frame.points`` (e.g. after a correction)."""
+        points = frame.points if points is None else points
+        keep = self.crop(points)
+        xyz = points[keep, :3].astype(np.float64)
+        stamps = frame.timestamps[keep] if frame.timestamps is not None else None
+        norm_stamps, fraction = normalised_stamps(stamps if self.config.data.deskew else None)
+        self._sweep_offset = float(stamps.max()) if fraction else 0.0
+        ref_time = frame.time + self._sweep_offset
+        kiss = self.kiss
+        if self.gyro is not None and self._prev_ref_time is not None and self._registered:
+            if self.gyro.covers(self._prev_ref_time, ref_time):
+                rot = self.gyro.rotation(self._prev_ref_time, ref_time)
+                kiss.last_delta = make_pose(rot, kiss.last_delta[:3, 3])
+        if len(xyz) < self.min_points:
+            # coast: constant-velocity prediction, map and threshold untouched
+            previous = kiss.last_pose
+            kiss.last_pose = previous @ kiss.last_delta
+            self._prev_ref_time = ref_time
+            pose = sweep_to_frame_time(kiss.last_pose, kiss.last_delta, fraction)
+            return OdometryResult(
+                self._reference(pose, kiss.last_pose), kiss.last_pose.copy(), xyz, keep, True
+            )
+        prior = kiss.last_delta.copy()  # the motion KISS-ICP deskews with
+        deskewed, _ = kiss.register_frame(xyz, norm_stamps)
+        self._registered += 1
+        self._prev_ref_time = ref_time
+        sweep_pose = kiss.last_pose.copy()
+        if len(deskewed) != len(xyz):  # KISS-ICP cropped differently: attributes do not line up
+            keep = None
+        pose = sweep_to_frame_time(sweep_pose, prior, fraction)
+        return OdometryResult(self._reference(pose, sweep_pose), sweep_pose, deskewed, keep)
+
+    def skip(self, frame_time: float) -> np.ndarray:
+        """Coast over a frame that could not be read: predict its pose (constant velocity) so
+        the next frame's initial guess stays one frame ahead. Returns the predicted pose."""
+        kiss = self.kiss
+        kiss.last_pose = kiss.last_pose @ kiss.last_delta
+        if self._prev_ref_time is not None:
+            self._prev_ref_time = frame_time + self._sweep_offset
+        return kiss.last_pose.copy()
+
+    def _reference(self, frame_time_pose: np.ndarray, sweep_pose: np.ndarray) -> np.ndarray:
+        return frame_time_pose if self.pose_reference == "frame_time" else sweep_pose.copy()
+
+
+def resolve_scan_correction(setting: str, dataset_choice: str | None, sequence) -> str:
+    """``scan_correction=auto`` -> ``kitti_hdl64`` for real KITTI recordings, else ``none``.
+
+    Real KITTI = the ``dataset=kitti`` config group with no simulator ``meta.yaml`` (simulated
+    HDL-64 scans do not have the calibration defect the correction undoes).
+    """
+    if setting != "auto":
+        if setting not in SCAN_CORRECTIONS:
+            raise ConfigError(
+                f"scan_correction={setting!r}: choose auto or one of {SCAN_CORRECTIONS}"
+            )
+        return setting
+    simulated = bool(getattr(sequence, "meta", None))
+    return "kitti_hdl64" if dataset_choice == "kitti" and not simulated else "none"
