@@ -152,6 +152,13 @@ class KDTreeIndex(NeighborIndex):
         lists = self.tree.query_ball_point(q, r, workers=self.workers, return_sorted=True)
         return [np.asarray(x, dtype=np.int64) for x in lists]
 
+    def radius_count(self, queries: np.ndarray, r: float | np.ndarray) -> np.ndarray:
+        """Number of points within ``r`` (scalar or ``(Q,)``) of each query (vectorised)."""
+        q = _xyz(queries, "queries")
+        rr = np.broadcast_to(np.asarray(r, dtype=np.float64), (len(q),))
+        counts = self.tree.query_ball_point(q, rr, workers=self.workers, return_length=True)
+        return np.asarray(counts, dtype=np.int64)
+
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """``(Q, k)`` distances (ascending) and indices of the ``k`` nearest points.
 
@@ -193,3 +200,13 @@ def build(points: np.ndarray, backend: str = "kdtree", **kwargs) -> NeighborInde
             f"unknown neighbour-search backend {backend!r}; available: {sorted(BACKENDS)}"
         )
     return BACKENDS[backend](points, **kwargs)
+
+
+def _octree(points: np.ndarray, **kwargs) -> NeighborIndex:
+    """Native octree backend (dlc/geometry/octree.py), imported on first use."""
+    from dlc.geometry.octree import OctreeIndex
+
+    return OctreeIndex(points, **kwargs)
+
+
+register_backend("octree", _octree)

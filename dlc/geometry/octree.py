@@ -1,0 +1,164 @@
+"""Octree neighbour-search backend (``backend="octree"``), wrapping the native ``dlc._octree``.
+
+The C++ core (``native/octree``) follows Behley et al., ICRA 2015: points are stored once,
+reordered so that every octant is a contiguous index range, and a radius search skips octants
+that miss the query ball, stops when the ball lies inside the octant just searched, and takes
+a whole octant without distance tests when the ball contains it. The two-scale sampling of
+Denoise-Net is one traversal per query for all radii; with the shortcuts it never touches
+the points of octants that lie wholly inside a ball. Queries run on ``workers`` std::threads;
+results depend on the seed only, never on the thread count.
+
+"Within r" is ``sqrt(dx² + dy² + dz²) <= r`` evaluated in float64 exactly like numpy, so radius
+results are the same index sets as a brute-force numpy check.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from dlc.errors import ConfigError
+from dlc.geometry.neighbors import DEFAULT_MAX_CANDIDATES, NeighborIndex, _xyz, as_rng
+
+try:
+    from dlc import _octree
+except ImportError as exc:  # the package was installed without compiling native/octree
+    _octree = None
+    _IMPORT_ERROR: ImportError | None = exc
+else:
+    _IMPORT_ERROR = None
+
+
+class NativeModuleMissing(ConfigError, ImportError):
+    """The compiled ``dlc._octree`` module is not importable (a ConfigError and an ImportError)."""
+
+
+def available() -> bool:
+    """True when the native octree module is importable."""
+    return _octree is not None
+
+
+def _require_native():
+    if _octree is None:
+        raise NativeModuleMissing(
+            "neighbour-search backend 'octree' needs the compiled module dlc._octree, which "
+            f"failed to import ({_IMPORT_ERROR}). Rebuild it with `make setup` or "
+            "`pip install -e .` (needs a C++17 compiler; CMake comes from PyPI), or select "
+            "the pure-Python fallback: geometry/neighbors=kdtree (backend='kdtree')."
+        )
+    return _octree
+
+
+def _threads(workers: int) -> int:
+    if workers == 0 or workers < -1:
+        raise ConfigError(f"workers must be >= 1 or -1 (all cores), got {workers}")
+    return 0 if workers == -1 else int(workers)
+
+
+class OctreeIndex(NeighborIndex):
+    """Native octree backend.
+
+    ``bucket_size``: most points in a leaf octant; ``min_extent``: octants whose side is at most
+    this (metres) are not split further; ``workers``: query threads (-1: all cores).
+    """
+
+    def __init__(
+        self,
+        points: np.ndarray,
+        bucket_size: int = 32,
+        min_extent: float = 0.0,
+        workers: int = -1,
+    ):
+        native = _require_native()
+        if bucket_size < 1:
+            raise ConfigError(f"bucket_size must be >= 1, got {bucket_size}")
+        if not min_extent >= 0:
+            raise ConfigError(f"min_extent must be >= 0 metres, got {min_extent}")
+        self.points = _xyz(points, "points")
+        if not np.isfinite(self.points).all():
+            raise ValueError("points contain NaN or inf coordinates")
+        self.threads = _threads(workers)
+        self.tree = native.Octree(self.points, int(bucket_size), float(min_extent))
+
+    def _queries(self, queries: np.ndarray) -> tuple[np.ndarray, bool]:
+        q = _xyz(queries, "queries")
+        if not np.isfinite(q).all():
+            bad = int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
+            raise ValueError(f"query {bad} has a NaN or inf coordinate: {q[bad].tolist()}")
+        # the indexed points themselves: process them in octree order for free
+        same = q.shape == self.points.shape and (q is self.points or np.array_equal(q, self.points))
+        return q, bool(same)
+
+    def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:
+        """Indices (sorted, ``int64``) of all points within ``r`` of each query."""
+        offsets, indices = self.radius_csr(queries, r)
+        if len(offsets) == 1:
+            return []
+        return np.split(indices, offsets[1:-1])
+
+    def radius_csr(self, queries: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """Radius search as CSR: ``offsets int64 (Q+1,)`` and sorted ``indices`` per query."""
+        if not r >= 0:
+            raise ValueError(f"radius must be >= 0, got {r}")
+        q, same = self._queries(queries)
+        return self.tree.radius(q, float(r), True, same, self.threads)
+
+    def count(self, queries: np.ndarray, r: float) -> np.ndarray:
+        """Number of points within ``r`` of each query, ``int64 (Q,)`` (no lists are built)."""
+        if not r >= 0:
+            raise ValueError(f"radius must be >= 0, got {r}")
+        q, same = self._queries(queries)
+        return self.tree.count(q, float(r), same, self.threads)
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(Q, k)`` distances (ascending) and indices of the ``k`` nearest points.
+
+        ``k`` larger than the cloud repeats the farthest point, so shapes stay dense.
+        """
+        if k < 1:
+            raise ValueError(f"k must be >= 1, got {k}")
+        if len(self) == 0:
+            raise ValueError("knn on an empty index")
+        q, same = self._queries(queries)
+        kk = min(int(k), len(self))
+        d, i = self.tree.knn(q, kk, np.inf, same, self.threads)
+        if kk < k:
+            d = np.concatenate([d, np.repeat(d[:, -1:], k - kk, 1)], 1)
+            i = np.concatenate([i, np.repeat(i[:, -1:], k - kk, 1)], 1)
+        return d, i
+
+    def _bounded_knn(self, queries: np.ndarray, k: int, r: float) -> tuple[np.ndarray, np.ndarray]:
+        q, same = self._queries(queries)
+        return self.tree.knn(q, int(k), float(r), same, self.threads)
+
+    def sample_two_radii(
+        self,
+        queries: np.ndarray,
+        radii: Sequence[float],
+        ks: Sequence[int],
+        rng: np.random.Generator | int | None = None,
+        max_candidates: int | None = DEFAULT_MAX_CANDIDATES,
+    ) -> list[np.ndarray]:
+        """Random neighbours at several radii from one native traversal per query.
+
+        Same contract as :meth:`NeighborIndex.sample_two_radii`: ``max_candidates`` nearest
+        points inside the largest ball are the candidates (the kd-tree's semantics, exact:
+        the cap only costs a kNN query where a ball holds more points than the cap);
+        ``max_candidates=None`` draws uniformly from the whole ball (the paper's
+        "random neighbours within r"). The draw depends on ``rng`` only, not on threads.
+        """
+        if len(radii) != len(ks) or not radii:
+            raise ValueError(f"radii {radii} and ks {ks} must be non-empty and equally long")
+        if any(not r > 0 for r in radii) or any(k < 1 for k in ks):
+            raise ValueError(f"radii must be > 0 and ks >= 1, got {radii}, {ks}")
+        if len(self) == 0:
+            raise ValueError("cannot sample neighbours from an empty index")
+        if max_candidates is not None and max_candidates < 1:
+            raise ValueError(f"max_candidates must be >= 1 or None, got {max_candidates}")
+        q, same = self._queries(queries)
+        seed = int(as_rng(rng).integers(0, 2**63))
+        cap = 0 if max_candidates is None else int(max_candidates)
+        return self.tree.sample(
+            q, [float(r) for r in radii], [int(k) for k in ks], seed, cap, same, self.threads
+        )
