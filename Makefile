@@ -11,8 +11,8 @@ THREADS ?= 2
 
 setup: $(STAMP)
 
-# Re-run the install only when the package metadata changed.
-$(STAMP): pyproject.toml
+# Re-run the install only when the package metadata or the native sources changed.
+$(STAMP): pyproject.toml CMakeLists.txt $(wildcard native/*/*.cpp native/*/*.hpp)
 	@$(MAKE) --no-print-directory syslibs
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip >/dev/null
