@@ -6,8 +6,9 @@ What the wrapper adds to ``KissICP.register_frame``:
   relative to the frame time). KISS-ICP normalises timestamps per scan to [0, 1] and deskews to
   the **end** of the sweep; we hand it normalised stamps and convert its pose back to the
   **frame time** (timestamp 0, the time of the ground-truth pose) with :func:`sweep_to_frame_time`.
-- the range crop is done here (same rule as KISS-ICP), so the deskewed points KISS-ICP returns
-  line up index by index with our points: intensities and labels travel with them.
+- KISS-ICP crops to (min_range, max_range) after deskewing and returns the deskewed points in
+  input order; the wrapper recovers which input points survived (``OdometryResult.keep``), so
+  intensities and labels travel with the deskewed points.
 - ``imu=true``: the gyro integrated between two scans replaces the rotation of the
   constant-velocity prediction, which KISS-ICP uses both as the ICP initial guess and to deskew.
 - scans with fewer than ``min_points`` points are not registered: the pose coasts on the
@@ -33,11 +34,9 @@ from dlc.errors import ConfigError
 from dlc.geometry.se3 import make_pose
 from dlc.io.frame import Frame
 from dlc.slam.imu import GyroIntegrator
-from dlc.slam.motion import scale_motion
+from dlc.slam.motion import scale_motion, se3_exp, se3_log
 
 SCAN_CORRECTIONS = ("none", "kitti_hdl64")
-# strictly inside KISS-ICP's own (min_range, max_range) crop, so it never drops one of ours
-_RANGE_MARGIN_M = 1e-6
 
 
 def correct_scan(points: np.ndarray, correction: str) -> np.ndarray:
@@ -190,18 +189,12 @@ class KissOdometry:
             return
         self.gyro = GyroIntegrator(imu)
 
-    def crop(self, points: np.ndarray) -> np.ndarray:
-        """Mask of points inside (min_range, max_range), strictly inside KISS-ICP's own crop."""
-        r = np.linalg.norm(points[:, :3].astype(np.float64), axis=1)
-        data = self.config.data
-        return (r > data.min_range + _RANGE_MARGIN_M) & (r < data.max_range - _RANGE_MARGIN_M)
-
     def register(self, frame: Frame, points: np.ndarray | None = None) -> OdometryResult:
         """Register one frame; ``points`` overrides ``frame.points`` (e.g. after a correction)."""
         points = frame.points if points is None else points
-        keep = self.crop(points)
-        xyz = points[keep, :3].astype(np.float64)
-        stamps = frame.timestamps[keep] if frame.timestamps is not None else None
+        keep = np.ones(len(points), dtype=bool)
+        xyz = points[:, :3].astype(np.float64)
+        stamps = frame.timestamps
         norm_stamps, fraction = normalised_stamps(stamps if self.config.data.deskew else None)
         self._sweep_offset = float(stamps.max()) if fraction else 0.0
         ref_time = frame.time + self._sweep_offset
@@ -210,7 +203,7 @@ class KissOdometry:
             if self.gyro.covers(self._prev_ref_time, ref_time):
                 rot = self.gyro.rotation(self._prev_ref_time, ref_time)
                 kiss.last_delta = make_pose(rot, kiss.last_delta[:3, 3])
-        if len(xyz) < self.min_points:
+        if len(xyz) < self.min_points or self._in_range(xyz).sum() < self.min_points:
             # coast: constant-velocity prediction, map and threshold untouched
             previous = kiss.last_pose
             kiss.last_pose = previous @ kiss.last_delta
@@ -224,10 +217,38 @@ class KissOdometry:
         self._registered += 1
         self._prev_ref_time = ref_time
         sweep_pose = kiss.last_pose.copy()
-        if len(deskewed) != len(xyz):  # KISS-ICP cropped differently: attributes do not line up
-            keep = None
+        if len(deskewed) != len(xyz):  # KISS-ICP crops after deskewing: find what it dropped
+            keep = self._recover_keep(keep, xyz, norm_stamps, prior, len(deskewed))
         pose = sweep_to_frame_time(sweep_pose, prior, fraction)
         return OdometryResult(self._reference(pose, sweep_pose), sweep_pose, deskewed, keep)
+
+    def _in_range(self, xyz: np.ndarray) -> np.ndarray:
+        r = np.linalg.norm(xyz, axis=1)
+        return (r > self.config.data.min_range) & (r < self.config.data.max_range)
+
+    def _recover_keep(
+        self, keep: np.ndarray, xyz: np.ndarray, stamps: np.ndarray, prior: np.ndarray, m: int
+    ) -> np.ndarray | None:
+        """Input mask of the points KISS-ICP kept when its crop (after deskewing with ``prior``)
+        dropped some: only points within the deskew displacement of a range limit can go."""
+        data = self.config.data
+        r = np.linalg.norm(xyz, axis=1)
+        twist = se3_log(prior)
+        bound = 1.1 * (np.linalg.norm(prior[:3, 3]) + np.linalg.norm(twist[3:]) * r) + 1e-3
+        unsure = np.flatnonzero(
+            (np.abs(r - data.max_range) <= bound) | (np.abs(r - data.min_range) <= bound)
+        )
+        kept = self._in_range(xyz)  # exact without deskewing; else exact outside ``unsure``
+        if len(stamps):
+            for i in unsure:
+                q = se3_exp((stamps[i] - 1.0) * twist) @ np.append(xyz[i], 1.0)
+                rq = float(np.linalg.norm(q[:3]))
+                kept[i] = data.min_range < rq < data.max_range
+        if kept.sum() != m:
+            return None
+        out = np.zeros_like(keep)
+        out[np.flatnonzero(keep)[kept]] = True
+        return out
 
     def skip(self, frame_time: float) -> np.ndarray:
         """Coast over a frame that could not be read: predict its pose (constant velocity) so
