@@ -65,7 +65,7 @@ class MeshBuilder:
         self.quad((ax, ay, z0), (bx, by, z0), (bx, by, z1), (ax, ay, z1), material, albedo)
 
     def box(self, lo, hi, material: int, albedo=None, yaw: float = 0.0) -> None:
-        """Closed box from corner ``lo`` to ``hi`` (x, y, z), optionally rotated about its centre."""
+        """Closed box from corner ``lo`` to ``hi`` (x, y, z), optionally rotated (yaw, rad)."""
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         corners = np.array(
             [[x, y, z] for z in (lo[2], hi[2]) for y in (lo[1], hi[1]) for x in (lo[0], hi[0])]
@@ -102,7 +102,7 @@ class MeshBuilder:
         self.add(v, f, material, albedo)
 
     def blob(self, centre, radii, material: int, jitter: float = 0.15, albedo=None) -> None:
-        """Irregular ellipsoid (an icosphere subdivided once with jittered vertices): tree crowns."""
+        """Irregular ellipsoid (icosphere, one subdivision, jittered vertices): tree crowns."""
         v, f = _icosphere()
         v = v * (1.0 + self.rng.uniform(-jitter, jitter, size=(len(v), 1)))
         self.add(v * np.asarray(radii) + np.asarray(centre), f, material, albedo)

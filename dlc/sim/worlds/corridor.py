@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from dlc.sim import materials as mat
+from dlc.sim.mesh import MeshBuilder
 from dlc.sim.worlds.base import World, building, ground, make_grid
 
 
@@ -26,7 +27,6 @@ def build_corridor(
 ) -> World:
     """Build the corridor world from ``seed``; lengths in metres."""
     rng = np.random.default_rng([seed, 3])
-    from dlc.sim.mesh import MeshBuilder
 
     b = MeshBuilder(rng)
     grid = make_grid(rng, blocks_x, blocks_y, block_size_m, street_width_m)
@@ -36,8 +36,12 @@ def build_corridor(
         sides = {s: ("curtain" if rng.random() < glass_wall_prob else "none") for s in "senw"}
         building(b, x0, y0, x1, y1, rng.uniform(*building_height_m), sides, rng,
                  pillar_every=mullion_every_m)  # fmt: skip
-        faces = {"s": ((x0, y0), (x1, y0), (0, -1)), "e": ((x1, y0), (x1, y1), (1, 0)),
-                 "n": ((x1, y1), (x0, y1), (0, 1)), "w": ((x0, y1), (x0, y0), (-1, 0))}
+        faces = {
+            "s": ((x0, y0), (x1, y0), (0, -1)),
+            "e": ((x1, y0), (x1, y1), (1, 0)),
+            "n": ((x1, y1), (x0, y1), (0, 1)),
+            "w": ((x0, y1), (x0, y0), (-1, 0)),
+        }
         for side, (a, c, n) in faces.items():
             if sides[side] == "none" or rng.random() > pillar_prob:
                 continue

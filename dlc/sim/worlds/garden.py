@@ -33,7 +33,7 @@ def build_garden(
     street_width_m: float = 5.0,
     hedge_height_m=(1.1, 2.0),
     hedge_prob: float = 0.7,
-    trees_per_ha: float = 30.0,
+    trees_per_ha: float = 60.0,
     building_prob: float = 0.6,
     building_size_m=(14.0, 35.0),
     building_height_m=(6.0, 16.0),
@@ -49,8 +49,12 @@ def build_garden(
     ground(b, grid.extent())
     for x0, y0, x1, y1, _inner in grid.block_bounds():
         e = 1.0  # hedges 1 m off the path edge
-        for a, c in (((x0 + e, y0 + e), (x1 - e, y0 + e)), ((x1 - e, y0 + e), (x1 - e, y1 - e)),
-                     ((x1 - e, y1 - e), (x0 + e, y1 - e)), ((x0 + e, y1 - e), (x0 + e, y0 + e))):
+        for a, c in (
+            ((x0 + e, y0 + e), (x1 - e, y0 + e)),
+            ((x1 - e, y0 + e), (x1 - e, y1 - e)),
+            ((x1 - e, y1 - e), (x0 + e, y1 - e)),
+            ((x0 + e, y1 - e), (x0 + e, y0 + e)),
+        ):
             if rng.random() < hedge_prob:
                 hedge_line(b, a, c, rng, hedge_height_m)
             d = np.subtract(c, a)

@@ -64,8 +64,13 @@ def build_urban(
                 faces = [side] + (["w"] if x == bx0 else []) + (["e"] if x + w >= bx1 else [])
                 for f in faces:
                     u = rng.random()
-                    sides[f] = ("curtain" if u < curtain_glass_prob else
-                                "shop" if u < curtain_glass_prob + shop_glass_prob else "none")
+                    sides[f] = (
+                        "curtain"
+                        if u < curtain_glass_prob
+                        else "shop"
+                        if u < curtain_glass_prob + shop_glass_prob
+                        else "none"
+                    )
                 if rng.random() < 0.1 and x > bx0:  # an alley now and then
                     x += rng.uniform(2.0, 4.0)
                     continue
@@ -88,7 +93,7 @@ def build_urban(
                     tree(b, p[0], p[1], rng, scale=rng.uniform(0.7, 1.0))
     # parked cars along both kerbs of every street segment, clear of the junctions
     half = street_width_m / 2
-    for a, c, axis in street_segments(grid):
+    for a, c, _axis in street_segments(grid):
         length = float(np.linalg.norm(c - a))
         u = (c - a) / length
         n = np.array([-u[1], u[0]])

@@ -1,0 +1,20 @@
+# Noise models of the simulated LiDAR (dlc/sim/noise.py documents each one and its label).
+enabled: true
+foliage_extra_sigma_m: 0.04      # added to the sensor's range_sigma_m on foliage
+glass:
+  reflect_normal: 0.10           # P(reflection ghost) at normal incidence ...
+  reflect_grazing: 0.75          # ... rising linearly with (1 - |cos incidence|)
+  transmit: 0.35                 # else: P(return from behind the glass)
+  surface: 0.35                  # else: P(weak echo of the glass itself); rest: no return
+  ghost_gain: 0.6                # intensity factor of reflected returns
+  transmit_gain: 0.5
+mixed:                           # mixed pixels at depth edges
+  prob: 0.5
+  edge_threshold_m: 0.6
+  fraction: [0.15, 0.85]
+outlier:                         # spurious returns in front of the true surface
+  prob: 0.004
+dropout:
+  prob: 0.01
+  low_intensity: 0.02
+  low_intensity_prob: 0.3

@@ -1,0 +1,23 @@
+# One short sequence per scene, each with >= 1 same-direction and >= 1 opposite-direction revisit
+# (within 5 m, > 30 s apart): a loop around a block, part of it again, then a U-turn back.
+name: demo
+root: datasets/synthetic
+sequences:
+  "80":
+    scene: urban
+    seed: 80
+    frames: 520
+    scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
+    route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
+  "81":
+    scene: garden
+    seed: 81
+    frames: 540
+    scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [25.0, 35.0]}
+    route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
+  "82":
+    scene: corridor
+    seed: 82
+    frames: 580
+    scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [20.0, 30.0]}
+    route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]

@@ -1,0 +1,88 @@
+"""Config plumbing for the simulator: load options of the ``configs/`` tree by name and merge a
+suite entry over the base (``make_synthetic.yaml``) config."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from dlc.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+
+def to_dict(cfg) -> dict:
+    """Plain (resolved) Python containers from a DictConfig / dict."""
+    if isinstance(cfg, DictConfig | ListConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
+    return copy.deepcopy(cfg) if cfg is not None else {}
+
+
+def load_option(group: str, name: str) -> dict:
+    """``configs/<group>/<name>.yaml`` as a resolved dict."""
+    path = CONFIG_DIR / group / f"{name}.yaml"
+    if not path.is_file():
+        options = sorted(p.stem for p in (CONFIG_DIR / group).glob("*.yaml"))
+        raise ConfigError(f"{group}={name}: no {path}; options: {', '.join(options)}")
+    return to_dict(OmegaConf.load(path))
+
+
+def deep_merge(base: dict, over: dict | None) -> dict:
+    """Recursive dict merge (``over`` wins; lists are replaced)."""
+    out = copy.deepcopy(base)
+    for key, value in (over or {}).items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def sequence_config(base: dict, entry: dict) -> dict:
+    """Config of one suite sequence: ``entry`` names ``scene``/``sensor`` options (strings) and may
+    override any key (``scene_overrides``, ``sensor_overrides``, ``noise``, ``frames``, ...)."""
+    cfg = copy.deepcopy(base)
+    cfg.pop("suite", None)
+    entry = dict(entry)
+    for group in ("scene", "sensor"):
+        name = entry.pop(group, None)
+        if name is not None:
+            cfg[group] = load_option(group, str(name))
+        cfg[group] = deep_merge(cfg[group], entry.pop(f"{group}_overrides", None))
+    return deep_merge(cfg, entry)
+
+
+def fingerprint(cfg: dict) -> str:
+    """Stable hash of everything that determines a sequence's files."""
+    keys = ("scene", "sensor", "noise", "frames", "seed", "route", "motion_distortion", "imu",
+            "gps")  # fmt: skip
+    text = json.dumps({k: cfg.get(k) for k in keys}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def base_config(**overrides) -> dict:
+    """The ``make_synthetic.yaml`` config without Hydra: its defaults list resolved by name
+    (``scene``, ``sensor``, ``noise``), then ``overrides`` (``scene="garden"`` selects an option,
+    a dict merges into it, other keys replace top-level values)."""
+    raw = OmegaConf.to_container(OmegaConf.load(CONFIG_DIR / "make_synthetic.yaml"))
+    cfg = {}
+    for item in raw.pop("defaults", []):
+        if isinstance(item, dict):
+            for group, option in item.items():
+                if option is not None and group in ("scene", "sensor", "noise"):
+                    cfg[group] = load_option(group, option)
+    raw.pop("hydra", None)
+    raw.pop("out_dir", None)
+    cfg.update(raw)
+    for key, value in overrides.items():
+        if key in ("scene", "sensor", "noise") and isinstance(value, str):
+            cfg[key] = load_option(key, value)
+        elif key in ("scene", "sensor", "noise") and isinstance(value, dict):
+            cfg[key] = deep_merge(cfg[key], value)
+        else:
+            cfg[key] = value
+    return cfg

@@ -1,0 +1,252 @@
+"""Generate sequences and suites on disk (KITTI layout, see :mod:`dlc.sim`)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+from hydra.utils import instantiate
+from tqdm import tqdm
+
+from dlc.errors import ConfigError
+from dlc.geometry.se3 import inverse, transform_points
+from dlc.io.kitti import (
+    sequence_name,
+    write_calib,
+    write_imu,
+    write_labels,
+    write_point_timestamps,
+    write_poses,
+    write_scan,
+    write_times,
+)  # fmt: skip
+from dlc.io.labels import CLEAN, GHOST, MIXED, NAMES, OUTLIER, noise_label
+from dlc.io.ply import write_mesh
+from dlc.sim import noise as nz
+from dlc.sim import plots
+from dlc.sim.config import fingerprint, load_option, sequence_config, to_dict
+from dlc.sim.raycast import RayCaster
+from dlc.sim.revisits import CROSSING, OPPOSITE, SAME, find_revisits
+from dlc.sim.scan import simulate_scan
+from dlc.sim.sensors import Sensor
+from dlc.sim.trajectory import Trajectory, make_trajectory
+from dlc.sim.worlds.base import World
+
+#: KITTI-like cam0_T_lidar: camera axes (x right, y down, z forward) from the LiDAR's
+#: (x forward, y left, z up), camera 8 cm below and 27 cm behind the LiDAR. Exactly orthonormal,
+#: so pose files round-trip through write_poses/read_poses.
+TR = np.array([[0.0, -1.0, 0.0, 0.0], [0.0, 0.0, -1.0, -0.08], [1.0, 0.0, 0.0, -0.27],
+               [0.0, 0.0, 0.0, 1.0]])  # fmt: skip
+
+IMU_DEFAULTS = {"rate_hz": 100.0, "gyro_noise": 1.7e-4, "accel_noise": 2.0e-3, "gyro_bias": 2e-3,
+                "accel_bias": 0.03, "gyro_bias_walk": 2e-5, "accel_bias_walk": 3e-3}  # fmt: skip
+GPS_DEFAULTS = {"enabled": True, "rate_hz": 1.0, "sigma_xy_m": 0.5, "sigma_z_m": 1.0}
+
+
+def build_world(cfg: dict) -> World:
+    """Instantiate the scene config (``_target_`` = a world builder) with the sequence seed."""
+    scene = dict(cfg["scene"])
+    return instantiate(scene, seed=int(cfg["seed"]), _convert_="all")
+
+
+def build_trajectory(cfg: dict, world: World | None = None) -> tuple[World, Trajectory, Sensor]:
+    """World, trajectory (long enough for ``frames`` sweeps) and sensor of a sequence config;
+    cheap (no ray casting), e.g. for checking loop structure."""
+    world = world or build_world(cfg)
+    sensor = Sensor(cfg["sensor"])
+    duration = int(cfg["frames"]) / sensor.rate_hz + sensor.period
+    traj = make_trajectory(world.grid, world.drive, duration, int(cfg["seed"]), cfg.get("route"))
+    return world, traj, sensor
+
+
+def frame_times(cfg: dict, sensor: Sensor) -> np.ndarray:
+    return np.arange(int(cfg["frames"])) / sensor.rate_hz
+
+
+def is_complete(seq_dir: Path, cfg: dict | None = None) -> bool:
+    """True when ``seq_dir/meta.yaml`` exists (written last), marks the sequence complete and,
+    when ``cfg`` is given, was generated from the same configuration."""
+    meta_path = seq_dir / "meta.yaml"
+    if not meta_path.is_file():
+        return False
+    try:
+        meta = yaml.safe_load(meta_path.read_text()) or {}
+    except yaml.YAMLError:
+        return False
+    if not meta.get("complete"):
+        return False
+    return cfg is None or meta.get("fingerprint") == fingerprint(cfg)
+
+
+def _label_fractions(counts: np.ndarray) -> dict:
+    total = max(int(counts.sum()), 1)
+    return {NAMES[k]: round(float(counts[k]) / total, 5) for k in (CLEAN, GHOST, OUTLIER, MIXED)}
+
+
+def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: bool = False,
+                      progress: bool = True, threads: int = 2) -> dict:  # fmt: skip
+    """Generate one sequence into ``root`` and return its summary (the ``stats`` of meta.yaml).
+
+    ``cfg``: mapping with ``scene`` (scene option incl. ``_target_``), ``sensor``, ``noise``,
+    ``frames``, ``seed``, optional ``route``, ``motion_distortion``, ``imu``, ``gps``. The sequence
+    is written to ``sequences/.XX.partial`` and renamed when done; an existing complete sequence
+    with the same config is skipped unless ``overwrite``.
+    """
+    cfg = to_dict(cfg)
+    cfg["noise"] = nz.merge_defaults(cfg.get("noise"))
+    cfg["imu"] = {**IMU_DEFAULTS, **(cfg.get("imu") or {})}
+    cfg["gps"] = {**GPS_DEFAULTS, **(cfg.get("gps") or {})}
+    cfg.setdefault("motion_distortion", True)
+    if int(cfg.get("frames", 0)) < 1:
+        raise ConfigError(f"frames must be >= 1, got {cfg.get('frames')}")
+    root = Path(root)
+    name = sequence_name(sequence)
+    seq_dir = root / "sequences" / name
+    if not overwrite and is_complete(seq_dir, cfg):
+        meta = yaml.safe_load((seq_dir / "meta.yaml").read_text())
+        return {**meta["stats"], "sequence": name, "skipped": True}
+    t_start = time.perf_counter()
+    tmp = root / "sequences" / f".{name}.partial"
+    shutil.rmtree(tmp, ignore_errors=True)
+    for sub in ("velodyne", "labels", "clean", "timestamps"):
+        (tmp / sub).mkdir(parents=True)
+
+    world, traj, sensor = build_trajectory(cfg)
+    times = frame_times(cfg, sensor)
+    poses_mesh = traj.poses(times)
+    world_T_mesh = inverse(poses_mesh[0])  # world frame := first LiDAR pose (KITTI convention)
+    poses = world_T_mesh[None] @ poses_mesh
+    vertices = transform_points(world_T_mesh, world.mesh.vertices)
+    write_mesh(tmp / "mesh.ply", vertices, world.mesh.triangles, world.mesh.materials)
+    write_calib(tmp / "calib.txt", TR)
+    write_times(tmp / "times.txt", times)
+    rng_imu = np.random.default_rng([int(cfg["seed"]), 21])
+    imu = traj.imu(**{k: v for k, v in cfg["imu"].items() if k != "rate_hz"},
+                   rate_hz=cfg["imu"]["rate_hz"], rng=rng_imu)  # fmt: skip
+    write_imu(tmp / "imu.txt", imu)
+    if cfg["gps"]["enabled"]:
+        _write_gps(tmp / "gps.txt", traj, world_T_mesh, cfg["gps"], int(cfg["seed"]))
+
+    caster = RayCaster(world.mesh, nthreads=threads)
+    counts = np.zeros(4, np.int64)
+    n_points = []
+    mid = len(times) // 2
+    bar = tqdm(total=len(times), desc=f"{name} {world.name}/{sensor.name}", unit="frame",
+               disable=not progress, leave=False)  # fmt: skip
+    for k, t in enumerate(times):
+        rng = np.random.default_rng([int(cfg["seed"]), 7, k])
+        scan = simulate_scan(caster, traj, sensor, cfg["noise"], float(t), rng,
+                             distortion=bool(cfg["motion_distortion"]))  # fmt: skip
+        stem = f"{k:06d}"
+        write_scan(tmp / "velodyne" / f"{stem}.bin", scan.points)
+        write_labels(tmp / "labels" / f"{stem}.label", scan.labels)
+        write_scan(tmp / "clean" / f"{stem}.bin", scan.clean)
+        write_point_timestamps(tmp / "timestamps" / f"{stem}.bin", scan.timestamps)
+        counts += np.bincount(noise_label(scan.labels), minlength=4)[:4]
+        n_points.append(len(scan.points))
+        if k == mid:
+            plots.scan_labels(tmp / "scan_labels.png", scan.points, scan.labels,
+                              f"{name} frame {k} ({world.name}, {sensor.name})")  # fmt: skip
+        bar.update()
+    bar.close()
+
+    rev = find_revisits(poses, times)
+    path_len = float(np.sum(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)))
+    stats = {
+        "frames": len(times),
+        "points_per_frame": round(float(np.mean(n_points)), 1),
+        "label_fractions": _label_fractions(counts),
+        "path_length_m": round(path_len, 1),
+        "duration_s": round(float(times[-1] + sensor.period), 2),
+        "revisit_frames": {
+            "same": rev.frames(SAME),
+            "opposite": rev.frames(OPPOSITE),
+            "crossing": rev.frames(CROSSING),
+        },  # fmt: skip
+        "revisit_events": {
+            "same": rev.events(SAME),
+            "opposite": rev.events(OPPOSITE),
+            "crossing": rev.events(CROSSING),
+        },  # fmt: skip
+    }
+    plots.overview(
+        tmp / "overview.png",
+        vertices,
+        world.mesh.triangles,
+        world.mesh.materials,
+        poses,
+        rev,
+        f"{name}: {world.name}, {sensor.name}, seed {cfg['seed']}",
+    )
+    meta = {
+        "complete": True,
+        "generator": "dlc.sim",
+        "sequence": name,
+        "scene": world.name,
+        "sensor": sensor.name,
+        "seed": int(cfg["seed"]),
+        "frames": len(times),
+        "route": [list(map(int, n)) for n in traj.route],
+        "motion_distortion": bool(cfg["motion_distortion"]),
+        "conventions": {
+            "points": "sensor frame at the frame time (scan start); per-point timestamps in "
+            "timestamps/ are seconds after it",
+            "clean": "row i < len(velodyne) is the noise-free first-surface return of the same ray "
+            "as velodyne row i; later rows are rays that hit but were dropped",
+            "labels": "bits 0-15 noise label (0 clean, 1 ghost, 2 outlier, 3 mixed), bits 16-23 "
+            "material of the first surface, bits 24-31 effect (dlc.sim.noise.EFFECTS)",
+            "poses": "poses/XX.txt via dlc.io.kitti.write_poses with Tr of calib.txt; world = "
+            "first LiDAR pose; mesh.ply in the same world frame",
+        },
+        "materials": {"0": "diffuse", "1": "glass", "2": "foliage", "3": "ground"},
+        "scene_config": cfg["scene"],
+        "sensor_config": cfg["sensor"],
+        "noise": cfg["noise"],
+        "imu": cfg["imu"],
+        "gps": cfg["gps"],
+        "fingerprint": fingerprint(cfg),
+        "stats": stats,
+    }
+    (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+    (root / "poses").mkdir(parents=True, exist_ok=True)
+    write_poses(root / "poses" / f"{name}.txt", poses, TR)
+    if seq_dir.exists():
+        shutil.rmtree(seq_dir)
+    os.replace(tmp, seq_dir)
+    return {**stats, "sequence": name, "scene": world.name, "sensor": sensor.name,
+            "seconds": round(time.perf_counter() - t_start, 1), "skipped": False}  # fmt: skip
+
+
+def _write_gps(path: Path, traj: Trajectory, world_T_mesh: np.ndarray, gcfg: dict,
+               seed: int) -> None:  # fmt: skip
+    """``gps.txt``: ``t x y z`` (s, m, world frame of the poses) with Gaussian noise."""
+    rng = np.random.default_rng([seed, 31])
+    t = np.arange(0.0, traj.duration - 1.0, 1.0 / gcfg["rate_hz"])
+    xyz = transform_points(world_T_mesh, traj.poses(t)[:, :3, 3])
+    sig = np.array([gcfg["sigma_xy_m"], gcfg["sigma_xy_m"], gcfg["sigma_z_m"]])
+    xyz = xyz + rng.normal(0, 1, xyz.shape) * sig
+    body = "".join(
+        f"{a:.6f} {b:.4f} {c:.4f} {d:.4f}\n" for a, (b, c, d) in zip(t, xyz, strict=True)
+    )
+    path.write_text("# t[s] x y z [m], noisy GPS in the world frame of poses/XX.txt\n" + body)
+
+
+def generate_suite(suite, base, root: str | Path | None = None, overwrite: bool = False,
+                   progress: bool = True, threads: int = 2, only=None) -> list[dict]:  # fmt: skip
+    """Generate every sequence of a suite (a ``configs/suite`` name or mapping with
+    ``sequences: {XX: entry}``) over the ``base`` config; returns the summaries in order."""
+    suite = load_option("suite", suite) if isinstance(suite, str) else to_dict(suite)
+    base = to_dict(base)
+    root = Path(root or suite.get("root") or "datasets/synthetic")
+    out = []
+    entries = suite["sequences"]
+    for name, entry in entries.items():
+        if only is not None and sequence_name(name) not in {sequence_name(o) for o in only}:
+            continue
+        cfg = sequence_config(base, entry or {})
+        out.append(generate_sequence(cfg, root, name, overwrite, progress, threads))
+    return out

@@ -1,0 +1,94 @@
+"""Noise models of the simulated LiDAR and the label each one gives (``dlc.io.labels``).
+
+Per ray, in this order (each ray gets at most one effect; parameters in ``configs/noise``):
+
+1. **glass** (first surface is :data:`~dlc.sim.materials.GLASS`), probabilities per ray:
+   ``reflect`` = ``reflect_normal + (reflect_grazing - reflect_normal) * (1 - |cos(incidence)|)``:
+   the mirrored ray is cast from the glass; if it hits, the return is a **reflection ghost**
+   placed along the *original* ray at the total path length (behind the glass), label GHOST;
+   if it misses, no return. Otherwise with ``transmit`` the ray continues through the glass and
+   returns what lies behind it (label GHOST too, detail TRANSMIT); with ``surface`` the glass
+   itself returns a weak echo (label CLEAN); the rest give no return.
+2. **mixed pixels**: a ray whose neighbour of the same beam (previous/next firing step) hit a
+   surface more than ``edge_threshold_m`` away returns, with probability ``prob``, a range
+   between the two (fraction uniform in ``fraction``), label MIXED.
+3. **spurious outliers** (dust, rain, electronics): with ``prob`` per returning ray the range is
+   replaced by a uniform one between ``min_range`` and the true range, label OUTLIER.
+4. **dropout**: each remaining return is lost with ``prob`` (plus ``low_intensity_prob`` when the
+   echo is weaker than ``low_intensity``); lost returns only appear in ``clean/`` (see dlc.sim).
+5. **range noise**: Gaussian, sigma = sensor ``range_sigma_m`` (+ ``foliage_extra_sigma_m`` on
+   foliage), added to every return except outliers. Intensities get ``intensity_sigma`` noise.
+
+Intensity (reflectance in [0, 1]) = albedo * (0.2 + 0.8 |cos(incidence)|) * exp(-range / 250 m);
+ghosts are attenuated by ``glass.ghost_gain``, transmitted returns by ``glass.transmit_gain``,
+glass surface echoes use the glass albedo.
+
+The upper 16 bits of every label carry the detail: bits 16-23 the material of the first surface
+on the ray, bits 24-31 the effect (:data:`EFFECTS`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+NONE, REFLECT, TRANSMIT, OUTLIER_FX, MIXED_FX, GLASS_ECHO = 0, 1, 2, 3, 4, 5
+EFFECTS = {NONE: "none", REFLECT: "reflection", TRANSMIT: "transmission", OUTLIER_FX: "outlier",
+           MIXED_FX: "mixed", GLASS_ECHO: "glass_echo"}  # fmt: skip
+
+DEFAULTS = {
+    "enabled": True,
+    "foliage_extra_sigma_m": 0.04,
+    "glass": {
+        "reflect_normal": 0.10,
+        "reflect_grazing": 0.75,
+        "transmit": 0.35,
+        "surface": 0.35,
+        "ghost_gain": 0.6,
+        "transmit_gain": 0.5,
+    },
+    "mixed": {"prob": 0.5, "edge_threshold_m": 0.6, "fraction": [0.15, 0.85]},
+    "outlier": {"prob": 0.004},
+    "dropout": {"prob": 0.01, "low_intensity": 0.02, "low_intensity_prob": 0.3},
+}
+
+
+def merge_defaults(cfg: dict | None) -> dict:
+    """Noise config with every missing key filled from :data:`DEFAULTS` (one level deep)."""
+    cfg = dict(cfg or {})
+    out = {}
+    for key, value in DEFAULTS.items():
+        if isinstance(value, dict):
+            out[key] = {**value, **dict(cfg.get(key) or {})}
+        else:
+            out[key] = cfg.get(key, value)
+    return out
+
+
+def intensity(albedo: np.ndarray, cos_inc: np.ndarray, rng_m: np.ndarray) -> np.ndarray:
+    """Noise-free reflectance of a Lambertian-ish surface (see module docstring)."""
+    return albedo * (0.2 + 0.8 * np.abs(cos_inc)) * np.exp(-rng_m / 250.0)
+
+
+def glass_reflect_prob(cos_inc: np.ndarray, glass: dict) -> np.ndarray:
+    """Probability that a glass hit returns the reflected (ghost) path."""
+    c = np.abs(cos_inc)
+    return glass["reflect_normal"] + (glass["reflect_grazing"] - glass["reflect_normal"]) * (1 - c)
+
+
+def reflect(directions: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Mirror ``directions`` (N, 3) about surfaces with ``normals`` (N, 3)."""
+    dn = np.sum(directions * normals, axis=1, keepdims=True)
+    return directions - 2 * dn * normals
+
+
+def depth_edge_partner(r_clean: np.ndarray, neighbors: np.ndarray, threshold: float):
+    """For each ray, the neighbour across a depth edge (largest range jump > ``threshold``), or -1.
+
+    ``r_clean`` (N,) is inf for rays without a hit; both rays must hit."""
+    with np.errstate(invalid="ignore"):
+        jump = np.abs(r_clean[neighbors] - r_clean[:, None])
+    jump = np.where(np.isfinite(jump), jump, 0.0)
+    best = np.argmax(jump, axis=1)
+    partner = neighbors[np.arange(len(r_clean)), best]
+    ok = jump[np.arange(len(r_clean)), best] > threshold
+    return np.where(ok, partner, -1)
