@@ -69,3 +69,16 @@ def test_bad_inputs():
     assert idx.sample_within(np.zeros((1, 3)), 0.1, 5, rng=0).shape == (1, 5)
     d, i = idx.knn(np.zeros((1, 3)), 10)  # k > N pads
     assert d.shape == (1, 10)
+
+
+def test_dense_ball_is_sampled_uniformly_not_just_its_core():
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-1, 1, size=(40000, 3))  # ~5000 points inside a unit ball
+    idx = build(pts)
+    q = np.zeros((200, 3))
+    s = idx.sample_within(q, 1.0, 16, rng=0, max_candidates=64)
+    dist = np.linalg.norm(pts[s], axis=2)
+    assert dist.max() <= 1.0
+    # uniform in the ball: median radius 0.5^(1/3) ~ 0.79; the 64 nearest would be < 0.16
+    assert np.median(dist) == pytest.approx(0.5 ** (1 / 3), abs=0.05)
+    assert all(len(set(r.tolist())) == 16 for r in s)

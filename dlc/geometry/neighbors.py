@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 from dlc.errors import ConfigError
 
 #: Default cap on the candidates considered by the sampling queries (nearest first).
-DEFAULT_MAX_CANDIDATES = 128
+DEFAULT_MAX_CANDIDATES = 48
 
 
 def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
@@ -52,9 +52,13 @@ def sample_from_candidates(
     q, kk = idx.shape
     if q == 0:
         return np.zeros((0, k), dtype=np.int64)
-    keys = rng.random((q, kk))
+    keys = rng.random((q, kk), dtype=np.float32)
     keys[~valid] = np.inf  # invalid candidates sort last
-    order = np.argsort(keys, axis=1)
+    if k < kk:  # only the k smallest keys matter: partition, then order those k
+        part = np.argpartition(keys, k - 1, axis=1)[:, :k]
+        order = np.take_along_axis(part, np.argsort(np.take_along_axis(keys, part, 1), 1), 1)
+    else:
+        order = np.argsort(keys, axis=1)
     count = valid.sum(axis=1)
     pos = np.arange(k)[None, :] % np.maximum(count, 1)[:, None]  # cyclic padding
     picked_col = np.take_along_axis(order, pos, axis=1)
@@ -111,10 +115,13 @@ class NeighborIndex:
         rng: np.random.Generator | int | None = None,
         max_candidates: int = DEFAULT_MAX_CANDIDATES,
     ) -> list[np.ndarray]:
-        """Random neighbours at several radii (ascending or not) from one search.
+        """Random neighbours at several radii from one search; ``int64 (Q, k_s)`` per radius.
 
-        Returns one ``int64 (Q, k_s)`` array per radius. Works for any number of radii;
-        the name reflects D-Net's two scales.
+        The search returns the ``max_candidates`` nearest points inside the largest ball.
+        Where a ball holds more than that (dense regions), the candidates would only cover
+        its core, so those rows are re-sampled from nested random subsets of the cloud
+        (fractions 1/4, 1/16, ...; built once, seeded): sampling stays uniform over the
+        whole ball while every query touches at most ``max_candidates`` points per level.
         """
         if len(radii) != len(ks) or not radii:
             raise ValueError(f"radii {radii} and ks {ks} must be non-empty and equally long")
@@ -130,10 +137,41 @@ class NeighborIndex:
         if (nearest == len(self)).any():  # no point inside the largest ball: use the nearest
             _, nn = self.knn(q, 1)
             nearest = np.where(nearest == len(self), nn[:, 0], nearest)
-        return [
-            sample_from_candidates(i, d <= r, k, nearest, gen)
-            for r, k in zip(radii, ks, strict=True)
-        ]
+        out = []
+        for r, k in zip(radii, ks, strict=True):
+            valid = d <= r
+            picked = sample_from_candidates(i, valid, k, nearest, gen)
+            rows = np.flatnonzero(valid[:, -1]) if kk == max_candidates else np.zeros(0, int)
+            level = 1
+            while rows.size:
+                sub = self._subset(level)
+                if sub is None or len(sub[0]) < kk:
+                    break
+                index, ids = sub
+                d2, i2 = index._bounded_knn(q[rows], kk, r)
+                v2 = d2 <= r
+                enough = v2.sum(1) >= k
+                p2 = sample_from_candidates(i2, v2, k, np.zeros(len(rows), np.int64), gen)
+                picked[rows[enough]] = ids[p2[enough]]
+                rows = rows[enough & v2[:, -1]]  # still saturated: go sparser
+                level += 1
+            out.append(picked)
+        return out
+
+    def _subset(self, level: int) -> tuple[NeighborIndex, np.ndarray] | None:
+        """Index over a seeded random ``4**-level`` subset of the points, and its point ids."""
+        cache = self.__dict__.setdefault("_subsets", {})
+        if level not in cache:
+            n = len(self) // 4**level
+            if n < 1:
+                cache[level] = None
+            else:
+                ids = np.sort(np.random.default_rng(level).choice(len(self), n, replace=False))
+                cache[level] = (self._make_subindex(self.points[ids]), ids)
+        return cache[level]
+
+    def _make_subindex(self, points: np.ndarray) -> NeighborIndex:
+        return type(self)(points)
 
 
 class KDTreeIndex(NeighborIndex):
@@ -142,9 +180,13 @@ class KDTreeIndex(NeighborIndex):
     def __init__(self, points: np.ndarray, leafsize: int = 16, workers: int = -1):
         self.points = _xyz(points, "points")
         self.workers = workers
+        self.leafsize = leafsize
         self.tree = cKDTree(
             self.points, leafsize=leafsize, balanced_tree=False, compact_nodes=False
         )
+
+    def _make_subindex(self, points: np.ndarray) -> NeighborIndex:
+        return KDTreeIndex(points, self.leafsize, self.workers)
 
     def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:
         """Indices (sorted, ``int64``) of all points within ``r`` of each query."""

@@ -242,7 +242,13 @@ def load_model_weights(
         if diff:
             detail = ", ".join(f"{k}: checkpoint={a.get(k)!r} vs config={b.get(k)!r}" for k in diff)
             raise DataError(path, f"checkpoint model config differs: {detail}")
-    state = ckpt["model"]
+    apply_state_dict(model, ckpt["model"], path)
+    return ckpt
+
+
+def apply_state_dict(model: nn.Module, state: Mapping, path: str | Path) -> None:
+    """``model.load_state_dict(state)`` with an error naming missing / unexpected keys and
+    shape mismatches (``path`` is the checkpoint the state came from)."""
     own = model.state_dict()
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
@@ -260,8 +266,7 @@ def load_model_weights(
         if shapes:
             parts.append(f"shape mismatch {shapes[:5]}")
         raise DataError(path, "checkpoint does not fit the model: " + "; ".join(parts))
-    model.load_state_dict(state)
-    return ckpt
+    model.load_state_dict(dict(state))
 
 
 def export_weights(

@@ -10,5 +10,5 @@ max_disp: 0.3             # |displacement| bound, metres (tanh)
 ray_feature: true         # beyond the paper: (q - p) along the sensor ray
 intensity_feature: true   # beyond the paper: intensity of neighbours and point
 range_scale: 50.0
-max_candidates: 128       # nearest candidates inside the ball that are sampled from
+max_candidates: 48        # candidates per query and density level (see neighbors.sample_two_radii)
 backend: kdtree           # neighbour search backend (configs/geometry/neighbors)

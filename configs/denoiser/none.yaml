@@ -1,0 +1,2 @@
+# No denoising (every finite point kept).
+_target_: dlc.denoise.NoDenoiser

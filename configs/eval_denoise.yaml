@@ -1,0 +1,23 @@
+# python scripts/eval_denoise.py dataset=synthetic denoiser=dnet,sor,ror,dror,none
+# Local maps (window scans in the keyframe frame, GT poses) of the test sequences.
+defaults:
+  - dataset: synthetic
+  - _self_
+
+denoiser: [dnet, sor, ror, dror, none]   # options of configs/denoiser (comma list on the CLI)
+dnet_checkpoint: checkpoints/denoise_net.pt
+sequences: ["00", "02", "05", "08", "60", "70"]
+maps_per_sequence: 3       # keyframes spread evenly over each sequence
+window: 5                  # scans per local map (as in training)
+voxel_m: 0.05              # same thinning as the training data
+mesh: true                 # point-to-mesh distance with sequences/XX/mesh.ply
+png: true
+threads: 2
+progress: true
+out_dir: outputs/eval_denoise/${now:%Y-%m-%d}/${now:%H-%M-%S}
+
+hydra:
+  run:
+    dir: ${out_dir}
+  job:
+    chdir: false
