@@ -23,8 +23,8 @@ def tiny_synthetic(base: Path) -> Path:
 
 
 def copy_sequence(root: Path, dest: Path) -> Path:
-    """A private copy of ``root`` (sequences/00 and poses/) to damage in a test."""
-    shutil.copytree(root, dest)
+    """A private copy of ``root`` (without clean/, mesh and PNGs) to damage in a test."""
+    shutil.copytree(root, dest, ignore=shutil.ignore_patterns("clean", "mesh.ply", "*.png"))
     return dest
 
 

@@ -1,0 +1,257 @@
+"""run_slam / run_baseline end to end on a tiny simulated sequence, and the reliability cases."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from slam_fixtures import FRAMES, copy_sequence, scan_path, tiny_synthetic, write_points
+
+from dlc.errors import DataError
+from dlc.eval.odometry import ate_rmse
+from dlc.geometry.se3 import rotation_angle
+from dlc.io import GenericFolderSequence, KittiSequence
+from dlc.io.kitti import read_pose_matrix_file, read_poses
+from dlc.slam.baselines import run_baseline
+from dlc.slam.keyframes import KeyframeBuilder
+from dlc.slam.odometry import KissOdometry
+from dlc.slam.pipeline import Pipeline
+
+REPO = Path(__file__).resolve().parents[1]
+METRIC_KEYS = {
+    "frames",
+    "path_length_m",
+    "ate_rmse_m",
+    "rpe_trans_m",
+    "t_err_pct",
+    "r_err_deg_per_100m",
+    "ms_per_frame_median",
+    "hz",
+}
+# The tiny sequence: VLP-16, 3 cm range noise, ~15 % ghosts, 24 frames (~22 m). KISS-ICP's
+# frame-to-frame error on such scans is ~1 cm; over 24 frames the drift stays well under 1 % of
+# the path, so 0.1 m ATE is a bound that catches a broken frame convention or registration.
+# Deskew is off: the simulator's scans are already expressed at the frame time (see report).
+ATE_BOUND_M = 0.1
+FAST = ["progress=false", "odometry.deskew=false", "odometry.max_num_threads=1"]
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory) -> Path:
+    return tiny_synthetic(tmp_path_factory.getbasetemp())
+
+
+def run_script(script: str, *overrides: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "OMP_NUM_THREADS": "2", "MPLBACKEND": "Agg"}
+    cmd = [sys.executable, str(REPO / "scripts" / script), *overrides]
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=300)
+
+
+def load_script(name: str):
+    """Import ``scripts/<name>.py`` as a module (its functions, without running main)."""
+    spec = importlib.util.spec_from_file_location(name, REPO / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def pipeline(local_map: bool = False) -> Pipeline:
+    odometry = KissOdometry(deskew=False, max_num_threads=1)
+    return Pipeline(odometry, KeyframeBuilder(local_map=local_map))
+
+
+def test_run_slam_end_to_end(root, tmp_path):
+    out = tmp_path / "run"
+    proc = run_script(
+        "run_slam.py",
+        "dataset=synthetic",
+        f"dataset.root={root}",
+        "dataset.sequence=00",
+        "pipeline=odometry",
+        f"out_dir={out}",
+        *FAST,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "ate_rmse_m" in proc.stdout  # the summary table
+    for name in (
+        "poses_kitti.txt",
+        "poses_tum.txt",
+        "keyframes.txt",
+        "timing.csv",
+        "metrics.json",
+        "trajectory.png",
+        ".hydra/config.yaml",
+    ):
+        assert (out / name).is_file(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(metrics)
+    assert metrics["frames"] == FRAMES and metrics["status"] == "ok"
+    assert metrics["scan_correction"] == "none"  # simulated HDL/VLP scans are never "fixed"
+    assert metrics["ate_rmse_m"] < ATE_BOUND_M
+    assert metrics["t_err_pct"] is None  # 22 m is shorter than the 100 m KITTI segments
+    # poses_kitti.txt is in the frame of the ground-truth file (camera frame via Tr)
+    seq = KittiSequence(root, "00")
+    est = read_poses(out / "poses_kitti.txt", seq.tr)
+    assert len(est) == FRAMES
+    assert np.allclose(est[0], np.eye(4)) and ate_rmse(est, seq.poses) < ATE_BOUND_M
+    raw_gt = read_pose_matrix_file(root / "poses" / "00.txt")
+    raw_est = read_pose_matrix_file(out / "poses_kitti.txt")
+    # metrics are computed in the frame of the GT file, as the devkit would
+    assert ate_rmse(raw_est, raw_gt) == pytest.approx(metrics["ate_rmse_m"], rel=1e-9)
+    assert np.linalg.norm(raw_est[-1, :3, 3] - raw_gt[-1, :3, 3]) < 0.3
+    with open(out / "timing.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == FRAMES
+    assert {"load", "odometry", "keyframes", "write", "total"} <= set(rows[0])
+    # keyframes.txt rows: id, frame index, time, 12 pose values
+    kf = np.loadtxt(out / "keyframes.txt", ndmin=2)
+    assert kf.shape[1] == 15 and kf[0, 1] == 0 and len(kf) == metrics["keyframes"] > 2
+
+    # scripts/eval_odometry.py scores the written file against the GT file with the same numbers
+    scored = load_script("eval_odometry").evaluate_files(
+        out / "poses_kitti.txt", root / "poses" / "00.txt"
+    )
+    assert scored["ate_rmse_m"] == pytest.approx(metrics["ate_rmse_m"], rel=1e-9)
+    assert scored["rpe_trans_m"] == pytest.approx(metrics["rpe_trans_m"], rel=1e-9)
+
+
+def test_run_baseline_kiss_icp_equals_harness_and_kiss_slam_runs(root, tmp_path):
+    out = tmp_path / "kiss_slam"
+    proc = run_script(
+        "run_baseline.py",
+        "method=kiss_slam",
+        "dataset=synthetic",
+        f"dataset.root={root}",
+        f"out_dir={out}",
+        "plots=false",
+        *FAST,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    slam = json.loads((out / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(slam) and slam["method"] == "kiss_slam"
+    assert len(read_pose_matrix_file(out / "poses_kitti.txt")) == FRAMES
+    assert slam["ate_rmse_m"] < ATE_BOUND_M
+    # same input points and settings: bare KISS-ICP and the harness give the same trajectory
+    seq = KittiSequence(root, "00")
+    odometry_cfg = {"deskew": False, "max_num_threads": 1}
+    bare = run_baseline(
+        "kiss_icp", seq, tmp_path / "bare", odometry_cfg, progress=False, plots=False
+    )
+    harness = pipeline().run(seq, tmp_path / "harness", progress=False, plots=False)
+    assert bare["ate_rmse_m"] == pytest.approx(harness["ate_rmse_m"], rel=1e-9)
+    assert np.array_equal(
+        read_pose_matrix_file(tmp_path / "bare" / "poses_kitti.txt"),
+        read_pose_matrix_file(tmp_path / "harness" / "poses_kitti.txt"),
+    )
+
+
+def test_corrupt_scan_stops_with_the_file_named_after_saving_poses(root, tmp_path):
+    data = copy_sequence(root, tmp_path / "data")
+    bad = scan_path(data, 10)
+    bad.write_bytes(bad.read_bytes()[:-6])  # size no longer a multiple of 16 B
+    out = tmp_path / "run"
+    proc = run_script(
+        "run_slam.py", "dataset=synthetic", f"dataset.root={data}", f"out_dir={out}", *FAST
+    )
+    assert proc.returncode == 1
+    assert str(bad) in proc.stderr and "multiple of 16" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    saved = read_pose_matrix_file(out / "poses_kitti.txt")
+    assert len(saved) == 10  # frames 0..9 were written before the error
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "failed" and str(bad) in metrics["error"]
+
+
+def test_skip_bad_frames_interpolates_and_counts(root, tmp_path):
+    data = copy_sequence(root, tmp_path / "data")
+    bad = scan_path(data, 10)
+    bad.write_bytes(bad.read_bytes()[:-6])
+    seq = KittiSequence(data, "00", skip_bad_frames=True)
+    with pytest.warns(UserWarning, match="skipping frame 10"):
+        metrics = pipeline().run(seq, tmp_path / "run", progress=False, plots=False)
+    assert metrics["skipped_frames"] == 1 and metrics["skipped_frame_indices"] == [10]
+    est = read_poses(tmp_path / "run" / "poses_kitti.txt", seq.tr)
+    assert len(est) == FRAMES
+    # frame 10 lies between 9 and 11 (interpolated), close to the ground truth
+    mid = 0.5 * (est[9, :3, 3] + est[11, :3, 3])
+    assert np.linalg.norm(est[10, :3, 3] - mid) < 0.02
+    assert np.linalg.norm(est[10, :3, 3] - seq.poses[10, :3, 3]) < 0.2
+    assert metrics["ate_rmse_m"] < ATE_BOUND_M
+
+
+def test_empty_and_few_point_scans_are_handled(root, tmp_path):
+    data = copy_sequence(root, tmp_path / "data")
+    write_points(data, 8, np.zeros((0, 4), np.float32))
+    write_points(data, 14, np.array([[5.0, 1.0, 0.0, 0.2], [7.0, -2.0, 0.5, 0.1]]))
+    # an empty scan is bad input by default ...
+    strict = KittiSequence(data, "00")
+    with pytest.raises(DataError, match="empty"):
+        pipeline().run(strict, tmp_path / "strict", progress=False, plots=False)
+    # ... and with dataset.allow_empty=true it (and the 2-point scan) coasts on the motion model
+    seq = KittiSequence(data, "00", allow_empty=True)
+    metrics = pipeline().run(seq, tmp_path / "run", progress=False, plots=False)
+    assert metrics["status"] == "ok" and metrics["degenerate_frames"] == 2
+    assert metrics["ate_rmse_m"] < ATE_BOUND_M
+
+
+def test_sequence_without_ground_truth_reports_timing_only(root, tmp_path):
+    data = copy_sequence(root, tmp_path / "data")
+    (data / "poses" / "00.txt").unlink()
+    seq = KittiSequence(data, "00")
+    assert seq.poses is None
+    metrics = pipeline().run(seq, tmp_path / "run", progress=False)  # with plots
+    assert metrics["ate_rmse_m"] is None and metrics["t_err_pct"] is None
+    assert metrics["ms_per_frame_median"] > 0 and metrics["hz"] > 0
+    assert metrics["ground_truth"] is False and metrics["path_length_m"] > 10
+    assert (tmp_path / "run" / "trajectory.png").is_file()
+
+
+def test_generic_folder_poses_stay_in_the_lidar_frame(root, tmp_path):
+    seq_k = KittiSequence(root, "00")
+    folder = tmp_path / "scans"
+    folder.mkdir()
+    for i in range(12):
+        seq_k[i].points.tofile(folder / f"scan{i}.bin")
+    from dlc.io.kitti import write_pose_matrix_file
+
+    write_pose_matrix_file(tmp_path / "gt_lidar.txt", seq_k.poses[:12])
+    seq = GenericFolderSequence(folder, poses=tmp_path / "gt_lidar.txt")
+    metrics = pipeline().run(seq, tmp_path / "run", progress=False, plots=False)
+    est = read_pose_matrix_file(tmp_path / "run" / "poses_kitti.txt")
+    assert np.allclose(est[0], np.eye(4))
+    assert np.linalg.norm(est[-1, :3, 3] - seq.poses[-1, :3, 3]) < 0.2  # LiDAR frame, no Tr
+    assert metrics["ate_rmse_m"] < ATE_BOUND_M
+
+
+def test_local_maps_carry_labels_and_interrupts_keep_poses(root, tmp_path):
+    seq = KittiSequence(root, "00")
+    pipe = pipeline(local_map=True)
+    pipe.run(seq, tmp_path / "run", progress=False, plots=False)
+    kfs = pipe.keyframes.keyframes
+    assert len(kfs) >= 3
+    for kf in kfs[1:]:
+        assert kf.local_map.dtype == np.float32 and len(kf.local_map) > 1000
+        assert len(kf.local_map_labels) == len(kf.local_map)
+        assert kf.source_frames[-1] == kf.frame_index
+    # the local map, in the keyframe frame, sits on the keyframe's own (deskewed) scan
+    kf = kfs[2]
+    assert np.abs(np.median(kf.scan[:, :3], axis=0)).max() < 50
+    assert float(rotation_angle(kf.pose[:3, :3])) < np.pi
+
+    class Interrupt(KittiSequence):
+        def load_frame(self, index):
+            if index == 7:
+                raise KeyboardInterrupt
+            return super().load_frame(index)
+
+    with pytest.raises(KeyboardInterrupt):
+        pipeline().run(Interrupt(root, "00"), tmp_path / "cut", progress=False)
+    assert len(read_pose_matrix_file(tmp_path / "cut" / "poses_kitti.txt")) == 7
+    assert json.loads((tmp_path / "cut" / "metrics.json").read_text())["status"] == "interrupted"
