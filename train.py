@@ -26,6 +26,7 @@ CONFIGS = ROOT / "configs"
 #: dlc.train.TaskSetup (task, train_set, val_set, collate_fn).
 TASKS: dict[str, str] = {
     "denoise": "dlc.train.denoise_task:make_denoise_task",
+    "loopnet": "dlc.loop.train_task:make_loopnet_task",
 }
 
 

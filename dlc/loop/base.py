@@ -48,10 +48,12 @@ class SimpleKeyframe:
 
 
 def keyframe_points(kf: Any) -> np.ndarray:
-    """The keyframe's cloud (``local_map`` if it has one, else ``points``), ``(N, 4)``."""
-    pts = getattr(kf, "local_map", None)
-    if pts is None:
-        pts = getattr(kf, "points", None)
+    """The keyframe's cloud: ``local_map``, else ``scan``, else ``points`` (``(N, 4)``)."""
+    pts = None
+    for attr in ("local_map", "scan", "points"):
+        pts = getattr(kf, attr, None)
+        if pts is not None:
+            break
     if pts is None:
         raise DataError(f"<keyframe {getattr(kf, 'id', '?')}>", "has neither local_map nor points")
     pts = np.asarray(pts)

@@ -59,13 +59,24 @@ def overlap(
     relative pose; the fraction of valid query pixels whose ranges agree within ``tolerance``
     metres (0 when the query image is empty)."""
     rq = projection.project(query_points)["range"]
+    return overlap_with_range(rq, cand_points, query_T_cand, projection, tolerance)
+
+
+def overlap_with_range(
+    query_range: np.ndarray,
+    cand_points: np.ndarray,
+    query_T_cand: np.ndarray,
+    projection: RangeProjection,
+    tolerance: float = 1.0,
+) -> float:
+    """:func:`overlap` with the query's range image (``(H, W)`` metres, 0 = empty) given."""
     pts = transform_points(query_T_cand, np.asarray(cand_points)[:, :3])
     rc = projection.project(pts)["range"]
-    valid_q = rq > 0
+    valid_q = query_range > 0
     n = int(valid_q.sum())
     if n == 0:
         return 0.0
-    agree = valid_q & (rc > 0) & (np.abs(rq - rc) < tolerance)
+    agree = valid_q & (rc > 0) & (np.abs(query_range - rc) < tolerance)
     return float(agree.sum()) / n
 
 

@@ -99,11 +99,11 @@ class RangeProjection:
         half = 0.5 * (up - down) / max(int(n_rows) - 1, 1)
         return cls(
             rows=int(rows if rows is not None else n_rows),
-            cols=int(cols if cols is not None else cfg.get("cols", 360)),
+            cols=int(cols if cols is not None else _pick(cfg, ("cols", "columns"), 360)),
             fov_up_deg=up + half,
             fov_down_deg=down - half,
             max_range=float(_pick(cfg, _RANGE_KEYS, 80.0)),
-            min_range=float(cfg.get("min_range", 1.0)),
+            min_range=float(_pick(cfg, ("min_range", "min_range_m"), 1.0)),
         )
 
     @classmethod

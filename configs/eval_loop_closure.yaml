@@ -1,0 +1,40 @@
+# python scripts/eval_loop_closure.py dataset=kitti dataset.root=ROOT sequences=[00,02,05,08] \
+#     loop=lcnet,scancontext,mapclosures denoiser=none,dnet
+# python scripts/eval_loop_closure.py dataset=synthetic        (our suite: 00/02/05/08/60/70)
+defaults:
+  - dataset: synthetic
+  - sensor: hdl64          # range-image projection (LC-Net, overlap GT); sensor=auto infers it
+  - _self_
+
+sequences: auto            # auto: those of 00/02/05/08/60/70 that exist under dataset.root
+val_sequence: auto         # operating threshold = F1max threshold here (auto: 19, else 06)
+# On the command line `loop=a,b` / `denoiser=a,b` set these lists (the script rewrites them).
+loops: [lcnet, scancontext, mapclosures]   # options of configs/loop
+denoisers: [none]          # options of configs/denoiser, e.g. none,dnet (sor: plumbing)
+loop_overrides: {}         # per detector, e.g. {lcnet: {checkpoint: runs/x/best.ckpt}}
+exclude_recent: 50         # keyframes right before a query that are never candidates
+sensor_from_meta: true     # simulator sequences: the sensor recorded in meta.yaml wins
+
+keyframes:
+  min_distance: 2.0        # a keyframe every 2 m of ground-truth motion
+  every: null              # or every k-th frame
+  max_keyframes: null
+  local_map_frames: 1      # scans per keyframe cloud (1 = the keyframe scan)
+
+gt:
+  criterion: distance      # distance | overlap (OverlapNet, > overlap_threshold)
+  max_distance: 4.0        # metres between keyframe positions
+  min_time_gap: 30.0       # seconds: candidates must be this much older than the query
+  overlap_threshold: 0.3
+  search_radius: 15.0
+  cols: 900
+
+cache_dir: datasets/cache/loop_gt
+progress: true
+out_dir: outputs/eval_loop_closure/${now:%Y-%m-%d}/${now:%H-%M-%S}
+
+hydra:
+  run:
+    dir: ${out_dir}
+  job:
+    chdir: false

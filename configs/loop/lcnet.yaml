@@ -1,0 +1,12 @@
+# LC-Net (dlc.loop.lcnet): descriptor kNN shortlist, re-ranked by the pair head.
+# Score = overlap probability; yaw = the head's circular soft-argmax.
+_target_: dlc.loop.lcnet.LCNetDetector
+checkpoint: checkpoints/lc_net.pt
+projection: sensor        # sensor: this sensor's vertical FOV in the checkpoint's grid | checkpoint
+rows: null                # null = the checkpoint's; another size is refused
+cols: null
+num_candidates: 10
+exclude_recent: 50
+min_points: 100
+top_k: 1
+threads: null

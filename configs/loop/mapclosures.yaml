@@ -1,0 +1,11 @@
+# MapClosures (PRBonn, ICRA 2024) via the map-closures package: density maps + ORB + RANSAC.
+# Score = RANSAC inliers.
+_target_: dlc.loop.mapclosures.MapClosuresDetector
+density_map_resolution: 0.5   # metres per density-map pixel
+density_threshold: 0.05
+hamming_distance_threshold: 50
+inliers_threshold: 5
+num_candidates: 10
+exclude_recent: 50
+min_points: 100
+top_k: 1

@@ -1,0 +1,10 @@
+# Scan Context (Kim & Kim 2018), dlc.loop.scancontext. Score = 1 - column-shift cosine distance.
+_target_: dlc.loop.scancontext.ScanContextDetector
+num_rings: 20
+num_sectors: 60           # 6 deg yaw resolution
+max_range: 80.0           # metres
+lidar_height: 2.0         # added to z so bin heights are positive (metres)
+num_candidates: 10        # ring-key kd-tree shortlist
+exclude_recent: 50        # most recent keyframes that are never candidates
+min_points: 100           # fewer returns: no descriptor
+top_k: 1

@@ -1,0 +1,4 @@
+# L = w_ce * L_ce (overlap cross-entropy) + w_reg * L_reg (circular yaw cross-entropy).
+w_ce: 1.0
+w_reg: 1.0
+sigma_bins: 1.0           # width of the wrapped-Gaussian yaw target, in yaw bins

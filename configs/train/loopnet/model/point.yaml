@@ -1,0 +1,13 @@
+# LC-Net with the point-convolution encoder (after the paper's FG-Conv) on the downsampled
+# keyframe cloud; same pair head and losses as encoder=range.
+encoder: point
+rows: 32
+cols: 360
+channels: [range, intensity, mask]
+widths: [32, 64, 64]      # stem width, then one point convolution per entry after the first
+width_downsample: 2
+num_points: 1024
+point_columns: 90         # azimuth columns = yaw bins of 4 deg
+knn: 12
+descriptor_dim: 128
+max_range: 80.0

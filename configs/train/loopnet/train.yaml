@@ -1,0 +1,31 @@
+# python train.py loopnet [overrides]: LC-Net on pairs mined from the synthetic training
+# sequences (10-18; 19 validates; the test sequences 00/02/05/08/60/70 are never used).
+# Default profile: ~20 min on 2 CPU cores. `experiment=paper`: Adam 5e-4, x0.98/epoch, 280 epochs.
+defaults:
+  - model: range          # range | point (FG-Conv-style point convolution)
+  - loss: full            # full | no_ce | no_reg
+  - data: synthetic
+  - trainer: default      # shared configs/trainer
+  - sensor: hdl64         # shared configs/sensor: the range-image projection
+  - experiment: null
+  - _self_
+
+out_dir: outputs/train/loopnet/${now:%Y-%m-%d_%H-%M-%S}
+resume: null
+
+trainer:
+  epochs: 14
+  batch_size: 32
+  val_batch_size: 128
+  lr: 1.0e-3
+  scheduler: exponential
+  gamma: 0.85
+  grad_clip: 5.0
+  threads: 2
+  log_every: 10
+
+hydra:
+  run:
+    dir: ${out_dir}
+  job:
+    chdir: false

@@ -1,0 +1,260 @@
+"""Loop-closure training pairs mined from sequences with ground-truth poses.
+
+Per sequence a :class:`KeyframeBank` holds the keyframes (one every ``min_distance`` metres),
+their LC-Net inputs and the mined pairs: every (query, candidate) within ``search_radius``
+metres (at most ``pairs_per_query`` per query, revisits older than ``revisit_gap_s`` first)
+with its OverlapNet overlap and ground-truth yaw. Banks are cached as ``.npz``.
+
+:class:`LoopPairDataset` samples, per epoch, positives (overlap > ``pos_threshold``), hard
+negatives (mined pairs below ``neg_threshold``) and random negatives (far apart in the same
+sequence, or another sequence), and rotates the query by a random yaw (a column roll of the
+range image, or a rotation of the points) with the yaw label updated accordingly.
+Training must only see training sequences (synthetic 10-18); 19 is the validation sequence.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+from torch.utils.data import Dataset
+from tqdm import tqdm
+
+from dlc.geometry.se3 import inverse
+from dlc.io import KittiSequence
+from dlc.loop.ground_truth import (
+    cache_key,
+    overlap_with_range,
+    relative_yaw,
+    select_keyframes,
+    wrap_angle,
+)
+from dlc.loop.preprocess import Preprocessor
+from dlc.loop.range_image import RangeProjection
+
+
+@dataclass
+class KeyframeBank:
+    """Keyframes of one sequence with model inputs and mined pairs (indices into the bank)."""
+
+    name: str
+    frame_ids: np.ndarray  # (K,) frame indices
+    poses: np.ndarray  # (K, 4, 4) world_T_lidar
+    times: np.ndarray  # (K,) s
+    inputs: np.ndarray  # (K, ...) float16 model inputs
+    pairs: np.ndarray  # (P, 2) int64 (query, cand)
+    overlaps: np.ndarray  # (P,) float
+    yaws: np.ndarray  # (P,) radians, candidate heading in the query frame
+
+    def __len__(self) -> int:
+        return len(self.frame_ids)
+
+
+def build_bank(
+    root: str | Path,
+    sequence: str,
+    pre: Preprocessor,
+    gt_projection: RangeProjection,
+    min_distance: float = 2.0,
+    search_radius: float = 15.0,
+    pairs_per_query: int = 12,
+    revisit_gap_s: float = 30.0,
+    max_keyframes: int | None = None,
+    cache_dir: str | Path | None = None,
+    seed: int = 0,
+    progress: bool = True,
+) -> KeyframeBank:
+    """Build (or load from ``cache_dir``) the bank of ``root/sequences/<sequence>``."""
+    seq = KittiSequence(root, sequence)
+    if seq.poses is None:
+        from dlc.errors import DataError
+
+        raise DataError(seq.path, "loop-closure training needs ground-truth poses")
+    key = cache_key(
+        root=str(Path(root).resolve()),
+        seq=sequence,
+        n=len(seq),
+        model=pre.cfg.to_dict(),
+        proj=pre.projection.to_dict(),
+        gt=gt_projection.to_dict(),
+        md=min_distance,
+        sr=search_radius,
+        ppq=pairs_per_query,
+        gap=revisit_gap_s,
+        mk=max_keyframes,
+        seed=seed,
+    )
+    path = Path(cache_dir) / f"loopbank_{sequence}_{key}.npz" if cache_dir else None
+    if path is not None and path.exists():
+        z = np.load(path)
+        return KeyframeBank(
+            sequence, *(z[k] for k in KeyframeBank.__dataclass_fields__ if k != "name")
+        )
+    kf = select_keyframes(seq.poses, min_distance=min_distance)
+    if max_keyframes:
+        kf = kf[:max_keyframes]
+    poses, times = seq.poses[kf], seq.times[kf]
+    clouds = []
+    for i in tqdm(kf, desc=f"keyframes {sequence}", disable=not progress, leave=False):
+        clouds.append(seq[int(i)].points)
+    inputs = np.stack([pre(c) for c in clouds]).astype(np.float16)
+    gt_images = [gt_projection.project(c)["range"] for c in clouds]
+    rng = np.random.default_rng(seed)
+    tree = cKDTree(poses[:, :3, 3])
+    pairs, ovs, yaws = [], [], []
+    for q in tqdm(range(len(kf)), desc=f"pairs {sequence}", disable=not progress, leave=False):
+        near = np.asarray(tree.query_ball_point(poses[q, :3, 3], search_radius), dtype=np.int64)
+        near = near[near != q]
+        if len(near) == 0:
+            continue
+        revisit = np.abs(times[near] - times[q]) > revisit_gap_s
+        order = np.concatenate([rng.permutation(near[revisit]), rng.permutation(near[~revisit])])
+        for c in order[:pairs_per_query]:
+            q_T_c = inverse(poses[q]) @ poses[c]
+            ov = overlap_with_range(gt_images[q], clouds[int(c)], q_T_c, gt_projection)
+            pairs.append((q, int(c)))
+            ovs.append(ov)
+            yaws.append(float(relative_yaw(poses[q], poses[c])))
+    bank = KeyframeBank(
+        sequence,
+        kf.astype(np.int64),
+        poses,
+        times,
+        inputs,
+        np.asarray(pairs, dtype=np.int64).reshape(-1, 2),
+        np.asarray(ovs, dtype=np.float32),
+        np.asarray(yaws, dtype=np.float32),
+    )
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(
+            tmp, **{k: getattr(bank, k) for k in KeyframeBank.__dataclass_fields__ if k != "name"}
+        )
+        tmp.replace(path)
+    return bank
+
+
+class LoopPairDataset(Dataset):
+    """Pairs for LC-Net training or validation; items are dicts of tensors:
+    ``query``, ``cand`` (model inputs), ``label`` (1 = overlap > pos_threshold), ``yaw``
+    (radians), ``overlap``."""
+
+    def __init__(
+        self,
+        banks: Sequence[KeyframeBank],
+        encoder: str,
+        yaw_cols: int,
+        epoch_size: int = 4096,
+        pos_fraction: float = 0.5,
+        hard_fraction: float = 0.25,
+        pos_threshold: float = 0.3,
+        neg_threshold: float = 0.15,
+        far_distance: float = 40.0,
+        yaw_augment: bool = True,
+        seed: int = 0,
+        fixed: bool = False,
+    ):
+        self.banks = [b for b in banks if len(b) > 0]
+        self.encoder, self.yaw_cols = encoder, int(yaw_cols)
+        self.epoch_size = int(epoch_size)
+        self.pos_fraction, self.hard_fraction = pos_fraction, hard_fraction
+        self.pos_threshold, self.neg_threshold = pos_threshold, neg_threshold
+        self.far_distance = far_distance
+        self.yaw_augment, self.seed, self.fixed = yaw_augment, seed, fixed
+        self.epoch = 0
+        self.pos = [np.flatnonzero(b.overlaps > pos_threshold) for b in self.banks]
+        self.hard = [np.flatnonzero(b.overlaps < neg_threshold) for b in self.banks]
+        if sum(len(p) for p in self.pos) == 0:
+            from dlc.errors import DataError
+
+            raise DataError(
+                ",".join(b.name for b in self.banks), "no positive pairs (overlap) were mined"
+            )
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.epoch_size
+
+    def _random_negative(self, rng: np.random.Generator, bi: int) -> tuple[int, int, int, int]:
+        b = self.banks[bi]
+        q = int(rng.integers(len(b)))
+        if len(self.banks) > 1 and rng.random() < 0.3:
+            bj = int(rng.choice([j for j in range(len(self.banks)) if j != bi]))
+            return bi, q, bj, int(rng.integers(len(self.banks[bj])))
+        d = np.linalg.norm(b.poses[:, :3, 3] - b.poses[q, :3, 3], axis=1)
+        far = np.flatnonzero(d > self.far_distance)
+        if len(far) == 0:
+            bj = (bi + 1) % len(self.banks)
+            return bi, q, bj, int(rng.integers(len(self.banks[bj])))
+        return bi, q, bi, int(rng.choice(far))
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        epoch = 0 if self.fixed else self.epoch
+        rng = np.random.default_rng([self.seed, epoch, int(i)])
+        u = rng.random()
+        bi = int(rng.integers(len(self.banks)))
+        if u < self.pos_fraction:
+            cand_banks = [j for j in range(len(self.banks)) if len(self.pos[j])]
+            bi = int(rng.choice(cand_banks))
+            p = int(rng.choice(self.pos[bi]))
+        elif u < self.pos_fraction + self.hard_fraction and len(self.hard[bi]):
+            p = int(rng.choice(self.hard[bi]))
+        else:
+            p = -1
+        if p >= 0:
+            b = self.banks[bi]
+            q, c = b.pairs[p]
+            xq, xc = b.inputs[q], b.inputs[c]
+            ov, yaw = float(b.overlaps[p]), float(b.yaws[p])
+        else:
+            bq, q, bc, c = self._random_negative(rng, bi)
+            xq, xc = self.banks[bq].inputs[q], self.banks[bc].inputs[c]
+            ov, yaw = 0.0, 0.0
+            if bq == bc:
+                yaw = float(relative_yaw(self.banks[bq].poses[q], self.banks[bq].poses[c]))
+        xq = xq.astype(np.float32)
+        if self.yaw_augment:
+            shift = int(rng.integers(self.yaw_cols))
+            xq = Preprocessor.rotate_input(xq, self.encoder, shift, self.yaw_cols)
+            yaw = float(wrap_angle(yaw + 2 * np.pi * shift / self.yaw_cols))
+        return {
+            "query": torch.from_numpy(np.ascontiguousarray(xq)),
+            "cand": torch.from_numpy(xc.astype(np.float32)),
+            "label": torch.tensor(float(ov > self.pos_threshold)),
+            "yaw": torch.tensor(yaw, dtype=torch.float32),
+            "overlap": torch.tensor(ov, dtype=torch.float32),
+        }
+
+
+def banks_from_config(
+    root: str | Path,
+    sequences: Sequence[str],
+    pre: Preprocessor,
+    gt_projection: RangeProjection,
+    cfg: Mapping[str, Any],
+    cache_dir: str | Path | None,
+) -> list[KeyframeBank]:
+    """One bank per sequence, mining settings from ``cfg`` (``configs/train/loopnet/data``)."""
+    return [
+        build_bank(
+            root,
+            str(s),
+            pre,
+            gt_projection,
+            min_distance=float(cfg.get("min_distance", 2.0)),
+            search_radius=float(cfg.get("search_radius", 15.0)),
+            pairs_per_query=int(cfg.get("pairs_per_query", 12)),
+            revisit_gap_s=float(cfg.get("revisit_gap_s", 30.0)),
+            max_keyframes=cfg.get("max_keyframes"),
+            cache_dir=cache_dir,
+        )
+        for s in sequences
+    ]

@@ -1,0 +1,137 @@
+"""``loop=lcnet``: the LC-Net detector.
+
+Per keyframe the encoder runs once; its yaw-invariant descriptor goes into a kNN index
+(:class:`dlc.loop.index.GrowingIndex`, a kd-tree, so a query does not scan the database) and
+its column features are kept. A query takes the ``num_candidates`` nearest descriptors
+outside the exclusion window and re-ranks them with the pair head: score = overlap
+probability, yaw = the head's circular soft-argmax (candidate heading in the query frame).
+
+Projection: ``projection=sensor`` (default) projects with the current sensor's vertical field
+of view into the checkpoint's ``rows x cols`` grid, so a network trained on one sensor runs on
+another; ``projection=checkpoint`` uses the training grid as is. Asking for another image size
+than the checkpoint's (``rows``/``cols``) is refused with a clear error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from dlc.errors import ConfigError, DataError
+from dlc.loop.base import LoopCandidate, LoopDetector
+from dlc.loop.index import GrowingIndex
+from dlc.loop.preprocess import Preprocessor, network_projection
+from dlc.loop.range_image import RangeProjection
+from dlc.models.lc_net import LCNet, LCNetConfig
+
+
+def load_lcnet(path: str | Path) -> tuple[LCNet, RangeProjection, dict]:
+    """Model (eval mode), its training projection and the checkpoint dict."""
+    from dlc.train.trainer import load_checkpoint, load_model_weights
+
+    ckpt = load_checkpoint(path)
+    mc = dict(ckpt.get("model_config") or {})
+    proj = mc.pop("projection", None)
+    if proj is None:
+        raise DataError(path, "LC-Net checkpoint has no projection in its model_config")
+    fields = LCNetConfig.__dataclass_fields__
+    model = LCNet(LCNetConfig(**{k: v for k, v in mc.items() if k in fields}))
+    load_model_weights(model, path, model_name="lc_net")
+    model.eval()
+    return model, RangeProjection(**proj), ckpt
+
+
+class LCNetDetector(LoopDetector):
+    """See the module docstring."""
+
+    name = "lcnet"
+
+    def __init__(
+        self,
+        checkpoint: str | Path = "checkpoints/lc_net.pt",
+        sensor: Mapping[str, Any] | str | None = None,
+        projection: str = "sensor",
+        rows: int | None = None,
+        cols: int | None = None,
+        num_candidates: int = 10,
+        exclude_recent: int = 50,
+        min_points: int = 100,
+        top_k: int = 1,
+        threads: int | None = None,
+        model: LCNet | None = None,
+        train_projection: RangeProjection | None = None,
+    ):
+        super().__init__(exclude_recent=exclude_recent, min_points=min_points, top_k=top_k)
+        if threads:
+            torch.set_num_threads(int(threads))
+        if model is None:
+            model, train_projection, _ = load_lcnet(checkpoint)
+        self.model = model.eval()
+        self.cfg = model.cfg
+        if (rows is not None and rows != self.cfg.rows) or (
+            cols is not None and cols != self.cfg.cols
+        ):
+            raise DataError(
+                checkpoint,
+                f"checkpoint was trained for a {self.cfg.rows}x{self.cfg.cols} range image, "
+                f"the config asks for {rows or self.cfg.rows}x{cols or self.cfg.cols}",
+            )
+        if projection not in ("sensor", "checkpoint"):
+            raise ConfigError(f"loop.projection must be sensor|checkpoint, got {projection!r}")
+        self._train_projection = train_projection
+        self._sensor = sensor
+        self._projection_mode = projection
+        self._pre: Preprocessor | None = None
+        self.num_candidates = int(num_candidates)
+        self._index = GrowingIndex(self.cfg.descriptor_dim)
+        self._feats: list[torch.Tensor] = []
+
+    def _preprocessor(self, points: np.ndarray) -> Preprocessor:
+        if self._pre is None:
+            if self._projection_mode == "checkpoint" or self._sensor is None:
+                proj = self._train_projection
+            else:
+                proj = network_projection(self._sensor, self.cfg, sample_points=points)
+            if self.cfg.encoder == "range":
+                proj.check_fits(points, min_fraction=0.5, name=f"<{self.name} keyframe>")
+            self._pre = Preprocessor(self.cfg, proj)
+        return self._pre
+
+    @torch.no_grad()
+    def encode(self, points: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
+        """Column features ``(D, W)`` and descriptor ``(descriptor_dim,)`` of one cloud."""
+        x = torch.from_numpy(self._preprocessor(points)(points))[None]
+        f, g = self.model.encode(x)
+        return f[0], g[0].numpy()
+
+    def _add(self, kf_id: int, points: np.ndarray) -> None:
+        f, g = self.encode(points)
+        self._feats.append(f.half())
+        self._index.add(g)
+
+    def _add_empty(self, kf_id: int) -> None:
+        self._feats.append(None)
+        self._index.add(np.full(self.cfg.descriptor_dim, 1e3, dtype=np.float32))
+
+    @torch.no_grad()
+    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]:
+        f, g = self.encode(points)
+        idx, _ = self._index.search(g, max(self.num_candidates, k), self.n_searchable())
+        idx = [int(i) for i in idx if self._feats[i] is not None]
+        if not idx:
+            return []
+        fc = torch.stack([self._feats[i].float() for i in idx])
+        gc = torch.from_numpy(self._index.vectors()[idx].copy())
+        n = len(idx)
+        out = self.model.pair(f[None].expand(n, -1, -1), torch.from_numpy(g)[None].expand(n, -1),
+                              fc, gc)  # fmt: skip
+        score = torch.sigmoid(out["overlap_logit"]).numpy()
+        yaw = out["yaw"].numpy()
+        return [
+            LoopCandidate(self.ids[i], float(s), float(y))
+            for i, s, y in zip(idx, score, yaw, strict=True)
+        ]

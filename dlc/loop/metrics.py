@@ -1,0 +1,138 @@
+"""KITTI-style loop-closure metrics from per-query detections.
+
+For each query keyframe the detector's best candidate (outside the exclusion window) and its
+score. At a score threshold ``t``: a query is *predicted* a loop when it has a candidate with
+score >= t; a prediction is a true positive when the candidate is one of the query's
+ground-truth loops, else a false positive. precision = TP / (TP + FP) (1 when nothing is
+predicted), recall = TP / (number of queries that have a ground-truth loop).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dlc.loop.ground_truth import LoopGroundTruth, wrap_angle
+
+
+@dataclass
+class Detections:
+    """Per-query top-1 detections of one detector on one sequence (index = keyframe index).
+
+    ``cand`` is the candidate's keyframe index (-1 when none), ``score`` its score (-inf when
+    none), ``yaw`` the predicted yaw (radians), ``time_ms`` the query time.
+    """
+
+    cand: np.ndarray
+    score: np.ndarray
+    yaw: np.ndarray
+    time_ms: np.ndarray
+
+
+def judge(det: Detections, gt: LoopGroundTruth) -> tuple[np.ndarray, np.ndarray]:
+    """``correct`` (the top-1 candidate is a true loop) and ``has_loop`` per query."""
+    correct = np.array(
+        [c >= 0 and gt.is_true(i, int(c)) for i, c in enumerate(det.cand)], dtype=bool
+    )
+    return correct, gt.has_loop
+
+
+def pr_curve(
+    score: np.ndarray, correct: np.ndarray, has_loop: np.ndarray, valid: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
+    """Precision and recall at every distinct score threshold (descending)."""
+    valid = np.isfinite(score) if valid is None else valid
+    n_loops = int(has_loop.sum())
+    s = score[valid]
+    c = correct[valid]
+    order = np.argsort(-s, kind="stable")
+    s, c = s[order], c[order]
+    tp = np.cumsum(c)
+    fp = np.cumsum(~c)
+    # Keep the last index of each group of equal scores (a threshold takes all of them).
+    last = np.r_[np.flatnonzero(np.diff(s) != 0), len(s) - 1] if len(s) else np.zeros(0, int)
+    tp, fp, thr = tp[last], fp[last], s[last]
+    precision = tp / np.maximum(tp + fp, 1)
+    recall = tp / max(n_loops, 1)
+    return {"threshold": thr, "precision": precision, "recall": recall}
+
+
+def at_threshold(
+    score: np.ndarray, correct: np.ndarray, has_loop: np.ndarray, threshold: float
+) -> tuple[float, float, int, int]:
+    """(precision, recall, TP, FP) at one threshold."""
+    pred = np.isfinite(score) & (score >= threshold)
+    tp = int((pred & correct).sum())
+    fp = int((pred & ~correct).sum())
+    n_loops = int(has_loop.sum())
+    precision = tp / (tp + fp) if tp + fp > 0 else 1.0
+    recall = tp / n_loops if n_loops else 0.0
+    return precision, recall, tp, fp
+
+
+def f1_max(curve: dict[str, np.ndarray]) -> tuple[float, float]:
+    """(F1max, its threshold); (0, inf) when the curve is empty."""
+    p, r = curve["precision"], curve["recall"]
+    if len(p) == 0:
+        return 0.0, float("inf")
+    f1 = np.where(p + r > 0, 2 * p * r / np.maximum(p + r, 1e-12), 0.0)
+    i = int(np.argmax(f1))
+    return float(f1[i]), float(curve["threshold"][i])
+
+
+def average_precision(curve: dict[str, np.ndarray]) -> float:
+    """Area under the PR curve (step-wise: sum of precision x recall increments)."""
+    r = np.r_[0.0, curve["recall"]]
+    return float(np.sum(np.diff(r) * curve["precision"]))
+
+
+def sequence_metrics(
+    det: Detections, gt: LoopGroundTruth, threshold: float | None
+) -> dict[str, float | int | dict]:
+    """All per-sequence figures; ``threshold`` is the operating threshold chosen elsewhere
+    (on a validation sequence), None to leave the operating point out."""
+    correct, has_loop = judge(det, gt)
+    curve = pr_curve(det.score, correct, has_loop)
+    f1, f1_thr = f1_max(curve)
+    full = curve["precision"] >= 1.0 - 1e-12
+    out: dict[str, float | int | dict] = {
+        "queries": len(det.cand),
+        "loops": int(has_loop.sum()),
+        "f1_max": f1,
+        "f1_max_threshold": f1_thr,
+        "auc": average_precision(curve),
+        "recall_at_1": float((correct & has_loop).sum() / max(has_loop.sum(), 1)),
+        "recall_at_100_precision": float(curve["recall"][full].max()) if full.any() else 0.0,
+        "query_time_ms": float(np.mean(det.time_ms)) if len(det.time_ms) else 0.0,
+    }
+    if threshold is not None:
+        p, r, tp, fp = at_threshold(det.score, correct, has_loop, threshold)
+        out.update(threshold=threshold, precision=p, recall=r, tp=tp, fp=fp)
+        pred_tp = np.isfinite(det.score) & (det.score >= threshold) & correct
+    else:
+        pred_tp = correct.copy()
+    out["yaw_error_deg"] = _yaw_error(det, gt, pred_tp)
+    by_dir = {}
+    directions = np.array([gt.direction(i) for i in range(len(det.cand))])
+    for d in ("same", "opposite"):
+        sel = directions == d
+        entry = {
+            "loops": int(sel.sum()),
+            "recall_at_1": float((correct & sel).sum() / max(sel.sum(), 1)),
+            "yaw_error_deg": _yaw_error(det, gt, pred_tp & sel),
+        }
+        if threshold is not None:
+            entry["recall"] = float((pred_tp & sel).sum() / max(sel.sum(), 1))
+        by_dir[d] = entry
+    out["by_direction"] = by_dir
+    return out
+
+
+def _yaw_error(det: Detections, gt: LoopGroundTruth, sel: np.ndarray) -> float:
+    """Mean absolute yaw error (degrees) of the selected true positives (nan when none)."""
+    idx = np.flatnonzero(sel)
+    if len(idx) == 0:
+        return float("nan")
+    err = [abs(float(wrap_angle(det.yaw[i] - gt.yaw(i, int(det.cand[i]))))) for i in idx]
+    return float(np.degrees(np.mean(err)))

@@ -1,0 +1,146 @@
+"""LC-Net: yaw loss at the wrap-around, yaw equivariance, training lowers the loss, the
+detector's retrieval and its clear errors."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from dlc.errors import DataError
+from dlc.loop.base import SimpleKeyframe
+from dlc.loop.lcnet import LCNetDetector
+from dlc.loop.range_image import RangeProjection
+from dlc.loop.train_task import LoopNetTask
+from dlc.losses.loop import loop_loss, yaw_error_deg, yaw_loss
+from dlc.models.lc_net import LCNet, LCNetConfig, soft_argmax_yaw
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    """Tiny tensors: one thread avoids OpenMP spinning on the shared 2-core machine."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+SMALL = dict(rows=16, cols=120, widths=[8, 16, 16], width_downsample=1, descriptor_dim=32)
+
+
+def _peaked(n_bins: int, yaw_deg: float) -> torch.Tensor:
+    """Von Mises shaped logits peaked at ``yaw_deg``."""
+    ang = torch.arange(n_bins) * (2 * math.pi / n_bins)
+    return (20.0 * torch.cos(ang - math.radians(yaw_deg)))[None]
+
+
+def test_yaw_loss_is_circular_at_the_wrap_around():
+    n = 90  # 4 deg bins
+    # Prediction at 0 deg; ground truth at -2 deg (= 358 deg) and +2 deg: the same loss.
+    near_wrap = yaw_loss(_peaked(n, 0.0), torch.tensor([math.radians(-2.0)]))
+    near = yaw_loss(_peaked(n, 0.0), torch.tensor([math.radians(2.0)]))
+    far = yaw_loss(_peaked(n, 0.0), torch.tensor([math.radians(90.0)]))
+    assert near_wrap.item() == pytest.approx(near.item(), rel=1e-5)
+    assert far.item() > 10 * near.item()
+    # Prediction at 356 deg (the last bin) vs ground truth +179.9 / -179.9 deg.
+    a = yaw_loss(_peaked(n, 180.0), torch.tensor([math.radians(179.9)]))
+    b = yaw_loss(_peaked(n, 180.0), torch.tensor([math.radians(-179.9)]))
+    assert a.item() == pytest.approx(b.item(), rel=1e-3)
+    # Soft-argmax and the error metric wrap too.
+    yaw = soft_argmax_yaw(_peaked(n, 356.0))
+    assert yaw_error_deg(yaw, torch.tensor([math.radians(-4.0)])).item() < 0.5
+    assert yaw_error_deg(torch.tensor([3.1]), torch.tensor([-3.1])).item() == pytest.approx(
+        math.degrees(2 * math.pi - 6.2), abs=1e-4
+    )
+
+
+def test_rolled_range_image_gives_the_yaw_and_the_same_descriptor():
+    torch.manual_seed(0)
+    model = LCNet(LCNetConfig(**SMALL)).eval()
+    x = torch.rand(2, 3, 16, 120)
+    shift = 30  # columns of 3 deg = 90 deg; a multiple of the width stride
+    with torch.no_grad():
+        out = model(torch.roll(x, shift, dims=-1), x)
+        _, g1 = model.encode(x)
+        _, g2 = model.encode(torch.roll(x, shift, dims=-1))
+    assert out["yaw_logits"].argmax(-1).tolist() == [shift // 2] * 2
+    assert torch.allclose(g1, g2, atol=1e-5)
+
+
+def _toy_batch(n: int = 12, seed: int = 0, rows: int = 8, cols: int = 60) -> dict:
+    """Positives: the query is the candidate rolled (yaw known); negatives: unrelated images."""
+    g = torch.Generator().manual_seed(seed)
+    cand = torch.rand(n, 3, rows, cols, generator=g)
+    shifts = torch.randint(0, cols // 2, (n,), generator=g) * 2
+    label = (torch.arange(n) % 2 == 0).float()
+    query = torch.stack(
+        [torch.roll(c, int(s), -1) if lab else torch.rand(3, rows, cols, generator=g)
+         for c, s, lab in zip(cand, shifts, label, strict=True)]
+    )  # fmt: skip
+    yaw = torch.remainder(shifts.float() * (2 * math.pi / cols) + math.pi, 2 * math.pi) - math.pi
+    return {"query": query, "cand": cand, "label": label, "yaw": yaw}
+
+
+def test_a_few_training_steps_lower_the_loss():
+    torch.manual_seed(0)
+    proj = RangeProjection(rows=8, cols=60)
+    tiny = {**SMALL, "rows": 8, "cols": 60, "widths": [8, 16]}
+    task = LoopNetTask(LCNetConfig(**tiny), {"w_ce": 1.0, "w_reg": 1.0}, proj)
+    opt = torch.optim.Adam(task.parameters(), lr=3e-3)
+    batch = _toy_batch()
+    losses = []
+    for _ in range(20):
+        out = task.training_step(batch)
+        opt.zero_grad()
+        out["loss"].backward()
+        opt.step()
+        losses.append(out["loss"].item())
+    assert np.mean(losses[-3:]) < 0.6 * np.mean(losses[:3])
+    task.eval()
+    with torch.no_grad():
+        metrics = task.validation_step(batch)
+    assert metrics["yaw_err_deg"] < 20 and metrics["ap"] > 0.8
+    # Switching a term off: it no longer counts in the loss.
+    out = task.model(batch["query"], batch["cand"])
+    terms = loop_loss(out, batch["label"], batch["yaw"], w_ce=0.0, w_reg=1.0)
+    assert terms["loss"].item() == pytest.approx(terms["reg"].item(), rel=1e-5)
+
+
+def _cloud(rng: np.random.Generator, n: int = 3000) -> np.ndarray:
+    r = rng.uniform(3, 40, n)
+    az = rng.uniform(-np.pi, np.pi, n)
+    z = rng.uniform(-1.7, 3.0, n)
+    return np.stack([r * np.cos(az), r * np.sin(az), z, rng.uniform(0, 1, n)], 1).astype("f4")
+
+
+def test_detector_retrieval_exclusion_and_errors(tmp_path):
+    torch.manual_seed(0)
+    cfg = LCNetConfig(**SMALL)
+    proj = RangeProjection(rows=16, cols=120, fov_up_deg=10.0, fov_down_deg=-30.0)
+    det = LCNetDetector(model=LCNet(cfg), train_projection=proj, exclude_recent=2,
+                        num_candidates=3)  # fmt: skip
+    rng = np.random.default_rng(0)
+    clouds = [_cloud(rng) for _ in range(6)]
+    assert det.query(SimpleKeyframe(0, np.eye(4), clouds[0])) == []  # empty database
+    for i, c in enumerate(clouds):
+        det.add(SimpleKeyframe(i, np.eye(4), c))
+    det.add(SimpleKeyframe(99, np.eye(4), clouds[0][:10]))  # too few points: no descriptor
+    out = det.query(SimpleKeyframe(100, np.eye(4), clouds[1]), k=3)
+    assert 1 <= len(out) <= 3
+    assert all(c.candidate_id in (0, 1, 2, 3, 4) for c in out)  # 5 and 99 are too recent
+    assert 1 in [c.candidate_id for c in out]  # the same cloud: descriptor distance 0
+    # A checkpoint for another range-image size is refused clearly.
+    from dlc.train.trainer import atomic_save
+
+    ckpt = {"model": LCNet(cfg).state_dict(), "model_name": "lc_net",
+            "model_config": {**cfg.to_dict(), "projection": proj.to_dict()}}  # fmt: skip
+    atomic_save(ckpt, tmp_path / "lc.pt")
+    with pytest.raises(DataError, match="trained for a 16x120 range image"):
+        LCNetDetector(checkpoint=tmp_path / "lc.pt", rows=64, cols=900)
+    ok = LCNetDetector(
+        checkpoint=tmp_path / "lc.pt", sensor={"rows": 64, "fov_up_deg": 2.0, "fov_down_deg": -24.8}
+    )
+    narrow = _cloud(rng)
+    narrow[:, 2] = np.abs(narrow[:, 2]) * 20 + 20  # far above a -24.8..2 deg field of view
+    with pytest.raises(DataError, match="sensor projection"):
+        ok.add(SimpleKeyframe(0, np.eye(4), narrow))

@@ -1,0 +1,154 @@
+"""Loop-closure evaluation: metrics on a hand-made case, and scripts/eval_loop_closure.py end
+to end on a tiny generated sequence with known loops, checked against a hand count."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points
+from dlc.io.kitti import write_calib, write_poses, write_scan, write_times
+from dlc.loop.ground_truth import LoopGroundTruth
+from dlc.loop.metrics import Detections, sequence_metrics
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_metrics_match_a_hand_count():
+    # 6 queries; queries 2, 3, 4, 5 have true loops (their positives listed).
+    positives = [[], [], [0], [1], [0, 1], [2]]
+    gt = LoopGroundTruth(
+        ids=np.arange(6), poses=np.tile(np.eye(4), (6, 1, 1)), times=np.arange(6) * 100.0,
+        positives=[np.array(p, dtype=np.int64) for p in positives],
+    )  # fmt: skip
+    det = Detections(
+        cand=np.array([-1, 0, 0, 2, 1, -1]),  # q1: a false alarm; q3: wrong place; q5: none
+        score=np.array([-np.inf, 0.9, 0.8, 0.7, 0.6, -np.inf]),
+        yaw=np.zeros(6),
+        time_ms=np.ones(6),
+    )
+    m = sequence_metrics(det, gt, threshold=0.65)
+    # At 0.65: predicted q1 (FP), q2 (TP), q3 (FP); loops = 4 -> P = 1/3, R = 1/4.
+    assert (m["tp"], m["fp"]) == (1, 2)
+    assert m["precision"] == pytest.approx(1 / 3) and m["recall"] == pytest.approx(1 / 4)
+    # Top-1 correct: q2 and q4 -> recall@1 = 2/4; at 100 % precision nothing is recalled
+    # (the highest score is a false alarm).
+    assert m["recall_at_1"] == pytest.approx(0.5)
+    assert m["recall_at_100_precision"] == 0.0
+    # Best F1 at threshold 0.6: TP 2, FP 2 -> P 0.5, R 0.5, F1 0.5.
+    assert m["f1_max"] == pytest.approx(0.5) and m["f1_max_threshold"] == pytest.approx(0.6)
+
+
+# ---------------------------------------------------------------- tiny generated sequence
+
+
+def _world(rng: np.random.Generator) -> np.ndarray:
+    """Points on a ground plane and on random boxes around a 60 m x 60 m square road."""
+    pts = []
+    g = rng.uniform(-50, 110, (12000, 2))
+    pts.append(np.c_[g, np.full(len(g), -1.7)])
+    for _ in range(90):
+        c = rng.uniform(-45, 105, 2)
+        if np.all(np.abs(c - 30) < 36) and np.any(np.abs(np.abs(c - 30) - 30) < 6):
+            continue  # keep the road free
+        w, d, h = rng.uniform(2, 9), rng.uniform(2, 9), rng.uniform(2, 12)
+        n = int(40 * (w + d) * h / 10) + 20
+        s = rng.uniform(0, 2 * (w + d), n)
+        x = np.where(s < w, s, np.where(s < w + d, w, np.where(s < 2 * w + d, 2 * w + d - s, 0)))
+        y = np.where(
+            s < w, 0, np.where(s < w + d, s - w, np.where(s < 2 * w + d, d, 2 * (w + d) - s))
+        )
+        z = rng.uniform(-1.7, h, n)
+        pts.append(np.c_[c[0] + x - w / 2, c[1] + y - d / 2, z])
+    return np.concatenate(pts)
+
+
+def _square_path(n: int, reverse: bool = False) -> list[tuple[float, float, float]]:
+    """Poses (x, y, yaw) every 60*4/n metres around the square (0,0)-(60,60)."""
+    corners = [(0, 0), (60, 0), (60, 60), (0, 60)]
+    out = []
+    for k in range(n):
+        s = 240.0 * k / n
+        i, f = int(s // 60), (s % 60) / 60
+        (x0, y0), (x1, y1) = corners[i], corners[(i + 1) % 4]
+        out.append((x0 + f * (x1 - x0), y0 + f * (y1 - y0), np.arctan2(y1 - y0, x1 - x0)))
+    if reverse:  # drive it the other way round, heading reversed
+        out = [(x, y, yaw + np.pi) for x, y, yaw in out[::-1]]
+    return out
+
+
+def _write_sequence(root: Path, name: str, seed: int) -> np.ndarray:
+    """Lap 1, lap 2 in the same direction, lap 3 in the opposite direction; 3 m between
+    frames, 2 s per frame (a lap takes 160 s)."""
+    rng = np.random.default_rng(seed)
+    world = _world(rng)
+    path = _square_path(80) + _square_path(80) + _square_path(80, reverse=True)
+    path = path[::2]  # 6 m per frame
+    poses = np.stack([make_pose(rotz(yaw), np.array([x, y, 0.0])) for x, y, yaw in path])
+    seq = root / "sequences" / name
+    tr = np.eye(4)
+    write_calib(seq / "calib.txt", tr)
+    write_times(seq / "times.txt", np.arange(len(poses)) * 4.0)
+    write_poses(root / "poses" / f"{name}.txt", poses, tr)
+    for i, pose in enumerate(poses):
+        local = transform_points(inverse(pose), world)
+        r = np.linalg.norm(local[:, :2], axis=1)
+        keep = (r < 45) & (r > 1.5)
+        local = local[keep]
+        scan = np.c_[local, rng.uniform(0, 1, len(local))].astype(np.float32)
+        write_scan(seq / "velodyne" / f"{i:06d}.bin", scan)
+    return poses
+
+
+def _hand_count_loops(poses: np.ndarray, times: np.ndarray) -> list[set[int]]:
+    return [
+        {j for j in range(len(poses))
+         if times[j] < times[i] - 30 and np.linalg.norm(poses[j, :3, 3] - poses[i, :3, 3]) <= 4}
+        for i in range(len(poses))
+    ]  # fmt: skip
+
+
+def test_eval_script_end_to_end_against_a_hand_count(tmp_path):
+    poses = _write_sequence(tmp_path, "00", seed=1)
+    _write_sequence(tmp_path, "19", seed=2)  # the validation (threshold) sequence
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable, str(ROOT / "scripts" / "eval_loop_closure.py"),
+        f"dataset.root={tmp_path}", "sequences=[00]", "val_sequence=19",
+        "loop=scancontext", "denoiser=none", "keyframes.min_distance=0.5", "exclude_recent=5",
+        "sensor=vlp16", "progress=false", f"out_dir={out}", "cache_dir=null",
+    ]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert res.returncode == 0, res.stderr[-3000:]
+    results = json.loads((out / "results.json").read_text())
+    m = results["results"]["scancontext"]["00"]
+    assert (out / "table.md").read_text().count("scancontext") == 2
+    assert (out / "pr_00.png").is_file()
+
+    times = np.arange(len(poses)) * 4.0
+    loops = _hand_count_loops(poses, times)
+    rows = list(csv.DictReader(open(out / "detections" / "scancontext_00.csv")))
+    assert len(rows) == len(poses) == m["queries"]
+    thr = m["threshold"]
+    tp = fp = 0
+    for i, row in enumerate(rows):
+        cand, score = int(row["candidate"]), float(row["score"])
+        if cand >= 0 and score >= thr:
+            if cand in loops[i]:
+                tp += 1
+            else:
+                fp += 1
+    n_loops = sum(1 for s in loops if s)
+    assert m["loops"] == n_loops > 0
+    assert (m["tp"], m["fp"]) == (tp, fp)
+    assert m["precision"] == pytest.approx(tp / max(tp + fp, 1) if tp + fp else 1.0)
+    assert m["recall"] == pytest.approx(tp / n_loops)
+    # Scan Context finds most of these clean, rotation-invariant revisits, in both directions.
+    assert m["recall_at_1"] > 0.6
+    assert m["by_direction"]["opposite"]["loops"] > 0 and m["by_direction"]["same"]["loops"] > 0
+    assert m["by_direction"]["opposite"]["recall_at_1"] > 0.4
+    assert m["yaw_error_deg"] < 10
