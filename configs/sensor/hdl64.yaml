@@ -5,8 +5,8 @@ rows: 64                # beams
 beams: ${.rows}
 fov_up_deg: 2.0
 fov_down_deg: -24.8
-columns: 384            # azimuth samples per sweep, 0.94 deg (real HDL-64E at 10 Hz: ~2000;
-                        # 384 keeps suite=default within ~3 GB). Range images: 64 x 384.
+columns: 320            # azimuth samples per sweep, 1.125 deg (real HDL-64E at 10 Hz: ~2000;
+                        # 320 keeps suite=default within ~3 GB). Range images: 64 x 320.
 min_range_m: 2.5
 max_range_m: 120.0
 rate_hz: 10.0

@@ -6,18 +6,18 @@ sequences:
   "80":
     scene: urban
     seed: 80
-    frames: 520
+    frames: route
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
   "81":
     scene: garden
     seed: 81
-    frames: 540
+    frames: route
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [25.0, 35.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
   "82":
     scene: corridor
     seed: 82
-    frames: 580
+    frames: route
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [20.0, 30.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]

@@ -58,18 +58,24 @@ def build_trajectory(cfg: dict, world: World | None = None) -> tuple[World, Traj
     cheap (no ray casting), e.g. for checking loop structure."""
     world = world or build_world(cfg)
     sensor = Sensor(cfg["sensor"])
-    duration = int(cfg["frames"]) / sensor.rate_hz + sensor.period
-    traj = make_trajectory(world.grid, world.drive, duration, int(cfg["seed"]), cfg.get("route"))
+    seed, route = int(cfg["seed"]), cfg.get("route")
+    if str(cfg["frames"]) == "route":  # as many frames as it takes to drive the route
+        traj = make_trajectory(world.grid, world.drive, None, seed, route)
+        cfg["frames"] = int((traj.duration - 1.0 - sensor.period) * sensor.rate_hz)
+    else:
+        duration = int(cfg["frames"]) / sensor.rate_hz + sensor.period
+        traj = make_trajectory(world.grid, world.drive, duration, seed, route)
     return world, traj, sensor
 
 
 def frame_times(cfg: dict, sensor: Sensor) -> np.ndarray:
+    """Frame (sweep start) times, s; call after :func:`build_trajectory` (resolves ``route``)."""
     return np.arange(int(cfg["frames"])) / sensor.rate_hz
 
 
-def is_complete(seq_dir: Path, cfg: dict | None = None) -> bool:
+def is_complete(seq_dir: Path, cfg: dict | str | None = None) -> bool:
     """True when ``seq_dir/meta.yaml`` exists (written last), marks the sequence complete and,
-    when ``cfg`` is given, was generated from the same configuration."""
+    when ``cfg`` (a config or its :func:`fingerprint`) is given, came from the same config."""
     meta_path = seq_dir / "meta.yaml"
     if not meta_path.is_file():
         return False
@@ -79,7 +85,9 @@ def is_complete(seq_dir: Path, cfg: dict | None = None) -> bool:
         return False
     if not meta.get("complete"):
         return False
-    return cfg is None or meta.get("fingerprint") == fingerprint(cfg)
+    if cfg is None:
+        return True
+    return meta.get("fingerprint") == (cfg if isinstance(cfg, str) else fingerprint(cfg))
 
 
 def _label_fractions(counts: np.ndarray) -> dict:
@@ -101,12 +109,13 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
     cfg["imu"] = {**IMU_DEFAULTS, **(cfg.get("imu") or {})}
     cfg["gps"] = {**GPS_DEFAULTS, **(cfg.get("gps") or {})}
     cfg.setdefault("motion_distortion", True)
-    if int(cfg.get("frames", 0)) < 1:
-        raise ConfigError(f"frames must be >= 1, got {cfg.get('frames')}")
+    if str(cfg.get("frames")) != "route" and int(cfg.get("frames") or 0) < 1:
+        raise ConfigError(f"frames must be >= 1 or 'route', got {cfg.get('frames')}")
     root = Path(root)
     name = sequence_name(sequence)
     seq_dir = root / "sequences" / name
-    if not overwrite and is_complete(seq_dir, cfg):
+    fp = fingerprint(cfg)  # before build_trajectory resolves frames: route
+    if not overwrite and is_complete(seq_dir, fp):
         meta = yaml.safe_load((seq_dir / "meta.yaml").read_text())
         return {**meta["stats"], "sequence": name, "skipped": True}
     t_start = time.perf_counter()
@@ -208,7 +217,7 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
         "noise": cfg["noise"],
         "imu": cfg["imu"],
         "gps": cfg["gps"],
-        "fingerprint": fingerprint(cfg),
+        "fingerprint": fp,
         "stats": stats,
     }
     (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))

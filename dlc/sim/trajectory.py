@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import gaussian_filter1d, minimum_filter1d
 
 from dlc.errors import ConfigError
 from dlc.sim.worlds.base import StreetGrid
@@ -274,18 +274,21 @@ def euler_to_matrix(yaw, pitch, roll) -> np.ndarray:
     return r
 
 
-def _profile(path: Path, drive: dict, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def _profile(path: Path, drive: dict, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Speed limit per 0.25 m of arc length -> (s grid, speed) after accel limiting."""
     ds = 0.25
     s = np.arange(0.0, path.total, ds)
     _, _, k, leg = path.eval(s)
     n_legs = int(path.leg.max()) + 1
-    cruise = drive["speed_mps"] * (1 + rng.uniform(-1, 1, n_legs) * drive["speed_jitter"])
+    jitter = np.random.default_rng([seed, 12]).uniform(-1, 1, n_legs)  # prefix-stable per leg
+    cruise = drive["speed_mps"] * (1 + jitter * drive["speed_jitter"])
     v = cruise[leg].astype(np.float64)
     ak = np.abs(k)
     with np.errstate(divide="ignore"):
         v = np.minimum(v, np.deg2rad(drive["max_yaw_rate_dps"]) / ak)
         v = np.minimum(v, np.sqrt(drive["max_lat_acc_mps2"] / ak))
+    # reach the curve speed a few metres early: the s(t) smoothing below spreads speed changes
+    v = minimum_filter1d(v, size=int(3.0 / ds) | 1, mode="nearest")
     acc = drive["max_long_acc_mps2"]
     # widen the curve limits forward/backward so accelerations are bounded
     for i in range(1, len(v)):
@@ -295,23 +298,30 @@ def _profile(path: Path, drive: dict, rng: np.random.Generator) -> tuple[np.ndar
     return s, np.maximum(v, 0.5)
 
 
-def make_trajectory(grid: StreetGrid, drive: dict, duration_s: float, seed: int,
+def make_trajectory(grid: StreetGrid, drive: dict, duration_s: float | None, seed: int,
                     route=None) -> Trajectory:  # fmt: skip
     """Trajectory of at least ``duration_s`` seconds following ``route`` (grid nodes); when the
-    route is missing or too short it is extended by a seeded random walk without U-turns."""
+    route is missing or too short it is extended by a seeded random walk without U-turns.
+    ``duration_s=None``: exactly as long as it takes to drive ``route`` (``Trajectory.duration``).
+    """
     d = {**DRIVE_DEFAULTS, **(drive or {})}
     rng = np.random.default_rng([seed, 11])
     if route is None or len(route) == 0:
+        if duration_s is None:
+            raise ConfigError("frames: route needs a route")
         route = random_route(grid, rng, min_edges=4)
     route = [list(map(int, n)) for n in route]
     nodes = _expand_route(grid, route)
     while True:
         pts = np.array([grid.node(i, j) for i, j in nodes])
         path = build_path(pts, d["lane_offset_m"], d["turn_radius_m"])
-        s_grid, v_grid = _profile(path, d, rng)
+        s_grid, v_grid = _profile(path, d, seed)
         t_grid = np.concatenate(
             [[0.0], np.cumsum(np.diff(s_grid) * 2 / (v_grid[1:] + v_grid[:-1]))]
         )
+        if duration_s is None:
+            duration_s = float(t_grid[-1]) - 1.0
+            break
         if t_grid[-1] >= duration_s + 3.0:
             break
         last = nodes[-1]
@@ -325,6 +335,8 @@ def make_trajectory(grid: StreetGrid, drive: dict, duration_s: float, seed: int,
     tt = np.arange(-pad, duration_s + 1.0 + pad, FINE_DT)
     s_t = np.interp(tt, t_grid, s_grid, left=np.nan)
     s_t = np.where(np.isnan(s_t), v_grid[0] * tt, s_t)  # constant speed before t = 0
+    after = tt > t_grid[-1]  # and after the end of the path (straight on)
+    s_t[after] = s_grid[-1] + v_grid[-1] * (tt[after] - t_grid[-1])
     s_t = gaussian_filter1d(s_t, sigma=0.3 / FINE_DT, mode="nearest")
     n_pad = int(round(pad / FINE_DT))
     s_t = s_t[n_pad : n_pad + len(t)]
