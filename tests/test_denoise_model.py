@@ -1,0 +1,161 @@
+"""D-Net model, D-Net denoiser wrapper, classical filters and their bad-input behaviour."""
+
+import numpy as np
+import pytest
+import torch
+
+from dlc.denoise import DROR, ROR, SOR, NoDenoiser
+from dlc.denoise.dnet import DNetDenoiser
+from dlc.errors import DataError
+from dlc.models import DenoiseNet, DenoiseNetConfig
+from dlc.train.trainer import atomic_save
+
+SMALL = dict(widths=[8, 16, 32], lstm_hidden=16, head=[16])
+
+
+def street(n=3000, seed=0):
+    rng = np.random.default_rng(seed)
+    g = np.c_[rng.uniform(-8, 8, n), rng.uniform(-4, 4, n), np.full(n, -1.7)]
+    w = np.c_[rng.uniform(-8, 8, n // 2), np.full(n // 2, 4.0), rng.uniform(-1.7, 2, n // 2)]
+    out = np.r_[g, w]
+    return np.c_[out, rng.uniform(0, 1, len(out))].astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def model():
+    torch.manual_seed(0)
+    return DenoiseNet(SMALL).eval()
+
+
+def test_forward_shapes_and_bounds(model):
+    pts = street(500)
+    out = model.predict(pts)
+    assert out["points"].shape == (len(pts), 3) and out["logit"].shape == (len(pts),)
+    assert np.abs(out["disp"]).max() <= model.cfg.max_disp + 1e-6
+    np.testing.assert_allclose(np.linalg.norm(out["normal"], axis=1), 1, atol=1e-4)
+    np.testing.assert_allclose(out["points"], pts[:, :3] + out["disp"], atol=1e-5)
+
+
+def test_chunking_does_not_change_results(model):
+    pts = street(700)
+    nb = model.sample_neighbors(pts[:, :3], 0)
+    a = model.predict(pts, chunk=97, neighbors=nb)
+    b = model.predict(pts, chunk=100000, neighbors=nb)
+    np.testing.assert_allclose(a["logit"], b["logit"], atol=1e-4)
+    c = model.predict(pts, chunk=97)  # same seed -> same neighbours -> same output
+    np.testing.assert_allclose(a["logit"], c["logit"], atol=1e-4)
+
+
+def test_fused_first_layer_equals_plain_mlp(model):
+    """W1 q - W1 p (per-point projection) equals the MLP applied to relative coordinates."""
+    enc = model.enc_small
+    pts = torch.from_numpy(street(200)[:, :3])
+    inten = torch.rand(len(pts))
+    xyz_r = pts / model.cfg.r_small
+    nbr = torch.randint(0, len(pts), (50, 16))
+    q = torch.arange(50)
+    ray = pts[q] / pts[q].norm(dim=1, keepdim=True)
+    got = enc(enc.point_projection(xyz_r, inten[:, None]), xyz_r, q, nbr, ray)
+    rel = xyz_r[nbr] - xyz_r[q][:, None]
+    x = torch.cat([rel, inten[nbr][..., None]], -1)
+    h = torch.relu(enc.first(x) + torch.einsum("qki,qi->qk", rel, ray)[..., None] * enc.ray)
+    for layer in enc.mid:
+        h = torch.relu(layer(h))
+    want = torch.relu(enc.last(h)).amax(1)
+    torch.testing.assert_close(got, want, atol=1e-5, rtol=1e-5)
+
+
+def test_flops_count(model):
+    c = DenoiseNetConfig()
+    per_pair = 3 * 16 + 16 + 16 * 64 + 64 * 256
+    assert DenoiseNet().flops_per_point() > 2 * 32 * per_pair
+    assert model.flops_per_point() < DenoiseNet().flops_per_point()
+    assert c.k_small == c.k_large == 16 and c.widths == [16, 64, 256]
+
+
+@pytest.fixture(scope="module")
+def ckpt(tmp_path_factory, model):
+    path = tmp_path_factory.mktemp("ck") / "dnet.pt"
+    atomic_save({"model_name": "DenoiseNet", "model_config": model.config_dict(),
+                 "model": model.state_dict()}, path)  # fmt: skip
+    return path
+
+
+ALL = [NoDenoiser(), SOR(), ROR(), DROR()]
+
+
+@pytest.mark.parametrize("make", [lambda c: DNetDenoiser(c), *[lambda c, d=d: d for d in ALL]])
+def test_bad_inputs_every_denoiser(make, ckpt):
+    den = make(ckpt)
+    for n in (0, 1):
+        res = den(street(10)[:n])
+        assert res.kept.shape == (n,) and len(res.points) == res.kept.sum()
+    pts = street(400)
+    dup = np.r_[pts, pts[:200]]  # exact duplicates
+    res = den(dup)
+    assert res.kept.shape == (len(dup),) and np.isfinite(res.points).all()
+    nan = pts.copy()
+    nan[::7, :3] = np.nan
+    res = den(nan)
+    assert not res.kept[::7].any() and np.isfinite(res.points).all()
+    with pytest.raises(ValueError, match="shape"):
+        den(np.zeros((5, 2)))
+
+
+def test_dnet_removes_flagged_points_and_moves_kept(ckpt, monkeypatch):
+    den = DNetDenoiser(ckpt, threshold=0.0)
+    pts = street(300)
+    res = den(pts)
+    out = den.model.predict(pts)
+    np.testing.assert_array_equal(res.kept, out["logit"] <= 0)
+    np.testing.assert_allclose(res.points[:, :3], out["points"][res.kept], atol=1e-5)
+    np.testing.assert_array_equal(res.points[:, 3], pts[res.kept, 3])  # intensity passes
+    origin = np.array([100.0, -50.0, 3.0])
+    shifted = pts.copy()
+    shifted[:, :3] += origin
+    res2 = den(shifted, origin=origin)  # same cloud in another frame, sensor given
+    np.testing.assert_array_equal(res2.kept, res.kept)
+
+
+def test_large_cloud_in_chunks(ckpt):
+    den = DNetDenoiser(ckpt, chunk=256)
+    pts = street(6000)  # 9000 points, 36 chunks
+    res = den(pts)
+    assert res.kept.shape == (len(pts),)
+
+
+def test_checkpoint_mismatch_errors(tmp_path, model):
+    other = tmp_path / "other.pt"
+    atomic_save({"model_name": "LCNet", "model_config": {}, "model": {}}, other)
+    with pytest.raises(DataError, match="LCNet"):
+        DNetDenoiser(other)
+    cfg = {**model.config_dict(), "lstm_hidden": 32}
+    wrong = tmp_path / "wrong.pt"
+    atomic_save(
+        {"model_name": "DenoiseNet", "model_config": cfg, "model": model.state_dict()}, wrong
+    )
+    with pytest.raises(DataError, match="shape mismatch.*lstm"):
+        DNetDenoiser(wrong)
+    bad_cfg = tmp_path / "badcfg.pt"
+    atomic_save({"model_name": "DenoiseNet", "model_config": {"depth": 3}, "model": {}}, bad_cfg)
+    with pytest.raises(DataError, match="model_config"):
+        DNetDenoiser(bad_cfg)
+
+
+def test_classical_filters_remove_isolated_points():
+    pts = street(8000)  # ~60 points / m^2
+    rng = np.random.default_rng(1)
+    outl = np.c_[rng.uniform(-8, 8, (20, 2)), rng.uniform(3, 6, 20), np.zeros(20)].astype(
+        np.float32
+    )
+    cloud = np.r_[pts, outl]
+    for den in (SOR(), ROR(), DROR(alpha_deg=2.0)):  # DROR tuned to this cloud's spacing
+        res = den(cloud)
+        assert not res.kept[-20:].any(), den.name
+        assert res.kept[:-20].mean() > 0.9, den.name
+
+
+def test_dror_radius_grows_with_range():
+    d = DROR(alpha_deg=0.2, beta=3.0, r_min=0.04)
+    r = d.radii(np.array([[1.0, 0, 0], [50.0, 0, 0]]))
+    assert r[0] == pytest.approx(0.04) and r[1] == pytest.approx(3 * 50 * np.deg2rad(0.2))
