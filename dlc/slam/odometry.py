@@ -136,7 +136,7 @@ class OdometryResult:
             in which ``deskewed`` is expressed.
         deskewed: ``float64 (M, 3)`` motion-compensated points (range-cropped).
         keep: ``(N,)`` bool mask of the input points that ``deskewed`` holds, in order (None
-            when the correspondence was lost).
+            when not tracked or the correspondence was lost).
         degenerate: True when the scan had too few points and the pose was predicted.
     """
 
@@ -176,6 +176,9 @@ class KissOdometry:
         self._prev_ref_time: float | None = None
         self._registered = 0
         self._sweep_offset = 0.0
+        #: recover which input points the deskewed scan holds (``OdometryResult.keep``); the
+        #: pipeline turns it off when nothing consumes per-point attributes (no local maps)
+        self.track_points = True
 
     def set_imu(self, imu: np.ndarray | None) -> None:
         """Give the IMU samples of the sequence (``(M, 7)``); ignored unless ``imu=true``."""
@@ -203,7 +206,9 @@ class KissOdometry:
             if self.gyro.covers(self._prev_ref_time, ref_time):
                 rot = self.gyro.rotation(self._prev_ref_time, ref_time)
                 kiss.last_delta = make_pose(rot, kiss.last_delta[:3, 3])
-        if len(xyz) < self.min_points or self._in_range(xyz).sum() < self.min_points:
+        if len(xyz) < self.min_points or (
+            len(xyz) < 50 * self.min_points and self._in_range(xyz).sum() < self.min_points
+        ):
             # coast: constant-velocity prediction, map and threshold untouched
             previous = kiss.last_pose
             kiss.last_pose = previous @ kiss.last_delta
@@ -217,7 +222,9 @@ class KissOdometry:
         self._registered += 1
         self._prev_ref_time = ref_time
         sweep_pose = kiss.last_pose.copy()
-        if len(deskewed) != len(xyz):  # KISS-ICP crops after deskewing: find what it dropped
+        if not self.track_points:
+            keep = None
+        elif len(deskewed) != len(xyz):  # KISS-ICP crops after deskewing: find what it dropped
             keep = self._recover_keep(keep, xyz, norm_stamps, prior, len(deskewed))
         pose = sweep_to_frame_time(sweep_pose, prior, fraction)
         return OdometryResult(self._reference(pose, sweep_pose), sweep_pose, deskewed, keep)

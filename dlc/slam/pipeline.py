@@ -106,100 +106,26 @@ class Pipeline:
 
         A frame that cannot be read raises :class:`DataError` (after the poses so far are
         written) unless ``sequence.skip_bad_frames`` is true: then it is skipped, counted,
-        and its pose interpolated between its neighbours.
+        and its pose interpolated between its neighbours. Ctrl-C keeps the poses so far.
         """
-        out_dir = Path(out_dir)
-        tr = getattr(sequence, "tr", None)
-        writer = RunWriter(out_dir, tr, self.stage_names)
-        state = RunState(sequence=sequence)
-        self.odometry.set_imu(sequence.imu)
-        frame_ms: list[float] = []
-        n = len(sequence)
-        pending: list[int] = []  # skipped frames waiting for the next good pose
-        last_good: int | None = None
-        status, error = "failed", None
-        bar = _progress(n, progress, f"{self.name} {getattr(sequence, 'name', '')}")
+        run = self.start(sequence, out_dir, progress=progress, info=info, plots=plots)
         try:
-            for i in range(n):
-                ms: dict[str, float] = {}
-                t0 = time.perf_counter()
-                try:
-                    frame = sequence[i]
-                except DataError as err:
-                    if not getattr(sequence, "skip_bad_frames", False):
-                        raise DataError(
-                            err.path,
-                            f"{err.problem} (frame {i}; the poses of frames 0..{i - 1} are saved in"
-                            f" {out_dir}; set dataset.skip_bad_frames=true to skip bad frames)",
-                        ) from err
-                    warnings.warn(f"skipping frame {i}: {err}", stacklevel=2)
-                    state.skipped.append(i)
-                    state.poses.append(self.odometry.skip(float(sequence.times[i])))
-                    pending.append(i)
-                    bar.update(1)
-                    continue
-                t1 = time.perf_counter()
-                points = correct_scan(frame.points, self.scan_correction)
-                t2 = time.perf_counter()
-                result = self.odometry.register(frame, points)
-                t3 = time.perf_counter()
-                ms.update(load=(t1 - t0) * 1e3, preprocess=(t2 - t1) * 1e3)
-                ms["odometry"] = (t3 - t2) * 1e3
-                state.poses.append(result.pose)
-                if result.degenerate:
-                    state.degenerate.append(i)
-                    keyframe = None
-                else:
-                    keyframe = self._keyframe(frame, points, result)
-                t4 = time.perf_counter()
-                ms["keyframes"] = (t4 - t3) * 1e3
-                for stage in self.stages:
-                    ts = time.perf_counter()
-                    stage.on_frame(state, i, result)
-                    if keyframe is not None:
-                        stage.on_keyframe(state, keyframe)
-                    ms[stage.name] = (time.perf_counter() - ts) * 1e3
-                t5 = time.perf_counter()
-                self._fill_pending(state, pending, last_good, i)
-                for j in pending:
-                    writer.pose(float(sequence.times[j]), state.poses[j])
-                pending = []
-                writer.pose(frame.time, result.pose)
-                if keyframe is not None:
-                    state.keyframes.append(keyframe)
-                    writer.keyframe(keyframe)
-                last_good = i
-                ms["write"] = (time.perf_counter() - t5) * 1e3
-                writer.timing(i, ms)
-                frame_ms.append(sum(ms.values()))
-                bar.update(1)
-            if pending:  # trailing unreadable frames: extrapolate at constant velocity
-                self._fill_pending(state, pending, last_good, None)
-                for j in pending:
-                    writer.pose(float(sequence.times[j]), state.poses[j])
-            for stage in self.stages:
-                stage.finish(state)
-            status = "ok"
+            for i in range(len(sequence)):
+                run.step(i)
+            run.finish()
         except KeyboardInterrupt:
-            status = "interrupted"
+            run.status = "interrupted"
             raise
         except Exception as err:
-            error = f"{type(err).__name__}: {err}"
+            run.error = f"{type(err).__name__}: {err}"
             raise
         finally:
-            bar.close()
-            writer.close()
-            metrics = self._metrics(state, frame_ms, status, info or {})
-            if error:
-                metrics["error"] = error
-            if status == "ok":
-                poses = np.stack(state.poses)
-                writer.finalize(sequence.times, poses)
-                metrics.update(self._accuracy(sequence, poses))
-                if plots:
-                    self._plots(out_dir, sequence, poses, state)
-            write_metrics(out_dir / "metrics.json", metrics)
+            metrics = run.close()
         return metrics
+
+    def start(self, sequence: Sequence, out_dir: str | Path, **kwargs) -> PipelineRun:
+        """Open a run for frame-by-frame driving (:meth:`PipelineRun.step`); see :meth:`run`."""
+        return PipelineRun(self, sequence, Path(out_dir), **kwargs)
 
     def _keyframe(self, frame, points: np.ndarray, result: OdometryResult) -> Keyframe | None:
         kb = self.keyframes
@@ -265,10 +191,6 @@ class Pipeline:
         }
         return metrics
 
-    @staticmethod
-    def _accuracy(sequence: Sequence, poses: np.ndarray) -> dict:
-        return accuracy_metrics(sequence, poses)
-
     def _plots(self, out_dir: Path, sequence: Sequence, poses: np.ndarray, state: RunState):
         from dlc.eval.plots import plot_error_vs_distance, plot_trajectory
 
@@ -282,6 +204,129 @@ class Pipeline:
         )
         if gt is not None:
             plot_error_vs_distance(out_dir / "error_vs_distance.png", poses, gt)
+
+
+class PipelineRun:
+    """One run of a :class:`Pipeline` over a sequence, driven frame by frame.
+
+    ``step(i)`` for ``i = 0 .. len - 1`` in order, then ``finish()`` and ``close()`` (which
+    writes the final files and ``metrics.json`` and returns the metrics). ``close()`` without
+    ``finish()`` keeps the streamed poses and records ``status`` (failed / interrupted).
+    """
+
+    def __init__(
+        self,
+        pipeline: Pipeline,
+        sequence: Sequence,
+        out_dir: Path,
+        *,
+        progress: bool = True,
+        info: dict | None = None,
+        plots: bool = True,
+    ):
+        self.pipeline = pipeline
+        self.sequence = sequence
+        self.out_dir = out_dir
+        self.info = info or {}
+        self.plots = plots
+        self.writer = RunWriter(out_dir, getattr(sequence, "tr", None), pipeline.stage_names)
+        self.state = RunState(sequence=sequence)
+        pipeline.odometry.set_imu(sequence.imu)
+        pipeline.odometry.track_points = pipeline.keyframes.build_local_maps
+        self.frame_ms: list[float] = []
+        self.pending: list[int] = []  # skipped frames waiting for the next good pose
+        self.last_good: int | None = None
+        self.status, self.error = "failed", None
+        name = f"{pipeline.name} {getattr(sequence, 'name', '')}"
+        self.bar = _progress(len(sequence), progress, name)
+
+    def step(self, i: int) -> None:
+        """Read, register and record frame ``i``."""
+        pipe, state, sequence, writer = self.pipeline, self.state, self.sequence, self.writer
+        ms: dict[str, float] = {}
+        t0 = time.perf_counter()
+        try:
+            frame = sequence[i]
+        except DataError as err:
+            if not getattr(sequence, "skip_bad_frames", False):
+                raise DataError(
+                    err.path,
+                    f"{err.problem} (frame {i}; the poses of frames 0..{i - 1} are saved in"
+                    f" {self.out_dir}; set dataset.skip_bad_frames=true to skip bad frames)",
+                ) from err
+            warnings.warn(f"skipping frame {i}: {err}", stacklevel=3)
+            state.skipped.append(i)
+            state.poses.append(pipe.odometry.skip(float(sequence.times[i])))
+            self.pending.append(i)
+            self.bar.update(1)
+            return
+        t1 = time.perf_counter()
+        points = correct_scan(frame.points, pipe.scan_correction)
+        t2 = time.perf_counter()
+        result = pipe.odometry.register(frame, points)
+        t3 = time.perf_counter()
+        ms["load"], ms["preprocess"], ms["odometry"] = (
+            (t1 - t0) * 1e3,
+            (t2 - t1) * 1e3,
+            (t3 - t2) * 1e3,
+        )
+        state.poses.append(result.pose)
+        if result.degenerate:
+            state.degenerate.append(i)
+            keyframe = None
+        else:
+            keyframe = pipe._keyframe(frame, points, result)
+        t4 = time.perf_counter()
+        ms["keyframes"] = (t4 - t3) * 1e3
+        for stage in pipe.stages:
+            ts = time.perf_counter()
+            stage.on_frame(state, i, result)
+            if keyframe is not None:
+                stage.on_keyframe(state, keyframe)
+            ms[stage.name] = (time.perf_counter() - ts) * 1e3
+        t5 = time.perf_counter()
+        if self.pending:
+            pipe._fill_pending(state, self.pending, self.last_good, i)
+            for j in self.pending:
+                writer.pose(float(sequence.times[j]), state.poses[j])
+            self.pending = []
+        writer.pose(frame.time, result.pose)
+        if keyframe is not None:
+            state.keyframes.append(keyframe)
+            writer.keyframe(keyframe)
+        self.last_good = i
+        ms["write"] = (time.perf_counter() - t5) * 1e3
+        writer.timing(i, ms)
+        self.frame_ms.append(sum(ms.values()))
+        self.bar.update(1)
+
+    def finish(self) -> None:
+        """After the last frame: trailing unreadable frames, then every stage's ``finish``."""
+        if self.pending:  # trailing unreadable frames: extrapolate at constant velocity
+            self.pipeline._fill_pending(self.state, self.pending, self.last_good, None)
+            for j in self.pending:
+                self.writer.pose(float(self.sequence.times[j]), self.state.poses[j])
+            self.pending = []
+        for stage in self.pipeline.stages:
+            stage.finish(self.state)
+        self.status = "ok"
+
+    def close(self) -> dict:
+        """Write the final files and ``metrics.json``; returns the metrics."""
+        pipe, state, sequence = self.pipeline, self.state, self.sequence
+        self.bar.close()
+        self.writer.close()
+        metrics = pipe._metrics(state, self.frame_ms, self.status, self.info)
+        if self.error:
+            metrics["error"] = self.error
+        if self.status == "ok":
+            poses = np.stack(state.poses)
+            self.writer.finalize(sequence.times, poses)
+            metrics.update(accuracy_metrics(sequence, poses))
+            if self.plots:
+                pipe._plots(self.out_dir, sequence, poses, state)
+        write_metrics(self.out_dir / "metrics.json", metrics)
+        return metrics
 
 
 def accuracy_metrics(sequence: Sequence, poses: np.ndarray) -> dict:
