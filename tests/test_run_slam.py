@@ -16,13 +16,13 @@ from slam_fixtures import FRAMES, copy_sequence, scan_path, tiny_synthetic, writ
 
 from dlc.errors import DataError
 from dlc.eval.odometry import ate_rmse
-from dlc.geometry.se3 import rotation_angle
+from dlc.geometry.se3 import make_pose, rotation_angle
 from dlc.io import GenericFolderSequence, KittiSequence
 from dlc.io.kitti import read_pose_matrix_file, read_poses
 from dlc.slam.baselines import run_baseline
 from dlc.slam.keyframes import KeyframeBuilder
 from dlc.slam.odometry import KissOdometry
-from dlc.slam.pipeline import Pipeline
+from dlc.slam.pipeline import Pipeline, Stage
 
 REPO = Path(__file__).resolve().parents[1]
 METRIC_KEYS = {
@@ -230,10 +230,37 @@ def test_generic_folder_poses_stay_in_the_lidar_frame(root, tmp_path):
     assert metrics["ate_rmse_m"] < ATE_BOUND_M
 
 
-def test_local_maps_carry_labels_and_interrupts_keep_poses(root, tmp_path):
+class CountingBackend(Stage):
+    """A stand-in for later stages: sees frames and keyframes, replaces poses at the end."""
+
+    name = "backend"
+
+    def __init__(self):
+        self.frames, self.keyframes = 0, []
+
+    def on_frame(self, state, index, result):
+        self.frames += 1
+
+    def on_keyframe(self, state, keyframe):
+        assert keyframe.local_map is not None  # local maps are ready for the stages
+        self.keyframes.append(keyframe.id)
+
+    def finish(self, state):
+        shift = make_pose(np.eye(3), [0.0, 0.0, 1.0])
+        state.poses = [shift @ p for p in state.poses]
+
+
+def test_local_maps_carry_labels_stages_plug_in_and_interrupts_keep_poses(root, tmp_path):
     seq = KittiSequence(root, "00")
-    pipe = pipeline(local_map=True)
-    pipe.run(seq, tmp_path / "run", progress=False, plots=False)
+    backend = CountingBackend()
+    odometry = KissOdometry(deskew=False, max_num_threads=1)
+    pipe = Pipeline(odometry, KeyframeBuilder(local_map=True), [backend], name="test")
+    metrics = pipe.run(seq, tmp_path / "run", progress=False, plots=False)
+    assert backend.frames == FRAMES and backend.keyframes == list(range(metrics["keyframes"]))
+    final = read_poses(tmp_path / "run" / "poses_kitti.txt", seq.tr)
+    assert np.allclose(final[:, 2, 3] - seq.poses[:, 2, 3], 1.0, atol=0.2)  # the stage's poses
+    with open(tmp_path / "run" / "timing.csv") as f:
+        assert "backend" in next(csv.reader(f))
     kfs = pipe.keyframes.keyframes
     assert len(kfs) >= 3
     for kf in kfs[1:]:
