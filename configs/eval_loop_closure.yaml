@@ -27,7 +27,8 @@ gt:
   min_time_gap: 30.0       # seconds: candidates must be this much older than the query
   overlap_threshold: 0.3
   search_radius: 15.0
-  cols: 900
+  rows: null               # overlap grid; null: half the beams x half the azimuth samples
+  cols: null
 
 cache_dir: datasets/cache/loop_gt
 progress: true

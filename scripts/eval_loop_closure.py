@@ -40,7 +40,7 @@ from dlc.loop.ground_truth import (  # noqa: E402
     overlap_ground_truth,
 )
 from dlc.loop.metrics import f1_max, judge, pr_curve, sequence_metrics  # noqa: E402
-from dlc.loop.range_image import RangeProjection  # noqa: E402
+from dlc.loop.range_image import gt_projection_for, sequence_sensor  # noqa: E402
 
 DEFAULT_SEQUENCES = ["00", "02", "05", "08", "60", "70"]
 
@@ -115,13 +115,10 @@ def make_detector(name: str, cfg: DictConfig, sensor: dict):
     return instantiate(node, **kwargs)
 
 
-def sequence_sensor(cfg: DictConfig, seq: KittiSequence) -> dict:
+def sensor_for(cfg: DictConfig, seq: KittiSequence) -> dict:
     """The sensor config: the sequence's meta.yaml sensor (simulator) if asked, else sensor=."""
     sensor = OmegaConf.to_container(cfg.sensor, resolve=True)
-    meta_sensor = (seq.meta or {}).get("sensor") if cfg.get("sensor_from_meta", True) else None
-    if isinstance(meta_sensor, dict) and ("rows" in meta_sensor or "beams" in meta_sensor):
-        return meta_sensor
-    return sensor
+    return sequence_sensor(seq, sensor) if cfg.get("sensor_from_meta", True) else sensor
 
 
 def seq_name(s) -> str:
@@ -238,7 +235,7 @@ def main(cfg: DictConfig) -> None:
         def build():
             gt = distance_ground_truth(ids, poses, times, gcfg.max_distance, gcfg.min_time_gap)
             if gcfg.criterion == "overlap":
-                proj = RangeProjection.from_config(sensor, cols=int(gcfg.get("cols", 900)))
+                proj = gt_projection_for(seq, sensor, gcfg.get("rows"), gcfg.get("cols"))
                 gt = overlap_ground_truth(
                     gt, lambda i: np.asarray(keyframes[i].local_map), proj,
                     threshold=gcfg.overlap_threshold, search_radius=gcfg.search_radius,
@@ -258,7 +255,7 @@ def main(cfg: DictConfig) -> None:
             seq = KittiSequence(root, s)
             if seq.poses is None:
                 raise ConfigError(f"{seq.path}: loop-closure evaluation needs ground-truth poses")
-            sensor = sequence_sensor(cfg, seq)
+            sensor = sensor_for(cfg, seq)
             if denoise is None and dn != "none":
                 denoise = make_denoiser(dn, sensor)
             kfs = keyframes_from_ground_truth(

@@ -1,9 +1,10 @@
 """Loop-closure training pairs mined from sequences with ground-truth poses.
 
 Per sequence a :class:`KeyframeBank` holds the keyframes (one every ``min_distance`` metres),
-their LC-Net inputs and the mined pairs: every (query, candidate) within ``search_radius``
-metres (at most ``pairs_per_query`` per query, revisits older than ``revisit_gap_s`` first)
-with its OverlapNet overlap and ground-truth yaw. Banks are cached as ``.npz``.
+their LC-Net inputs and the mined pairs with their OverlapNet overlap and ground-truth yaw:
+per query up to ``pairs_per_query`` candidates, the ones closer than ``near_radius`` metres
+first (revisits older than ``revisit_gap_s`` before the rest), then ``far_per_query`` between
+``near_radius`` and ``search_radius`` (mostly hard negatives). Banks are cached as ``.npz``.
 
 :class:`LoopPairDataset` samples, per epoch, positives (overlap > ``pos_threshold``), hard
 negatives (mined pairs below ``neg_threshold``) and random negatives (far apart in the same
@@ -35,7 +36,10 @@ from dlc.loop.ground_truth import (
     wrap_angle,
 )
 from dlc.loop.preprocess import Preprocessor
-from dlc.loop.range_image import RangeProjection
+from dlc.loop.range_image import RangeProjection, gt_projection_for
+
+#: model settings the inputs depend on (the bank cache ignores the rest of the model config)
+INPUT_KEYS = ("encoder", "rows", "cols", "channels", "num_points", "max_range")
 
 
 @dataclass
@@ -62,7 +66,9 @@ def build_bank(
     gt_projection: RangeProjection,
     min_distance: float = 2.0,
     search_radius: float = 15.0,
-    pairs_per_query: int = 12,
+    pairs_per_query: int = 10,
+    near_radius: float = 6.0,
+    far_per_query: int = 4,
     revisit_gap_s: float = 30.0,
     max_keyframes: int | None = None,
     cache_dir: str | Path | None = None,
@@ -79,12 +85,14 @@ def build_bank(
         root=str(Path(root).resolve()),
         seq=sequence,
         n=len(seq),
-        model=pre.cfg.to_dict(),
+        inputs={k: getattr(pre.cfg, k) for k in INPUT_KEYS},
         proj=pre.projection.to_dict(),
         gt=gt_projection.to_dict(),
         md=min_distance,
         sr=search_radius,
         ppq=pairs_per_query,
+        near=near_radius,
+        far=far_per_query,
         gap=revisit_gap_s,
         mk=max_keyframes,
         seed=seed,
@@ -112,9 +120,18 @@ def build_bank(
         near = near[near != q]
         if len(near) == 0:
             continue
+        d = np.linalg.norm(poses[near, :3, 3] - poses[q, :3, 3], axis=1)
         revisit = np.abs(times[near] - times[q]) > revisit_gap_s
-        order = np.concatenate([rng.permutation(near[revisit]), rng.permutation(near[~revisit])])
-        for c in order[:pairs_per_query]:
+        close = d < near_radius
+        # Close pairs (mostly positives), revisits first; then a few farther ones (negatives).
+        chosen = np.concatenate(
+            [
+                rng.permutation(near[close & revisit]),
+                rng.permutation(near[close & ~revisit]),
+            ]
+        )[: pairs_per_query - far_per_query]
+        chosen = np.concatenate([chosen, rng.permutation(near[~close])[:far_per_query]])
+        for c in chosen:
             q_T_c = inverse(poses[q]) @ poses[c]
             ov = overlap_with_range(gt_images[q], clouds[int(c)], q_T_c, gt_projection)
             pairs.append((q, int(c)))
@@ -238,7 +255,8 @@ def banks_from_config(
     root: str | Path,
     sequences: Sequence[str],
     pre: Preprocessor,
-    gt_projection: RangeProjection,
+    sensor: Mapping[str, Any],
+    gt_size: tuple[int | None, int | None],
     cfg: Mapping[str, Any],
     cache_dir: str | Path | None,
 ) -> list[KeyframeBank]:
@@ -248,10 +266,12 @@ def banks_from_config(
             root,
             str(s),
             pre,
-            gt_projection,
+            gt_projection_for(KittiSequence(root, str(s)), sensor, *gt_size),
             min_distance=float(cfg.get("min_distance", 2.0)),
             search_radius=float(cfg.get("search_radius", 15.0)),
-            pairs_per_query=int(cfg.get("pairs_per_query", 12)),
+            pairs_per_query=int(cfg.get("pairs_per_query", 10)),
+            near_radius=float(cfg.get("near_radius", 6.0)),
+            far_per_query=int(cfg.get("far_per_query", 4)),
             revisit_gap_s=float(cfg.get("revisit_gap_s", 30.0)),
             max_keyframes=cfg.get("max_keyframes"),
             cache_dir=cache_dir,

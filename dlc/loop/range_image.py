@@ -239,3 +239,26 @@ def projection_from_sensor(
     if isinstance(sensor, str):
         raise ConfigError(f"sensor {sensor!r}: pass the sensor config mapping, or 'auto'")
     return RangeProjection.from_config(sensor, cols=cols, rows=rows)
+
+
+def gt_projection_for(
+    seq, sensor: Mapping[str, Any], rows: int | None, cols: int | None
+) -> RangeProjection:
+    """Overlap ground-truth grid of a sequence: its own sensor (simulator ``meta.yaml``) or
+    ``sensor``; by default half its beams x half its azimuth samples, so pixels are dense."""
+    s = sequence_sensor(seq, sensor)
+    beams = int(s.get("rows") or s.get("beams") or 64)
+    columns = int(s.get("columns") or 1800)
+    return RangeProjection.from_config(
+        s, rows=int(rows or max(beams // 2, 1)), cols=int(cols or max(columns // 2, 90))
+    )
+
+
+def sequence_sensor(seq, sensor: Mapping[str, Any]) -> dict:
+    """The sensor config recorded in the sequence's ``meta.yaml`` (simulator), else ``sensor``."""
+    meta = seq.meta or {}
+    for key in ("sensor_config", "sensor"):
+        s = meta.get(key)
+        if isinstance(s, Mapping) and ("rows" in s or "beams" in s):
+            return dict(s)
+    return dict(sensor)

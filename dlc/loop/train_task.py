@@ -106,10 +106,10 @@ def make_loopnet_task(cfg) -> TaskSetup:
     sensor = _plain(cfg.sensor)
     projection = network_projection(sensor, model_cfg)
     pre = Preprocessor(model_cfg, projection)
-    gt_proj = RangeProjection.from_config(sensor, cols=int(data.get("gt_cols", 900)))
     cache = data.get("cache_dir")
-    train_banks = banks_from_config(root, train_seqs, pre, gt_proj, data, cache)
-    val_banks = banks_from_config(root, val_seqs, pre, gt_proj, data, cache)
+    gt_size = (data.get("gt_rows"), data.get("gt_cols"))
+    train_banks = banks_from_config(root, train_seqs, pre, sensor, gt_size, data, cache)
+    val_banks = banks_from_config(root, val_seqs, pre, sensor, gt_size, data, cache)
     yaw_cols = model_cfg.cols if model_cfg.encoder == "range" else model_cfg.point_columns
     common = dict(
         encoder=model_cfg.encoder,

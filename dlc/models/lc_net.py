@@ -28,10 +28,10 @@ class LCNetConfig:
 
     encoder: str = "range"  # range | point
     rows: int = 32  # range image (encoder=range)
-    cols: int = 360
+    cols: int = 180
     channels: list[str] = field(default_factory=lambda: ["range", "intensity", "mask"])
     widths: list[int] = field(default_factory=lambda: [16, 32, 64, 64])
-    width_downsample: int = 2
+    width_downsample: int = 1
     num_points: int = 2048  # encoder=point
     point_columns: int = 90
     knn: int = 16

@@ -2,10 +2,10 @@
 # keyframe cloud; same pair head and losses as encoder=range.
 encoder: point
 rows: 32
-cols: 360
+cols: 180
 channels: [range, intensity, mask]
 widths: [32, 64, 64]      # stem width, then one point convolution per entry after the first
-width_downsample: 2
+width_downsample: 1
 num_points: 1024
 point_columns: 90         # azimuth columns = yaw bins of 4 deg
 knn: 12

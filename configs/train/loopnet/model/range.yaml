@@ -1,10 +1,10 @@
 # LC-Net with the range-image encoder (CPU default). dlc.models.lc_net.LCNetConfig.
 encoder: range
 rows: 32                  # network range image; vertical FOV from the sensor config
-cols: 360
+cols: 180                 # <= half the azimuth samples of the sensors it sees (sim: 320)
 channels: [range, intensity, mask]
 widths: [16, 32, 64, 64]
-width_downsample: 2       # 360 columns -> 90 yaw bins of 4 deg
+width_downsample: 1       # 180 columns -> 90 yaw bins of 4 deg
 num_points: 2048
 point_columns: 90
 knn: 16
