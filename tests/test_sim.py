@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dlc.geometry.se3 import yaw_of
+from dlc.geometry.se3 import transform_points, yaw_of
 from dlc.io import KittiSequence
 from dlc.io.kitti import read_calib, read_imu, read_poses
 from dlc.io.labels import CLEAN, GHOST, MIXED, OUTLIER, noise_label
+from dlc.io.ply import read_mesh
 from dlc.sim import (
     TR,
     base_config,
@@ -71,6 +72,12 @@ def test_same_seed_gives_byte_identical_files(tmp_path):
     assert a.keys() == b.keys()
     assert "sequences/95/overview.png" in a and "sequences/95/mesh.ply" in a
     assert [k for k in a if a[k] != b[k]] == []
+    # a complete sequence with the same config is skipped; a killed run's leftovers are replaced
+    assert generate_sequence(cfg, tmp_path / "a", "95", progress=False)["skipped"]
+    (tmp_path / "a" / ".partial" / "96" / "velodyne").mkdir(parents=True)
+    generate_sequence({**cfg, "frames": 1}, tmp_path / "a", "96", progress=False)
+    assert len(KittiSequence(tmp_path / "a", "96")) == 1
+    assert not (tmp_path / "a" / ".partial").exists()
     cfg2 = {**cfg, "seed": cfg["seed"] + 1}
     generate_sequence(cfg2, tmp_path / "c", "95", progress=False)
     c = _files(tmp_path / "c")
@@ -120,6 +127,24 @@ def test_clean_and_noisy_agree_where_label_is_clean(urban_moving):
         assert np.median(d[lab == GHOST]) > 0.5
         assert np.all((frame.timestamps >= 0) & (frame.timestamps < 0.1))
     assert all(v > 0 for v in seen.values()), seen
+
+
+def test_clean_points_lie_on_the_mesh_through_the_written_poses(urban_moving):
+    """Frame convention: clean points (motion-distorted, in the frame of the pose at the frame
+    time) mapped by poses/XX.txt land on mesh.ply, which is written in the same world frame."""
+    import open3d as o3d
+
+    v, t, _ = read_mesh(urban_moving.path / "mesh.ply")
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(t.astype(np.uint32)))
+    for k in (0, len(urban_moving) - 1):
+        frame = urban_moving[k]
+        world = transform_points(urban_moving.poses[k], frame.clean[:, :3].astype(np.float64))
+        d = scene.compute_distance(o3d.core.Tensor(world.astype(np.float32))).numpy()
+        assert np.percentile(d, 99.9) < 5e-3
+        # without the per-ray poses (i.e. ignoring the sweep's motion) points would be off
+    speed = np.linalg.norm(urban_moving.poses[-1][:3, 3]) / urban_moving.times[-1]
+    assert speed > 1.0  # the vehicle moves, so distortion is exercised
 
 
 def test_suite_default_08_revisits_only_in_the_opposite_direction():
@@ -198,7 +223,3 @@ def test_cli_override_end_to_end(tmp_path):
     assert 1.0 / np.median(np.diff(imu[:, 0])) >= 100.0 - 1e-6
     for name in ("mesh.ply", "overview.png", "scan_labels.png", "gps.txt"):
         assert (seq.path / name).is_file()
-    # a second run skips the complete sequence; a stale partial folder is ignored and replaced
-    (root / "sequences" / ".91.partial").mkdir()
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
-    assert again.returncode == 0 and "skipped" in again.stdout

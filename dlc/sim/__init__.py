@@ -18,8 +18,8 @@ What a generated sequence contains (KITTI layout, written through :mod:`dlc.io.k
     ROOT/sequences/XX/mesh.ply               the scene, world frame, uint8 material per face
     ROOT/sequences/XX/overview.png           top-down mesh, trajectory, revisits
     ROOT/sequences/XX/scan_labels.png        the middle frame coloured by noise label
-    ROOT/sequences/XX/meta.yaml              scene, sensor, seed, noise parameters, stats;
-                                             written last: a sequence without it is incomplete
+    ROOT/sequences/XX/meta.yaml              scene, sensor, seed, noise parameters, stats
+                                             (``complete: true``, config fingerprint)
     ROOT/poses/XX.txt                        ground truth via write_poses(…, Tr) (camera frame)
 
 Conventions:
@@ -41,6 +41,10 @@ Conventions:
   between the clean range and the neighbouring ray's range. Rows ``N..M-1`` of clean/ are the
   rays that hit a surface but returned nothing in the noisy scan (dropout, absorbed glass
   echoes), so clean/ holds every first-surface hit of the sweep.
+- **Atomic-ish writes.** A sequence is built in ``ROOT/.partial/XX`` (meta.yaml last) and
+  moved to ``sequences/XX`` when complete; a killed run leaves only ``.partial`` (cleared on
+  the next run). Complete sequences with the same config fingerprint are skipped unless
+  ``overwrite=true``; a changed config regenerates them.
 - **Determinism.** Everything is drawn from ``numpy`` generators seeded by ``(seed, purpose,
   frame)``: the same config gives byte-identical files (PNGs included).
 

@@ -101,8 +101,8 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
 
     ``cfg``: mapping with ``scene`` (scene option incl. ``_target_``), ``sensor``, ``noise``,
     ``frames``, ``seed``, optional ``route``, ``motion_distortion``, ``imu``, ``gps``. The sequence
-    is written to ``sequences/.XX.partial`` and renamed when done; an existing complete sequence
-    with the same config is skipped unless ``overwrite``.
+    is written to ``ROOT/.partial/XX`` and moved to ``sequences/XX`` when done; an existing
+    complete sequence with the same config is skipped unless ``overwrite``.
     """
     cfg = to_dict(cfg)
     cfg["noise"] = nz.merge_defaults(cfg.get("noise"))
@@ -119,7 +119,7 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
         meta = yaml.safe_load((seq_dir / "meta.yaml").read_text())
         return {**meta["stats"], "sequence": name, "skipped": True}
     t_start = time.perf_counter()
-    tmp = root / "sequences" / f".{name}.partial"
+    tmp = root / ".partial" / name  # outside sequences/, so no reader ever sees it
     shutil.rmtree(tmp, ignore_errors=True)
     for sub in ("velodyne", "labels", "clean", "timestamps"):
         (tmp / sub).mkdir(parents=True)
@@ -225,7 +225,10 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
     write_poses(root / "poses" / f"{name}.txt", poses, TR)
     if seq_dir.exists():
         shutil.rmtree(seq_dir)
+    seq_dir.parent.mkdir(parents=True, exist_ok=True)
     os.replace(tmp, seq_dir)
+    if not any(tmp.parent.iterdir()):
+        tmp.parent.rmdir()
     return {**stats, "sequence": name, "scene": world.name, "sensor": sensor.name,
             "seconds": round(time.perf_counter() - t_start, 1), "skipped": False}  # fmt: skip
 
@@ -253,7 +256,7 @@ def generate_suite(suite, base, root: str | Path | None = None, overwrite: bool 
     root = Path(root or suite.get("root") or "datasets/synthetic")
     out = []
     entries = suite["sequences"]
-    for name, entry in entries.items():
+    for name, entry in sorted(entries.items()):
         if only is not None and sequence_name(name) not in {sequence_name(o) for o in only}:
             continue
         cfg = sequence_config(base, entry or {})
