@@ -71,8 +71,8 @@ def main(cfg: DictConfig) -> None:
     noise = nz.merge_defaults(OmegaConf.to_container(cfg.noise, resolve=True))
     table = Table(title=f"dlc.sim throughput ({world.name}, {world.mesh.num_triangles} triangles, "
                   f"{cfg.threads} threads, {cfg.frames} frames per sensor)")  # fmt: skip
-    for col in ("sensor", "rays/frame", "points/frame", "bare cast [ms/frame]",
-                "full [ms/frame]", "full [frames/s]", "full / bare"):  # fmt: skip
+    for col in ("sensor", "rays/frame", "points/frame", "bare cast (ms/frame)",
+                "full (ms/frame)", "full (frames/s)", "full / bare"):  # fmt: skip
         table.add_column(col, justify="right")
     with tempfile.TemporaryDirectory() as tmp:
         for name in cfg.sensors:

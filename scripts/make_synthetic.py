@@ -39,11 +39,11 @@ def summary_table(rows: list[dict], title: str) -> Table:
         "ghost",
         "outlier",
         "mixed",
-        "path [m]",
+        "path (m)",
         "revisits same",
         "revisits opp.",
         "crossing",
-        "time [s]",
+        "time (s)",
     ):
         table.add_column(col, justify="right")
     for r in rows:
