@@ -8,6 +8,9 @@ defaults:
 
 sequences: auto            # auto: those of 00/02/05/08/60/70 that exist under dataset.root
 val_sequence: auto         # operating threshold = F1max threshold here (auto: 19, else 06)
+val_root: auto             # where val_sequence lives; auto: simulator data -> synthetic_val_root,
+                           # else dataset.root (KITTI: 06); or a path
+synthetic_val_root: datasets/synthetic_loop   # LC-Net's training-side sequences (10-19)
 # On the command line `loop=a,b` / `denoiser=a,b` set these lists (the script rewrites them).
 loops: [lcnet, scancontext, mapclosures]   # options of configs/loop
 denoisers: [none]          # options of configs/denoiser, e.g. none,dnet (sor: plumbing)

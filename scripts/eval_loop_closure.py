@@ -70,21 +70,12 @@ def load_group(group: str, name: str) -> DictConfig:
 
 
 def make_denoiser(name: str, sensor: dict):
-    """A ``points -> points`` callable for ``denoiser=<name>`` (None for ``none``)."""
+    """A ``points -> points`` callable for ``denoiser=<name>`` (None for ``none``); the
+    denoiser comes from ``dlc.denoise`` through its config (imported only when asked)."""
     if name == "none":
         return None
-    path = ROOT / "configs" / "denoiser" / f"{name}.yaml"
-    if path.is_file():
-        obj = instantiate(OmegaConf.load(path))
-    elif name == "sor":  # plumbing until dlc.denoise lands: Open3D's statistical outlier removal
-        import open3d as o3d
-
-        def obj(points):
-            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[:, :3].astype(float)))
-            _, keep = pc.remove_statistical_outlier(nb_neighbors=16, std_ratio=2.0)
-            return points[np.asarray(keep, dtype=np.int64)]
-    else:
-        raise ConfigError(f"denoiser={name}: no configs/denoiser/{name}.yaml")
+    # configs/denoiser/<name>.yaml -> a dlc.denoise denoiser: points -> DenoiseResult.
+    obj = instantiate(load_group("denoiser", name))
     fn = next((getattr(obj, m) for m in ("denoise", "filter", "__call__") if hasattr(obj, m)), None)
     if fn is None:
         raise ConfigError(f"denoiser={name}: {type(obj).__name__} has no denoise()/__call__")
@@ -135,7 +126,21 @@ def resolve_sequences(cfg: DictConfig, root: Path) -> list[str]:
     return [seq_name(s) for s in cfg.sequences]
 
 
-def pick_val_sequence(cfg: DictConfig, root: Path) -> str | None:
+def pick_val_root(cfg: DictConfig, root: Path) -> Path:
+    """``val_root=auto``: simulator data (meta.yaml) -> the LC-Net training-side root
+    ``synthetic_val_root`` when it exists; otherwise the dataset root (e.g. KITTI 06)."""
+    v = cfg.get("val_root")
+    if v not in (None, "auto"):
+        return Path(to_absolute_path(str(v)))
+    if v == "auto":
+        sim = any((root / "sequences").glob("*/meta.yaml"))
+        alt = Path(to_absolute_path(str(cfg.get("synthetic_val_root", ""))))
+        if sim and (alt / "sequences").is_dir():
+            return alt
+    return root
+
+
+def pick_val_sequence(cfg: DictConfig, root: Path, test_root: Path) -> str | None:
     v = cfg.get("val_sequence")
     if v in (None, "none", "null"):
         return None
@@ -148,7 +153,7 @@ def pick_val_sequence(cfg: DictConfig, root: Path) -> str | None:
             "(a training-side sequence with loops) or val_sequence=none"
         )
     v = seq_name(v)
-    if v in resolve_sequences(cfg, root):
+    if root == test_root and v in resolve_sequences(cfg, test_root):
         raise ConfigError(f"val_sequence={v} is a test sequence; choose a training-side one")
     return v
 
@@ -215,7 +220,8 @@ def main(cfg: DictConfig) -> None:
     sequences = resolve_sequences(cfg, root)
     loops = [str(x) for x in cfg.loops]
     denoisers = [str(x) for x in cfg.denoisers]
-    val_seq = pick_val_sequence(cfg, root)
+    val_root = pick_val_root(cfg, root)
+    val_seq = pick_val_sequence(cfg, val_root, root)
     gcfg = cfg.gt
     kcfg = cfg.keyframes
     cache_dir = Path(to_absolute_path(cfg.cache_dir)) if cfg.get("cache_dir") else None
@@ -252,7 +258,7 @@ def main(cfg: DictConfig) -> None:
         per_method: dict[str, dict] = {m: {} for m in loops}
         thresholds: dict[str, float | None] = {m: None for m in loops}
         for s in for_seqs:
-            seq = KittiSequence(root, s)
+            seq = KittiSequence(val_root if s == val_seq else root, s)
             if seq.poses is None:
                 raise ConfigError(f"{seq.path}: loop-closure evaluation needs ground-truth poses")
             sensor = sensor_for(cfg, seq)
@@ -300,6 +306,7 @@ def main(cfg: DictConfig) -> None:
         "dataset_root": str(root),
         "sequences": sequences,
         "val_sequence": val_seq,
+        "val_root": str(val_root),
         "ground_truth": OmegaConf.to_container(gcfg, resolve=True),
         "keyframes": OmegaConf.to_container(kcfg, resolve=True),
         "results": results,

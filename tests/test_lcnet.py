@@ -144,3 +144,30 @@ def test_detector_retrieval_exclusion_and_errors(tmp_path):
     narrow[:, 2] = np.abs(narrow[:, 2]) * 20 + 20  # far above a -24.8..2 deg field of view
     with pytest.raises(DataError, match="sensor projection"):
         ok.add(SimpleKeyframe(0, np.eye(4), narrow))
+
+
+def test_pair_dataset_labels_and_yaw_augmentation():
+    from dlc.data.loop_pairs import KeyframeBank, LoopPairDataset
+    from dlc.geometry.se3 import make_pose, rotz
+
+    rng = np.random.default_rng(0)
+    poses = np.stack([make_pose(rotz(a), np.array([x, 0.0, 0.0]))
+                      for a, x in [(0.0, 0.0), (0.5, 1.0), (0.0, 10.0), (0.0, 60.0)]])  # fmt: skip
+    bank = KeyframeBank(
+        name="t", frame_ids=np.arange(4), poses=poses, times=np.arange(4) * 50.0,
+        inputs=rng.random((4, 3, 8, 60)).astype(np.float16),
+        pairs=np.array([[0, 1], [0, 2]]), overlaps=np.array([0.8, 0.6], np.float32),
+        yaws=np.array([0.5, 0.0], np.float32),
+    )  # fmt: skip
+    pos = LoopPairDataset([bank], "range", yaw_cols=60, epoch_size=8, pos_fraction=1.0)
+    assert pos.pos[0].tolist() == [0] and pos.hard[0].tolist() == [1]  # 10 m: a hard negative
+    for i in range(8):
+        item = pos[i]
+        assert item["label"].item() == 1.0
+        shift = int(round(float(item["yaw"] - 0.5) * 60 / (2 * np.pi))) % 60
+        expect = np.roll(bank.inputs[0].astype(np.float32), shift, axis=-1)
+        assert np.array_equal(item["query"].numpy(), expect)
+        assert np.array_equal(item["cand"].numpy(), bank.inputs[1].astype(np.float32))
+    neg = LoopPairDataset([bank], "range", yaw_cols=60, epoch_size=8, pos_fraction=0.0,
+                          hard_fraction=1.0)  # fmt: skip
+    assert all(neg[i]["label"].item() == 0.0 for i in range(8))

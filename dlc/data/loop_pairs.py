@@ -6,10 +6,12 @@ per query up to ``pairs_per_query`` candidates, the ones closer than ``near_radi
 first (revisits older than ``revisit_gap_s`` before the rest), then ``far_per_query`` between
 ``near_radius`` and ``search_radius`` (mostly hard negatives). Banks are cached as ``.npz``.
 
-:class:`LoopPairDataset` samples, per epoch, positives (overlap > ``pos_threshold``), hard
-negatives (mined pairs below ``neg_threshold``) and random negatives (far apart in the same
-sequence, or another sequence), and rotates the query by a random yaw (a column roll of the
-range image, or a rotation of the points) with the yaw label updated accordingly.
+:class:`LoopPairDataset` samples, per epoch, positives (overlap > ``pos_threshold`` and at
+most ``pos_max_distance`` metres apart, the evaluation's loop radius), hard negatives (mined
+pairs at least ``neg_min_distance`` apart, or with overlap below ``neg_threshold``; pairs in
+between are not used) and random negatives (far apart in the same sequence, or another one).
+The query is rotated by a random yaw (a column roll of the range image, or a rotation of the
+points) with the yaw label updated accordingly.
 Training must only see training sequences (synthetic 10-18); 19 is the validation sequence.
 """
 
@@ -172,6 +174,8 @@ class LoopPairDataset(Dataset):
         hard_fraction: float = 0.25,
         pos_threshold: float = 0.3,
         neg_threshold: float = 0.15,
+        pos_max_distance: float = 4.0,
+        neg_min_distance: float = 8.0,
         far_distance: float = 40.0,
         yaw_augment: bool = True,
         seed: int = 0,
@@ -185,8 +189,16 @@ class LoopPairDataset(Dataset):
         self.far_distance = far_distance
         self.yaw_augment, self.seed, self.fixed = yaw_augment, seed, fixed
         self.epoch = 0
-        self.pos = [np.flatnonzero(b.overlaps > pos_threshold) for b in self.banks]
-        self.hard = [np.flatnonzero(b.overlaps < neg_threshold) for b in self.banks]
+        self.pos, self.hard = [], []
+        for b in self.banks:
+            d = np.linalg.norm(
+                b.poses[b.pairs[:, 0], :3, 3] - b.poses[b.pairs[:, 1], :3, 3], axis=1
+            )
+            pos = (b.overlaps > pos_threshold) & (d <= pos_max_distance)
+            self.pos.append(np.flatnonzero(pos))
+            self.hard.append(
+                np.flatnonzero(~pos & ((d >= neg_min_distance) | (b.overlaps < neg_threshold)))
+            )
         if sum(len(p) for p in self.pos) == 0:
             from dlc.errors import DataError
 
@@ -231,10 +243,11 @@ class LoopPairDataset(Dataset):
             q, c = b.pairs[p]
             xq, xc = b.inputs[q], b.inputs[c]
             ov, yaw = float(b.overlaps[p]), float(b.yaws[p])
+            label = float(u < self.pos_fraction)
         else:
             bq, q, bc, c = self._random_negative(rng, bi)
             xq, xc = self.banks[bq].inputs[q], self.banks[bc].inputs[c]
-            ov, yaw = 0.0, 0.0
+            ov, yaw, label = 0.0, 0.0, 0.0
             if bq == bc:
                 yaw = float(relative_yaw(self.banks[bq].poses[q], self.banks[bq].poses[c]))
         xq = xq.astype(np.float32)
@@ -245,7 +258,7 @@ class LoopPairDataset(Dataset):
         return {
             "query": torch.from_numpy(np.ascontiguousarray(xq)),
             "cand": torch.from_numpy(xc.astype(np.float32)),
-            "label": torch.tensor(float(ov > self.pos_threshold)),
+            "label": torch.tensor(label),
             "yaw": torch.tensor(yaw, dtype=torch.float32),
             "overlap": torch.tensor(ov, dtype=torch.float32),
         }

@@ -118,6 +118,8 @@ def make_loopnet_task(cfg) -> TaskSetup:
         hard_fraction=float(data.get("hard_fraction", 0.25)),
         pos_threshold=float(data.get("pos_threshold", 0.3)),
         neg_threshold=float(data.get("neg_threshold", 0.15)),
+        pos_max_distance=float(data.get("pos_max_distance", 4.0)),
+        neg_min_distance=float(data.get("neg_min_distance", 8.0)),
     )
     train_set = LoopPairDataset(
         train_banks, epoch_size=int(data.get("epoch_size", 2048)), seed=0, **common

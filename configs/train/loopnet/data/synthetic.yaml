@@ -13,8 +13,10 @@ revisit_gap_s: 30.0
 max_keyframes: null
 gt_rows: null                         # overlap ground-truth range image; null: half the
 gt_cols: null                         # sensor's beams x half its azimuth samples (dense)
-pos_threshold: 0.3                    # OverlapNet: positive above 0.3
-neg_threshold: 0.15                   # hard negatives: mined pairs below this
+pos_threshold: 0.3                    # OverlapNet: positive above 0.3 ...
+pos_max_distance: 4.0                 # ... and within the evaluation's loop radius (metres)
+neg_threshold: 0.15                   # hard negatives: mined pairs below this overlap, or
+neg_min_distance: 8.0                 # at least this far apart (pairs in between: unused)
 pos_fraction: 0.5
 hard_fraction: 0.25                   # the rest: random far-apart / cross-sequence negatives
 epoch_size: 2048
