@@ -10,7 +10,8 @@ glass:
   transmit_gain: 0.5
 mixed:                           # mixed pixels at depth edges
   prob: 0.5
-  edge_threshold_m: 0.6
+  edge_threshold_m: 0.6           # a depth edge: range jump to the neighbouring ray > 0.6 m
+  edge_relative: 0.15             # ... and > 15 % of the range (grazing ground is no edge)
   fraction: [0.15, 0.85]
 outlier:                         # spurious returns in front of the true surface
   prob: 0.004

@@ -1,7 +1,7 @@
 # The paper's extents: garden ~500 m x 500 m (case 1) and corridor ~350 m x 400 m (case 2),
 # each driven around its perimeter (same-direction revisit), then through the middle and back
-# after a U-turn (opposite-direction revisits). Large: 6800 + 7000 frames (~14 GB, ~15-20 min
-# on 2 cores). For users with time and disk.
+# after a U-turn (opposite-direction revisits). Large: ~6800 + ~7400 frames (~12 GB, roughly
+# 10-15 min on 2 cores). For users with time and disk.
 name: paper
 root: datasets/synthetic_paper
 sequences:

@@ -10,8 +10,8 @@ Per ray, in this order (each ray gets at most one effect; parameters in ``config
    returns what lies behind it (label GHOST too, detail TRANSMIT); with ``surface`` the glass
    itself returns a weak echo (label CLEAN); the rest give no return.
 2. **mixed pixels**: a ray whose neighbour of the same beam (previous/next firing step) hit a
-   surface more than ``edge_threshold_m`` away returns, with probability ``prob``, a range
-   between the two (fraction uniform in ``fraction``), label MIXED.
+   surface more than ``edge_threshold_m`` and ``edge_relative`` x range away returns, with
+   probability ``prob``, a range between the two (fraction uniform in ``fraction``), label MIXED.
 3. **spurious outliers** (dust, rain, electronics): with ``prob`` per returning ray the range is
    replaced by a uniform one between ``min_range`` and the true range, label OUTLIER.
 4. **dropout**: each remaining return is lost with ``prob`` (plus ``low_intensity_prob`` when the
@@ -46,7 +46,12 @@ DEFAULTS = {
         "ghost_gain": 0.6,
         "transmit_gain": 0.5,
     },
-    "mixed": {"prob": 0.5, "edge_threshold_m": 0.6, "fraction": [0.15, 0.85]},
+    "mixed": {
+        "prob": 0.5,
+        "edge_threshold_m": 0.6,
+        "edge_relative": 0.15,
+        "fraction": [0.15, 0.85],
+    },
     "outlier": {"prob": 0.004},
     "dropout": {"prob": 0.01, "low_intensity": 0.02, "low_intensity_prob": 0.3},
 }
@@ -81,14 +86,19 @@ def reflect(directions: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return directions - 2 * dn * normals
 
 
-def depth_edge_partner(r_clean: np.ndarray, neighbors: np.ndarray, threshold: float):
-    """For each ray, the neighbour across a depth edge (largest range jump > ``threshold``), or -1.
+def depth_edge_partner(r_clean: np.ndarray, neighbors: np.ndarray, threshold: float,
+                       relative: float = 0.0) -> np.ndarray:  # fmt: skip
+    """For each ray, the neighbour across a depth edge, or -1: the largest range jump, if it
+    exceeds both ``threshold`` (m) and ``relative`` times the nearer range (so that grazing
+    surfaces, whose range changes fast from ray to ray, are not edges).
 
     ``r_clean`` (N,) is inf for rays without a hit; both rays must hit."""
     with np.errstate(invalid="ignore"):
         jump = np.abs(r_clean[neighbors] - r_clean[:, None])
     jump = np.where(np.isfinite(jump), jump, 0.0)
+    rows = np.arange(len(r_clean))
     best = np.argmax(jump, axis=1)
-    partner = neighbors[np.arange(len(r_clean)), best]
-    ok = jump[np.arange(len(r_clean)), best] > threshold
-    return np.where(ok, partner, -1)
+    partner = neighbors[rows, best]
+    near = np.minimum(r_clean, np.where(np.isfinite(r_clean[partner]), r_clean[partner], np.inf))
+    big = jump[rows, best]
+    return np.where((big > threshold) & (big > relative * near), partner, -1)

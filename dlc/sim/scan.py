@@ -127,7 +127,8 @@ def simulate_scan(caster: RayCaster, traj: Trajectory, sensor: Sensor, noise: di
 
     # 2. mixed pixels at depth edges (rays still clean)
     mcfg = noise["mixed"]
-    partner = nz.depth_edge_partner(r_clean, sweep.neighbors, mcfg["edge_threshold_m"])
+    partner = nz.depth_edge_partner(r_clean, sweep.neighbors, mcfg["edge_threshold_m"],
+                                    mcfg.get("edge_relative", 0.0))  # fmt: skip
     cand = valid & (label == CLEAN) & ~glass & (partner >= 0) & (u_mixed < mcfg["prob"])
     idx = np.flatnonzero(cand)
     lo, hi = mcfg["fraction"]
