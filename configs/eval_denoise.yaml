@@ -4,7 +4,7 @@ defaults:
   - dataset: synthetic
   - _self_
 
-denoiser: [dnet, sor, ror, dror, none]   # options of configs/denoiser (comma list on the CLI)
+methods: [dnet, sor, ror, dror, none]    # options of configs/denoiser; on the CLI: denoiser=a,b,c
 dnet_checkpoint: checkpoints/denoise_net.pt
 sequences: ["00", "02", "05", "08", "60", "70"]
 maps_per_sequence: 3       # keyframes spread evenly over each sequence

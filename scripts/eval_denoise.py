@@ -28,11 +28,15 @@ from dlc.errors import ConfigError  # noqa: E402
 
 
 def rewrite_argv(argv: list[str]) -> list[str]:
-    """``denoiser=a,b`` -> ``denoiser=[a,b]`` so no Hydra multirun is needed."""
+    """``denoiser=a,b`` -> ``methods=[a,b]``: one process, no Hydra multirun, and no clash
+    with the ``denoiser`` config group."""
     out = []
     for arg in argv:
-        m = re.fullmatch(r"(denoiser)=([^\[].*)", arg)
-        out.append(f"{m.group(1)}=[{m.group(2)}]" if m else arg)
+        m = re.fullmatch(r"\+?denoiser=(.*)", arg)
+        if m:
+            v = m.group(1)
+            arg = f"methods={v}" if v.startswith("[") else f"methods=[{v}]"
+        out.append(arg)
     return out
 
 
@@ -125,7 +129,7 @@ def main(cfg: DictConfig) -> None:
     torch.set_num_threads(int(cfg.threads))
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    names = [str(x) for x in cfg.denoiser]
+    names = [str(x) for x in cfg.methods]
     denoisers = {n: make_denoiser(n, cfg) for n in names}
     records: dict[str, list] = {n: [] for n in names}
     per_seq: dict[str, dict[str, list]] = {}

@@ -55,6 +55,13 @@ def write_tiny_sequence(root: Path, name: str = "10", frames: int = 6, seed: int
         write_scan(seq / "velodyne" / f"{i:06d}.bin", pts.astype(np.float32))
         write_labels(seq / "labels" / f"{i:06d}.label", lab.astype(np.uint32))
         write_scan(seq / "clean" / f"{i:06d}.bin", clean)
+    # scene mesh (world frame): ground 40 x 20 m and the wall, two triangles each
+    v = np.array([[-15, -8, 0], [25, -8, 0], [25, 8, 0], [-15, 8, 0],
+                  [-15, 6, 0], [25, 6, 0], [25, 6, 3], [-15, 6, 3]], float)  # fmt: skip
+    tri = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]], np.int32)
+    from dlc.io.ply import write_mesh
+
+    write_mesh(seq / "mesh.ply", v, tri, np.zeros(4, np.uint8))
     write_calib(seq / "calib.txt", np.eye(4))
     write_times(seq / "times.txt", np.arange(frames) * 0.1)
     write_poses(root / "poses" / f"{name}.txt", poses, np.eye(4))

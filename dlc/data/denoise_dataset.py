@@ -274,9 +274,11 @@ def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int = 5, 
         kfs = list(range(window - 1, len(seq), stride))
         if max_maps_per_sequence:
             kfs = kfs[:: max(1, len(kfs) // max_maps_per_sequence)][:max_maps_per_sequence]
+        # the key changes when the sequence is regenerated (simulator fingerprint, file times)
+        stamp = [seq.meta.get("fingerprint"), len(seq), seq.scan_paths[-1].stat().st_mtime_ns]
         for kf in kfs:
             params = {"src": str(Path(seq.path).resolve()), "kf": kf, "window": window,
-                      "voxel": voxel_m, "sigma_floor": sigma_floor, "v": 1}  # fmt: skip
+                      "voxel": voxel_m, "sigma_floor": sigma_floor, "stamp": stamp, "v": 2}  # fmt: skip
 
             def fn(seq=seq, kf=kf, name=name):
                 p, lab, c = sequence_local_map(seq, kf, window)

@@ -39,7 +39,7 @@ class DenoiseNetConfig:
     widths: list[int] = field(default_factory=lambda: [16, 64, 256])
     lstm_hidden: int = 128
     head: list[int] = field(default_factory=lambda: [128, 64])
-    max_disp: float = 0.3  # metres
+    max_disp: float = 0.1  # metres
     ray_feature: bool = True  # (q - p) . ray direction as an extra neighbour input
     intensity_feature: bool = True
     range_scale: float = 50.0  # metres; the head sees range / range_scale
@@ -125,6 +125,9 @@ class DenoiseNet(nn.Module):
             prev = w
         layers.append(nn.Linear(prev, 7))
         self.head = nn.Sequential(*layers)
+        with torch.no_grad():  # start as the identity: zero displacement
+            layers[-1].weight[:3].zero_()
+            layers[-1].bias[:3].zero_()
 
     def config_dict(self) -> dict:
         return asdict(self.cfg)

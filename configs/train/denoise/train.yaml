@@ -20,3 +20,6 @@ hydra:
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:   # sweep subdirs name the swept choices, not paths
+        exclude_keys: [out_dir, resume, data.root, data.cache_dir, trainer.epochs, experiment]

@@ -4,12 +4,12 @@ root: datasets/synthetic
 train_sequences: ["10", "11", "12", "13", "14", "15", "16", "17", "18"]
 val_sequences: ["19"]
 window: 5                  # scans per local map (ending at the keyframe)
-stride: 10                 # frames between keyframes
+stride: 5                  # frames between keyframes (training sequences have 20 frames)
 voxel_m: 0.05
 sigma_floor: 0.2           # curvature weight of flat regions in L_Geo
 max_maps_per_sequence_train: null
 max_maps_per_sequence_val: 4
-patches_per_map: 4         # samples per map and epoch
+patches_per_map: 3         # samples per map and epoch
 val_patches_per_map: 2
 cache_dir: datasets/cache/denoise
 prepare: true              # build every cached map before training

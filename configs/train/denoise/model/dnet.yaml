@@ -6,7 +6,7 @@ r_large: 1.0
 widths: [16, 64, 256]     # per-scale MLP, max-pooled over the neighbours
 lstm_hidden: 128          # LSTM over the two scales
 head: [128, 64]           # -> displacement (3), normal (3), outlier logit (1)
-max_disp: 0.3             # |displacement| bound, metres (tanh)
+max_disp: 0.1             # |displacement| bound, metres (tanh)
 ray_feature: true         # beyond the paper: (q - p) along the sensor ray
 intensity_feature: true   # beyond the paper: intensity of neighbours and point
 range_scale: 50.0
