@@ -41,6 +41,7 @@ METRIC_KEYS = {
 # Deskew is off: the simulator's scans are already expressed at the frame time (see report).
 ATE_BOUND_M = 0.1
 FAST = ["progress=false", "odometry.deskew=false", "odometry.max_num_threads=1"]
+FAST_ODOMETRY = {"deskew": False, "max_num_threads": 1}
 
 
 @pytest.fixture(scope="module")
@@ -282,3 +283,25 @@ def test_local_maps_carry_labels_stages_plug_in_and_interrupts_keep_poses(root, 
         pipeline().run(Interrupt(root, "00"), tmp_path / "cut", progress=False)
     assert len(read_pose_matrix_file(tmp_path / "cut" / "poses_kitti.txt")) == 7
     assert json.loads((tmp_path / "cut" / "metrics.json").read_text())["status"] == "interrupted"
+
+
+def test_bench_odometry_rounds(root, tmp_path):
+    """The benchmark steps both loops over the same frames and times the harness's outputs."""
+    from omegaconf import OmegaConf
+
+    bench = load_script("bench_odometry")
+    cfg = OmegaConf.create(
+        {
+            "odometry": {"_target_": "dlc.slam.odometry.KissOdometry", **FAST_ODOMETRY},
+            "pipeline": OmegaConf.load(REPO / "configs" / "pipeline" / "odometry.yaml"),
+            "scan_correction": "auto",
+        }
+    )
+    seq = bench.SequenceHead(KittiSequence(root, "00"), 6)
+    assert len(seq) == 6 and len(seq.poses) == 6
+    t_bare, t_harness = bench.interleaved_round(
+        cfg, seq, FAST_ODOMETRY, "none", "synthetic", tmp_path / "round0"
+    )
+    assert t_bare > 0 and t_harness > 0
+    assert bench.harness_only_ms(tmp_path, 1) >= 0
+    assert len(read_pose_matrix_file(tmp_path / "round0" / "poses_kitti.txt")) == 6
