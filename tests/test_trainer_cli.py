@@ -46,6 +46,14 @@ def test_train_and_resume(tiny, tmp_path):
     hist = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
     assert [h["epoch"] for h in hist] == [1, 2]
     assert torch.load(out / "last.ckpt", weights_only=True)["epoch"] == 2
+    # export the shipped-checkpoint format and run it through the Denoiser interface
+    from dlc.denoise.dnet import DNetDenoiser, export_dnet
+
+    export_dnet(out / "best.ckpt", tmp_path / "dnet.pt")
+    small = torch.load(tmp_path / "dnet.pt", weights_only=True)
+    assert not any(k.startswith("model.") for k in small["model"])
+    res = DNetDenoiser(tmp_path / "dnet.pt")(torch.rand(50, 4).numpy())
+    assert res.kept.shape == (50,)
 
 
 @pytest.mark.slow

@@ -73,3 +73,36 @@ class DNetDenoiser(Denoiser):
         keep = out["logit"] <= self.threshold
         moved = out["points"] if self.move else None
         return keep, moved, out["logit"]
+
+
+def export_dnet(train_ckpt: str | Path, out_path: str | Path, extra: dict | None = None) -> dict:
+    """Write a small inference checkpoint (fp32 weights of the network only, its config, the
+    run's config and metrics) from a ``train.py denoise`` checkpoint. Returns what was saved."""
+    from dlc.train.trainer import atomic_save, plain
+
+    ckpt = load_checkpoint(train_ckpt)
+    state = {k[6:]: v.float() for k, v in ckpt["model"].items() if k.startswith("model.")}
+    if not state:
+        state = {k: v.float() for k, v in ckpt["model"].items()}
+    model = DenoiseNet(DenoiseNetConfig.from_any(ckpt["model_config"]))
+    apply_state_dict(model, state, train_ckpt)
+    small = {
+        "format": "dlc-ckpt-1",
+        "model_name": "DenoiseNet",
+        "model_config": ckpt["model_config"],
+        "model": state,
+        "epoch": ckpt.get("epoch"),
+        "metrics": ckpt.get("metrics", {}),
+        "config": ckpt.get("config"),
+        **plain(extra or {}),
+    }
+    atomic_save(small, out_path)
+    return small
+
+
+if __name__ == "__main__":  # python -m dlc.denoise.dnet TRAIN_CKPT OUT.pt
+    import sys
+
+    saved = export_dnet(sys.argv[1], sys.argv[2])
+    size = Path(sys.argv[2]).stat().st_size / 1e6
+    print(f"wrote {sys.argv[2]} ({size:.2f} MB, epoch {saved['epoch']})")

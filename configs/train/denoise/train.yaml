@@ -5,6 +5,7 @@ defaults:
   - loss: full
   - data: synthetic
   - trainer: default
+  - geometry/neighbors@geometry.neighbors: kdtree
   - experiment: cpu
   - _self_
 

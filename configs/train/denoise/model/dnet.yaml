@@ -11,4 +11,4 @@ ray_feature: true         # beyond the paper: (q - p) along the sensor ray
 intensity_feature: true   # beyond the paper: intensity of neighbours and point
 range_scale: 50.0
 max_candidates: 48        # candidates per query and density level (see neighbors.sample_two_radii)
-backend: kdtree           # neighbour search backend (configs/geometry/neighbors)
+backend: ${geometry.neighbors.backend}   # neighbour search (configs/geometry/neighbors)
