@@ -239,19 +239,14 @@ bool Octree::radius_rec(int32_t node, const double* q, double r, double thr,
 }
 
 void Octree::multi_rec(int32_t node, const double* q, const double* thr, int lo, int hi,
-                       double rmax, std::vector<Range>* out, bool* stop) const {
+                       double rmax, std::vector<Range>* sure, std::vector<Range>* maybe,
+                       bool* stop) const {
   // Radii [lo, hi) (ascending thresholds) meet this octant partially; larger radii took it
-  // whole already, smaller ones miss it.
+  // whole already, smaller ones miss it. No distance tests here: a partial leaf is recorded
+  // as "maybe" and its points are tested only when a draw needs them.
   const Node& nd = nodes_[node];
   if (nd.leaf) {
-    const double tmax = thr[hi - 1];
-    for (uint32_t i = nd.start; i < nd.end; ++i) {
-      const double d2 = dist2(q, &pts_[3 * i]);
-      if (d2 > tmax) continue;
-      int j = lo;
-      while (d2 > thr[j]) ++j;
-      for (; j < hi; ++j) push_range(out[j], i, 1);
-    }
+    for (int j = lo; j < hi; ++j) push_range(maybe[j], nd.start, nd.end - nd.start);
     *stop = ball_inside(nd, q, rmax);
     return;
   }
@@ -267,9 +262,9 @@ void Octree::multi_rec(int32_t node, const double* q, const double* thr, int lo,
     const double mx = box_max_d2(ch, q);
     int b = a;
     while (b < hi && mx > thr[b]) ++b;
-    for (int j = b; j < hi; ++j) push_range(out[j], ch.start, ch.end - ch.start);  // shortcut 3
+    for (int j = b; j < hi; ++j) push_range(sure[j], ch.start, ch.end - ch.start);  // shortcut 3
     if (a < b) {
-      multi_rec(c, q, thr, a, b, rmax, out, stop);
+      multi_rec(c, q, thr, a, b, rmax, sure, maybe, stop);
       if (*stop) return;  // shortcut 2
     }
   }
@@ -466,39 +461,127 @@ void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& 
       max_candidates > 0 ? std::min<std::size_t>(std::max(max_candidates, kmax), n_) : 0;
   const int nt = resolve_threads(threads);
   struct Scratch {
-    std::vector<std::vector<Range>> ranges;
+    std::vector<std::vector<Range>> sure, maybe;
+    std::vector<Range> exact, tmp;
     std::vector<std::pair<double, uint32_t>> heap;
-    std::vector<uint32_t> pos;
-    std::vector<uint32_t> cum;
+    std::vector<uint32_t> pos, cum, drawn, accepted;
   };
   std::vector<Scratch> scr(nt);
-  for (auto& s : scr) s.ranges.resize(m);
+  for (auto& s : scr) {
+    s.sure.resize(m);
+    s.maybe.resize(m);
+  }
+  auto count_of = [](const std::vector<Range>& rs) {
+    uint32_t c = 0;
+    for (const Range& rg : rs) c += rg.count;
+    return c;
+  };
   for_queries(q, nq, self_queries, nt, [&](std::size_t qi, int tid) {
     Scratch& s = scr[tid];
     const double* qp = q + 3 * qi;
-    for (auto& r : s.ranges) r.clear();
-    bool stop = false;
-    multi_rec(0, qp, thr.data(), 0, m, rmax, s.ranges.data(), &stop);
-    uint32_t total_max = 0;
-    for (const Range& rg : s.ranges[m - 1]) total_max += rg.count;
-    const bool capped = cap > 0 && total_max > cap;
-    int64_t nearest = -1;
-    if (capped) {  // the `cap` nearest inside the largest ball, ascending distance
-      s.heap.clear();
-      knn_rec(0, qp, cap, thr[m - 1], s.heap);
-      std::sort_heap(s.heap.begin(), s.heap.end());
+    for (int j = 0; j < m; ++j) {
+      s.sure[j].clear();
+      s.maybe[j].clear();
     }
+    bool stop = false;
+    multi_rec(0, qp, thr.data(), 0, m, rmax, s.sure.data(), s.maybe.data(), &stop);
+    bool have_nearest_cap = false;
+    int64_t nearest = -1;
     Rng rng(seed, qi);
     for (int j = 0; j < m; ++j) {
       const int src = rank[j];
       const int k = ks[src];
       int64_t* row = out[src] + qi * static_cast<std::size_t>(k);
-      uint32_t total = 0;
-      if (capped) {  // valid candidates for radius j: a prefix of the sorted list
-        while (total < s.heap.size() && s.heap[total].first <= thr[j]) ++total;
-      } else {
-        for (const Range& rg : s.ranges[j]) total += rg.count;
+      const uint32_t n_sure = count_of(s.sure[j]);
+      const uint32_t n_maybe = count_of(s.maybe[j]);
+      // kd-tree-compatible cap: a ball holding more than `cap` points is sampled among its
+      // `cap` nearest (and so is every larger ball); a ball with fewer lies wholly among them.
+      bool capped = cap > 0 && n_sure > cap;
+      const bool ambiguous = cap > 0 && !capped && n_sure + n_maybe > cap;
+      if (!capped && !ambiguous && n_sure + n_maybe >= static_cast<uint32_t>(4 * k)) {
+        // Rejection sampling without replacement over sure + maybe points: only the drawn
+        // "maybe" points get a distance test. The accepted sequence is a uniform random
+        // ordered k-subset of the ball (ball points are exchangeable under the draw).
+        const uint32_t total = n_sure + n_maybe;
+        s.cum.clear();
+        uint32_t acc = 0;
+        for (const Range& rg : s.sure[j]) s.cum.push_back(acc += rg.count);
+        for (const Range& rg : s.maybe[j]) s.cum.push_back(acc += rg.count);
+        const std::size_t n_sure_ranges = s.sure[j].size();
+        s.drawn.clear();
+        s.accepted.clear();
+        const int limit = 8 * k + 16;
+        for (int attempt = 0; attempt < limit && static_cast<int>(s.accepted.size()) < k;
+             ++attempt) {
+          const uint32_t p = rng.below(total);
+          if (std::find(s.drawn.begin(), s.drawn.end(), p) != s.drawn.end()) continue;
+          s.drawn.push_back(p);
+          const std::size_t g = std::upper_bound(s.cum.begin(), s.cum.end(), p) - s.cum.begin();
+          const Range& rg = g < n_sure_ranges ? s.sure[j][g] : s.maybe[j][g - n_sure_ranges];
+          const uint32_t i = rg.start + (p - (s.cum[g] - rg.count));
+          if (p < n_sure || dist2(qp, &pts_[3 * i]) <= thr[j]) s.accepted.push_back(i);
+        }
+        if (static_cast<int>(s.accepted.size()) == k) {
+          for (int c = 0; c < k; ++c) row[c] = perm_[s.accepted[c]];
+          continue;
+        }
+        // too many rejections: an exact draw below (fresh, so still uniform)
       }
+      // exact ball: sure ranges + the maybe points that pass the distance test (not needed
+      // when the sure part alone exceeds the cap)
+      s.exact.assign(s.sure[j].begin(), s.sure[j].end());
+      uint32_t total = n_sure + n_maybe / 2;  // estimate, for the capped case
+      if (!capped) {
+        for (const Range& rg : s.maybe[j]) {
+          for (uint32_t i = rg.start; i < rg.start + rg.count; ++i) {
+            if (dist2(qp, &pts_[3 * i]) <= thr[j]) push_range(s.exact, i, 1);
+          }
+        }
+        total = count_of(s.exact);
+        capped = cap > 0 && total > cap;
+      }
+      if (capped && !have_nearest_cap) {
+        // The `cap` nearest lie in any ball around q that holds >= cap points: take the
+        // ball of radius j, or a smaller one whose radius is interpolated from the counts
+        // (T(r) ~ r^alpha between the previous radius and this one) when it holds enough,
+        // then the `cap` smallest distances by a partial sort: O(cap).
+        const std::vector<Range>* src_ranges = &s.exact;
+        const uint32_t prev = j > 0 ? count_of(s.sure[j - 1]) : 0;
+        if (total > 2 * cap) {
+          const double r_hi = radii[rank[j]];
+          const double r_lo = j > 0 ? radii[rank[j - 1]] : 0.0;
+          double r_mid;
+          if (prev >= 8 && r_lo > 0.0) {
+            const double alpha = std::log(double(total) / prev) / std::log(r_hi / r_lo);
+            r_mid = r_lo * std::pow(1.25 * cap / prev, 1.0 / std::max(alpha, 0.5));
+          } else {
+            r_mid = r_hi * std::sqrt(1.25 * cap / total);  // surfaces: T ~ r^2
+          }
+          if (r_mid > r_lo && r_mid < r_hi) {
+            s.tmp.clear();
+            radius_rec(0, qp, r_mid, sq_threshold(r_mid), s.tmp);
+            if (count_of(s.tmp) >= cap) src_ranges = &s.tmp;
+          }
+        }
+        s.heap.clear();
+        auto gather = [&](const std::vector<Range>& rs) {
+          for (const Range& rg : rs) {
+            for (uint32_t i = rg.start; i < rg.start + rg.count; ++i) {
+              s.heap.emplace_back(dist2(qp, &pts_[3 * i]), i);
+            }
+          }
+        };
+        gather(*src_ranges);
+        if (src_ranges == &s.exact && n_sure > cap) {
+          // ball j unresolved: its sure part already holds > cap points inside the ball, so
+          // the cap nearest of sure + maybe are the cap nearest of the ball
+          gather(s.maybe[j]);
+        }
+        std::nth_element(s.heap.begin(), s.heap.begin() + (cap - 1), s.heap.end());
+        s.heap.resize(cap);
+        have_nearest_cap = true;
+      }
+      if (capped) total = static_cast<uint32_t>(cap);
       if (total == 0) {  // empty ball: the nearest point
         if (nearest < 0) {
           double d;
@@ -512,7 +595,7 @@ void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& 
         for (int c = 0; c < k; ++c) row[c] = perm_[s.heap[s.pos[c]].second];
         continue;
       }
-      const auto& rs = s.ranges[j];
+      const auto& rs = s.exact;
       s.cum.resize(rs.size());
       uint32_t acc = 0;
       for (std::size_t g = 0; g < rs.size(); ++g) {
