@@ -154,7 +154,9 @@ def sample_knn_candidates(d, i, n, radii, ks, rng):
     miss = (i < 0) | (i >= n)
     d = np.where(miss, np.inf, d)
     nearest = np.where(miss[:, 0], 0, i[:, 0])
-    return [sample_from_candidates(i, d <= r, k, nearest, rng) for r, k in zip(radii, ks)]
+    return [
+        sample_from_candidates(i, d <= r, k, nearest, rng) for r, k in zip(radii, ks, strict=True)
+    ]
 
 
 class Bench:
@@ -238,7 +240,8 @@ class Bench:
     def pykdtree_a(self):
         def run(q):
             d, i = self._pyk_query(q)
-            return sample_knn_candidates(d, i, self.n, self.radii, self.ks, np.random.default_rng(0))
+            rng = np.random.default_rng(0)
+            return sample_knn_candidates(d, i, self.n, self.radii, self.ks, rng)
 
         return self.measure("a", run, None)
 
@@ -270,7 +273,8 @@ class Bench:
                 if k:
                     i[j, :k] = np.asarray(ii)
                     d[j, :k] = np.sqrt(np.asarray(dd))
-            return sample_knn_candidates(d, i, self.n, self.radii, self.ks, np.random.default_rng(0))
+            rng = np.random.default_rng(0)
+            return sample_knn_candidates(d, i, self.n, self.radii, self.ks, rng)
 
         return self.measure("a", run, lim)
 
@@ -364,7 +368,7 @@ class Bench:
         def one(qc):
             d = torch.cdist(qc, pts)
             res = []
-            for r, k in zip(radii, ks):
+            for r, k in zip(radii, ks, strict=True):
                 keys = torch.rand(d.shape, generator=gen, dtype=d.dtype)
                 keys[d > r] = 2.0  # uniform inside the ball, outside last
                 res.append(torch.topk(keys, k, largest=False).indices)
