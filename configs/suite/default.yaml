@@ -1,7 +1,9 @@
 # The standard evaluation set: hdl64 at 64 x 320 rays (~0.85 MB per frame for velodyne + labels
-# + timestamps + clean); test sequences last as long as their route (frames: route). Revisits = within 5 m and more than 30 s apart.
+# + timestamps + clean); test sequences last as long as their route (frames: route).
+# Revisits = within 5 m and more than 30 s apart.
 # Urban test sequences follow KITTI's loop structure:
-#   00  two same-direction loop closures (the most same-direction revisit frames)
+#   00  a lap, half a lap again, a detour and the same street again: the most same-direction
+#       revisit frames, in two closures
 #   02  the longest drive, one late same-direction revisit
 #   05  several loops: a same-direction lap, then a U-turn and streets driven backwards
 #   08  revisits only in the opposite direction (out, around a block, back the same streets)
@@ -15,7 +17,7 @@ sequences:
     seed: 1000
     frames: route
     scene_overrides: {block_size_m: [30.0, 40.0]}
-    route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [2, 0], [2, 1], [1, 1], [0, 1]]
+    route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [1, 1], [2, 1], [2, 0], [1, 0], [1, 1]]
   "02":
     scene: urban
     seed: 1002
