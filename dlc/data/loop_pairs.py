@@ -4,7 +4,8 @@ Per sequence a :class:`KeyframeBank` holds the keyframes (one every ``min_distan
 their LC-Net inputs and the mined pairs with their OverlapNet overlap and ground-truth yaw:
 per query up to ``pairs_per_query`` candidates, the ones closer than ``near_radius`` metres
 first (revisits older than ``revisit_gap_s`` before the rest), then ``far_per_query`` between
-``near_radius`` and ``search_radius`` (mostly hard negatives). Banks are cached as ``.npz``.
+``near_radius`` and ``search_radius`` (mostly hard negatives). Banks are cached as
+two ``.npz`` per sequence: the mined pairs, and the model inputs (cheap to rebuild).
 
 :class:`LoopPairDataset` samples, per epoch, positives (overlap > ``pos_threshold`` and at
 most ``pos_max_distance`` metres apart, the evaluation's loop radius), hard negatives (mined
@@ -83,41 +84,65 @@ def build_bank(
         from dlc.errors import DataError
 
         raise DataError(seq.path, "loop-closure training needs ground-truth poses")
-    key = cache_key(
-        root=str(Path(root).resolve()),
-        seq=sequence,
-        n=len(seq),
-        inputs={k: getattr(pre.cfg, k) for k in INPUT_KEYS},
+    common = dict(root=str(Path(root).resolve()), seq=sequence, n=len(seq), md=min_distance,
+                  mk=max_keyframes)  # fmt: skip
+    pair_key = cache_key(
+        **common, gt=gt_projection.to_dict(), sr=search_radius, ppq=pairs_per_query,
+        near=near_radius, far=far_per_query, gap=revisit_gap_s, seed=seed,
+    )  # fmt: skip
+    input_key = cache_key(
+        **common, inputs={k: getattr(pre.cfg, k) for k in INPUT_KEYS},
         proj=pre.projection.to_dict(),
-        gt=gt_projection.to_dict(),
-        md=min_distance,
-        sr=search_radius,
-        ppq=pairs_per_query,
-        near=near_radius,
-        far=far_per_query,
-        gap=revisit_gap_s,
-        mk=max_keyframes,
-        seed=seed,
-    )
-    path = Path(cache_dir) / f"loopbank_{sequence}_{key}.npz" if cache_dir else None
-    if path is not None and path.exists():
-        z = np.load(path)
-        return KeyframeBank(
-            sequence, *(z[k] for k in KeyframeBank.__dataclass_fields__ if k != "name")
-        )
+    )  # fmt: skip
+    cache = Path(cache_dir) if cache_dir else None
+    pair_path = cache / f"looppairs_{sequence}_{pair_key}.npz" if cache else None
+    input_path = cache / f"loopinputs_{sequence}_{input_key}.npz" if cache else None
     kf = select_keyframes(seq.poses, min_distance=min_distance)
     if max_keyframes:
         kf = kf[:max_keyframes]
     poses, times = seq.poses[kf], seq.times[kf]
-    clouds = []
-    for i in tqdm(kf, desc=f"keyframes {sequence}", disable=not progress, leave=False):
-        clouds.append(seq[int(i)].points)
-    inputs = np.stack([pre(c) for c in clouds]).astype(np.float16)
+    have_pairs = pair_path is not None and pair_path.exists()
+    have_inputs = input_path is not None and input_path.exists()
+    clouds: list[np.ndarray] = []
+    if not (have_pairs and have_inputs):
+        for i in tqdm(kf, desc=f"keyframes {sequence}", disable=not progress, leave=False):
+            clouds.append(seq[int(i)].points)
+    if have_inputs:
+        inputs = np.load(input_path)["inputs"]
+    else:
+        inputs = np.stack([pre(c) for c in clouds]).astype(np.float16)
+        if input_path is not None:
+            _save_npz(input_path, inputs=inputs)
+    if have_pairs:
+        z = np.load(pair_path)
+        pairs, ovs, yaws = z["pairs"], z["overlaps"], z["yaws"]
+    else:
+        pairs, ovs, yaws = _mine_pairs(
+            clouds, poses, times, gt_projection, search_radius, pairs_per_query, near_radius,
+            far_per_query, revisit_gap_s, seed, progress, sequence,
+        )  # fmt: skip
+        if pair_path is not None:
+            _save_npz(pair_path, pairs=pairs, overlaps=ovs, yaws=yaws)
+    return KeyframeBank(sequence, kf.astype(np.int64), poses, times, inputs, pairs, ovs, yaws)
+
+
+def _save_npz(path: Path, **arrays) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, **arrays)
+    tmp.replace(path)
+
+
+def _mine_pairs(
+    clouds, poses, times, gt_projection, search_radius, pairs_per_query, near_radius,
+    far_per_query, revisit_gap_s, seed, progress, sequence,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """(pairs (P, 2), overlaps (P,), yaws (P,)) of one sequence's keyframes."""
     gt_images = [gt_projection.project(c)["range"] for c in clouds]
     rng = np.random.default_rng(seed)
     tree = cKDTree(poses[:, :3, 3])
     pairs, ovs, yaws = [], [], []
-    for q in tqdm(range(len(kf)), desc=f"pairs {sequence}", disable=not progress, leave=False):
+    for q in tqdm(range(len(clouds)), desc=f"pairs {sequence}", disable=not progress, leave=False):
         near = np.asarray(tree.query_ball_point(poses[q, :3, 3], search_radius), dtype=np.int64)
         near = near[near != q]
         if len(near) == 0:
@@ -127,36 +152,19 @@ def build_bank(
         close = d < near_radius
         # Close pairs (mostly positives), revisits first; then a few farther ones (negatives).
         chosen = np.concatenate(
-            [
-                rng.permutation(near[close & revisit]),
-                rng.permutation(near[close & ~revisit]),
-            ]
+            [rng.permutation(near[close & revisit]), rng.permutation(near[close & ~revisit])]
         )[: pairs_per_query - far_per_query]
         chosen = np.concatenate([chosen, rng.permutation(near[~close])[:far_per_query]])
         for c in chosen:
             q_T_c = inverse(poses[q]) @ poses[c]
-            ov = overlap_with_range(gt_images[q], clouds[int(c)], q_T_c, gt_projection)
+            ovs.append(overlap_with_range(gt_images[q], clouds[int(c)], q_T_c, gt_projection))
             pairs.append((q, int(c)))
-            ovs.append(ov)
             yaws.append(float(relative_yaw(poses[q], poses[c])))
-    bank = KeyframeBank(
-        sequence,
-        kf.astype(np.int64),
-        poses,
-        times,
-        inputs,
+    return (
         np.asarray(pairs, dtype=np.int64).reshape(-1, 2),
         np.asarray(ovs, dtype=np.float32),
         np.asarray(yaws, dtype=np.float32),
     )
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(
-            tmp, **{k: getattr(bank, k) for k in KeyframeBank.__dataclass_fields__ if k != "name"}
-        )
-        tmp.replace(path)
-    return bank
 
 
 class LoopPairDataset(Dataset):

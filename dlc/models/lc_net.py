@@ -27,9 +27,9 @@ class LCNetConfig:
     """Model hyper-parameters (stored in checkpoints; a mismatch is refused on load)."""
 
     encoder: str = "range"  # range | point
-    rows: int = 32  # range image (encoder=range)
+    rows: int = 16  # range image (encoder=range)
     cols: int = 180
-    channels: list[str] = field(default_factory=lambda: ["range", "intensity", "mask"])
+    channels: list[str] = field(default_factory=lambda: ["range", "height", "intensity", "mask"])
     widths: list[int] = field(default_factory=lambda: [16, 32, 64, 64])
     width_downsample: int = 1
     num_points: int = 2048  # encoder=point

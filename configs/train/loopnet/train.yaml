@@ -14,14 +14,14 @@ out_dir: outputs/train/loopnet/${now:%Y-%m-%d_%H-%M-%S}
 resume: null
 
 trainer:
-  epochs: 14
+  epochs: 12               # x data.epoch_size 2048 pairs: ~770 steps, ~20 min on the shared 2 cores
   batch_size: 32
   val_batch_size: 128
   lr: 1.0e-3
   scheduler: exponential
-  gamma: 0.85
+  gamma: 0.85              # per epoch
   grad_clip: 5.0
-  threads: 2
+  threads: 1               # one thread is ~3x faster than two on a loaded 2-core machine
   log_every: 10
 
 hydra:

@@ -1,9 +1,9 @@
 # LC-Net with the point-convolution encoder (after the paper's FG-Conv) on the downsampled
 # keyframe cloud; same pair head and losses as encoder=range.
 encoder: point
-rows: 32
+rows: 16
 cols: 180
-channels: [range, intensity, mask]
+channels: [range, height, intensity, mask]
 widths: [32, 64, 64]      # stem width, then one point convolution per entry after the first
 width_downsample: 1
 num_points: 1024

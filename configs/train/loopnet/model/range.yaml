@@ -1,8 +1,8 @@
 # LC-Net with the range-image encoder (CPU default). dlc.models.lc_net.LCNetConfig.
 encoder: range
-rows: 32                  # network range image; vertical FOV from the sensor config
+rows: 16                  # network range image; vertical FOV from the sensor config
 cols: 180                 # <= half the azimuth samples of the sensors it sees (sim: 320)
-channels: [range, intensity, mask]
+channels: [range, height, intensity, mask]
 widths: [16, 32, 64, 64]
 width_downsample: 1       # 180 columns -> 90 yaw bins of 4 deg
 num_points: 2048
