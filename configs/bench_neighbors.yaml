@@ -1,6 +1,7 @@
 # scripts/bench_neighbors.py: neighbour-search backends on HDL-64-shaped local maps.
 defaults:
   - train/denoise/model@dnet: dnet   # radii / k / max_candidates of Denoise-Net
+  - geometry/neighbors@geometry.neighbors: kdtree   # resolves dnet.backend (overridden per run)
   - _self_
 
 sizes: [20000, 100000, 500000]   # points of the synthetic local maps

@@ -44,7 +44,12 @@ def test_radius_is_exactly_brute_force(pts, q, r, bp):
     assert len(got) == len(q)
     for row, g in zip(d, got, strict=True):
         np.testing.assert_array_equal(g, np.flatnonzero(row <= r))  # same set, sorted
-    np.testing.assert_array_equal(idx.count(q, r), (d <= r).sum(axis=1))
+    np.testing.assert_array_equal(idx.radius_count(q, r), (d <= r).sum(axis=1))
+    if len(q):
+        per_query = np.linspace(0, r, len(q))
+        np.testing.assert_array_equal(
+            idx.radius_count(q, per_query), (d <= per_query[:, None]).sum(axis=1)
+        )
     # the indexed points as queries take the octree-order path: same answer
     self_lists = idx.radius(pts, r)
     ds = brute_dist(pts, pts)
@@ -89,8 +94,8 @@ def test_sampling_within_r_distinct_padded_seeded(pts, r1, r2, k, seed):
     full = brute_dist(q, pts)
     ks = (k, k + 1)
     for cap in (None, 8):
-        a = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, max_candidates=cap)
-        b = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, max_candidates=cap)
+        a = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, nearest_cap=cap)
+        b = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, nearest_cap=cap)
         for s_a, s_b, r, kk in zip(a, b, (r1, r2), ks, strict=True):
             np.testing.assert_array_equal(s_a, s_b)  # reproducible
             assert s_a.shape == (len(q), kk) and s_a.dtype == np.int64
@@ -125,11 +130,11 @@ def test_sampling_independent_of_threads_and_random():
 
 
 def test_uniform_whole_ball_sampling_covers_the_ball():
-    """max_candidates=None: every point of the ball is drawn about equally often."""
+    """Every point of the ball is drawn about equally often (whatever max_candidates)."""
     pts = np.random.default_rng(1).uniform(-1, 1, (3000, 3))
     idx = build(pts, "octree", bucket_size=8)
     q = np.zeros((2000, 3))
-    s = idx.sample_within(q, 0.5, 16, rng=0, max_candidates=None)
+    s = idx.sample_within(q, 0.5, 16, rng=0, max_candidates=4)
     inside = np.flatnonzero(np.linalg.norm(pts, axis=1) <= 0.5)
     counts = np.bincount(s.ravel(), minlength=len(pts))[inside]
     assert (counts > 0).all() and np.isin(np.unique(s), inside).all()

@@ -104,12 +104,23 @@ class OctreeIndex(NeighborIndex):
         q, same = self._queries(queries)
         return self.tree.radius(q, float(r), True, same, self.threads)
 
-    def count(self, queries: np.ndarray, r: float) -> np.ndarray:
-        """Number of points within ``r`` of each query, ``int64 (Q,)`` (no lists are built)."""
-        if not r >= 0:
-            raise ValueError(f"radius must be >= 0, got {r}")
+    def radius_count(self, queries: np.ndarray, r: float | np.ndarray) -> np.ndarray:
+        """Number of points within ``r`` (scalar or ``(Q,)`` metres) of each query, ``int64``.
+
+        Octants inside a ball are counted whole, so no index lists are built.
+        """
         q, same = self._queries(queries)
-        return self.tree.count(q, float(r), same, self.threads)
+        rr = np.asarray(r, dtype=np.float64)
+        if rr.ndim == 0:
+            if not rr >= 0:
+                raise ValueError(f"radius must be >= 0, got {r}")
+            return self.tree.count(q, float(rr), same, self.threads)
+        rr = np.ascontiguousarray(np.broadcast_to(rr, (len(q),)))
+        if not (rr >= 0).all():
+            raise ValueError("radii must be >= 0 (and not NaN)")
+        return self.tree.count_each(q, rr, same, self.threads)
+
+    count = radius_count
 
     def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """``(Q, k)`` distances (ascending) and indices of the ``k`` nearest points.
@@ -138,27 +149,32 @@ class OctreeIndex(NeighborIndex):
         radii: Sequence[float],
         ks: Sequence[int],
         rng: np.random.Generator | int | None = None,
-        max_candidates: int | None = DEFAULT_MAX_CANDIDATES,
+        max_candidates: int = DEFAULT_MAX_CANDIDATES,
+        *,
+        nearest_cap: int | None = None,
     ) -> list[np.ndarray]:
         """Random neighbours at several radii from one native traversal per query.
 
-        Same contract as :meth:`NeighborIndex.sample_two_radii`: ``max_candidates`` nearest
-        points inside the largest ball are the candidates (the kd-tree's semantics, exact:
-        the cap only costs a kNN query where a ball holds more points than the cap);
-        ``max_candidates=None`` draws uniformly from the whole ball (the paper's
-        "random neighbours within r"). The draw depends on ``rng`` only, not on threads.
+        Same contract as :meth:`NeighborIndex.sample_two_radii`, but exact: draws are
+        uniform over the whole ball (without replacement; fewer than ``k`` points are
+        repeated cyclically in random order; an empty ball gives the nearest point), which
+        the kd-tree approximates with density levels. ``max_candidates`` (the kd-tree's work
+        cap) is therefore not needed and ignored. ``nearest_cap=C`` instead restricts the
+        draw to the ``max(C, k)`` nearest points inside the largest ball (the kd-tree's
+        semantics before density levels). The draw depends on ``rng`` only, not on threads.
         """
+        del max_candidates  # exact uniform sampling needs no candidate cap
         if len(radii) != len(ks) or not radii:
             raise ValueError(f"radii {radii} and ks {ks} must be non-empty and equally long")
         if any(not r > 0 for r in radii) or any(k < 1 for k in ks):
             raise ValueError(f"radii must be > 0 and ks >= 1, got {radii}, {ks}")
         if len(self) == 0:
             raise ValueError("cannot sample neighbours from an empty index")
-        if max_candidates is not None and max_candidates < 1:
-            raise ValueError(f"max_candidates must be >= 1 or None, got {max_candidates}")
+        if nearest_cap is not None and nearest_cap < 1:
+            raise ValueError(f"nearest_cap must be >= 1 or None, got {nearest_cap}")
         q, same = self._queries(queries)
         seed = int(as_rng(rng).integers(0, 2**63))
-        cap = 0 if max_candidates is None else int(max_candidates)
+        cap = 0 if nearest_cap is None else int(nearest_cap)
         return self.tree.sample(
             q, [float(r) for r in radii], [int(k) for k in ks], seed, cap, same, self.threads
         )

@@ -91,6 +91,26 @@ NB_MODULE(_octree, m) {
           nb::arg("queries"), nb::arg("r"), nb::arg("self_queries") = false,
           nb::arg("threads") = 0, "Number of points within r of every query, int64 (Q,).")
       .def(
+          "count_each",
+          [](const Octree& t, Points q, nb::ndarray<const double, nb::ndim<1>, nb::c_contig,
+                                                   nb::device::cpu> r, bool self_queries,
+             int threads) {
+            check_finite(q);
+            if (r.shape(0) != q.shape(0)) throw nb::value_error("need one radius per query");
+            for (std::size_t i = 0; i < r.shape(0); ++i) {
+              if (!(r.data()[i] >= 0.0)) throw nb::value_error("radii must be >= 0");
+            }
+            std::vector<int64_t> out(q.shape(0));
+            {
+              nb::gil_scoped_release nogil;
+              t.count(q.data(), q.shape(0), 0.0, self_queries, threads, out.data(), r.data());
+            }
+            const std::size_t n = out.size();
+            return to_numpy(std::move(out), {n});
+          },
+          nb::arg("queries"), nb::arg("radii"), nb::arg("self_queries") = false,
+          nb::arg("threads") = 0, "Number of points within radii[i] of query i, int64 (Q,).")
+      .def(
           "knn",
           [](const Octree& t, Points q, int k, double bound, bool self_queries, int threads) {
             check_finite(q);

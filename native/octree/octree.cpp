@@ -397,14 +397,15 @@ void Octree::radius(const double* q, std::size_t nq, double r, bool sorted, bool
 }
 
 void Octree::count(const double* q, std::size_t nq, double r, bool self_queries, int threads,
-                   int64_t* out) const {
+                   int64_t* out, const double* r_each) const {
   const double thr = sq_threshold(r);
   const int nt = resolve_threads(threads);
   std::vector<std::vector<Range>> scratch(nt);
   for_queries(q, nq, self_queries, nt, [&](std::size_t qi, int tid) {
     auto& ranges = scratch[tid];
     ranges.clear();
-    if (n_ > 0) radius_rec(0, q + 3 * qi, r, thr, ranges);
+    const double rq = r_each ? r_each[qi] : r;
+    if (n_ > 0) radius_rec(0, q + 3 * qi, rq, r_each ? sq_threshold(rq) : thr, ranges);
     int64_t s = 0;
     for (const Range& rg : ranges) s += rg.count;
     out[qi] = s;

@@ -55,9 +55,10 @@ class Octree {
   void radius(const double* q, std::size_t nq, double r, bool sorted, bool self_queries,
               int threads, std::vector<int64_t>& offsets, std::vector<int64_t>& indices) const;
 
-  // Number of points within r of each query (no index lists are built).
+  // Number of points within r of each query (no index lists are built); `r_each` (nq radii)
+  // replaces r when given.
   void count(const double* q, std::size_t nq, double r, bool self_queries, int threads,
-             int64_t* out) const;
+             int64_t* out, const double* r_each = nullptr) const;
 
   // k nearest points of each query within `bound` (infinity: unbounded), ascending distance.
   // Missing entries (fewer than k points within the bound) get distance +inf and index n.
