@@ -25,7 +25,10 @@ def _one_thread():
     torch.set_num_threads(before)
 
 
-SMALL = dict(rows=16, cols=120, widths=[8, 16, 16], width_downsample=1, descriptor_dim=32)
+SMALL = dict(
+    rows=16, cols=120, widths=[8, 16, 16], width_downsample=1, descriptor_dim=32,
+    channels=["range", "intensity", "mask"],
+)  # fmt: skip
 
 
 def _peaked(n_bins: int, yaw_deg: float) -> torch.Tensor:
