@@ -76,7 +76,14 @@ def main(cfg: DictConfig) -> None:
         rows = [generate_sequence(base, root, cfg.sequence, overwrite=cfg.overwrite,
                                   progress=cfg.progress, threads=cfg.threads)]  # fmt: skip
         title = f"sequence {rows[0]['sequence']} -> {root}"
-    Console(width=200).print(summary_table(rows, title))
+    console = Console(width=200)
+    console.print(summary_table(rows, title))
+    console.print(
+        "revisits: frames within 5 m of a frame more than 30 s older, as events (contiguous runs) "
+        "and frames; same |dyaw| < 45 deg, opposite > 135 deg, crossing in between. Labels: "
+        "fractions of all returned points.",
+        highlight=False,
+    )
     print(f"done in {time.perf_counter() - t0:.1f} s; root {root}")
 
 
