@@ -241,7 +241,8 @@ def main(cfg: DictConfig) -> None:
         def build():
             gt = distance_ground_truth(ids, poses, times, gcfg.max_distance, gcfg.min_time_gap)
             if gcfg.criterion == "overlap":
-                proj = gt_projection_for(seq, sensor, gcfg.get("rows"), gcfg.get("cols"))
+                proj = gt_projection_for(seq, sensor, gcfg.get("rows"), gcfg.get("cols"),
+                                         np.asarray(keyframes[0].local_map))  # fmt: skip
                 gt = overlap_ground_truth(
                     gt, lambda i: np.asarray(keyframes[i].local_map), proj,
                     threshold=gcfg.overlap_threshold, search_radius=gcfg.search_radius,

@@ -88,3 +88,12 @@ def test_projection_from_config_inference_and_errors():
         narrow.check_fits(pts)
     with pytest.raises(ConfigError):
         RangeProjection.from_config({"max_range": 80})
+
+
+def test_sensor_auto_on_a_real_kitti_scan(shared_data):
+    from dlc.io import KittiSequence
+
+    scan = KittiSequence(shared_data / "kitti00_first16", "00")[0].points
+    proj = RangeProjection.infer(scan)
+    assert proj.rows == 64  # HDL-64E
+    assert abs(proj.fov_up_deg - 2.0) < 1.5 and abs(proj.fov_down_deg + 24.8) < 1.5

@@ -112,9 +112,10 @@ class RangeProjection:
     ) -> RangeProjection:
         """``sensor=auto``: the vertical field of view and beam count from a scan's elevations.
 
-        Beams are counted as the peaks of a fine elevation histogram (rotating LiDARs); for
-        non-repetitive patterns (no clear rings) the row count falls back to the field of view
-        at 0.5 degree per row.
+        The field of view spans the 0.5 / 99.5 percentiles of the elevations; beams are counted
+        as the peaks of a 0.05 degree elevation histogram (spinning LiDARs: 64 on KITTI's
+        HDL-64E); for non-repetitive patterns (no clear rings) the row count falls back to the
+        field of view at 0.5 degree per row.
         """
         xyz = np.asarray(points)[:, :3].astype(np.float64)
         r = np.linalg.norm(xyz, axis=1)
@@ -122,15 +123,18 @@ class RangeProjection:
         if ok.sum() < 100:
             raise DataError("<scan>", f"sensor=auto needs >= 100 valid returns, got {ok.sum()}")
         el = np.degrees(np.arcsin(xyz[ok, 2] / r[ok]))
-        up, down = float(np.percentile(el, 99.9)), float(np.percentile(el, 0.1))
+        down, up = (float(v) for v in np.percentile(el, [0.5, 99.5]))
         if rows is None:
-            hist, _ = np.histogram(el, bins=np.arange(down - 0.5, up + 0.55, 0.05))
+            from scipy.signal import find_peaks
+
+            bw = 0.05  # degrees per histogram bin
+            hist, _ = np.histogram(el, bins=np.arange(down - 0.5, up + 0.5, bw))
             smooth = np.convolve(hist, np.ones(3) / 3, mode="same")
-            peaks = (smooth[1:-1] > smooth[:-2]) & (smooth[1:-1] >= smooth[2:])
-            peaks &= smooth[1:-1] > 0.2 * np.median(smooth[smooth > 0])
-            n_peaks = int(peaks.sum())
-            # Clear rings: each peak should hold many points; otherwise treat as non-repetitive.
-            rows = n_peaks if 4 <= n_peaks <= 256 else int(np.ceil((up - down) / 0.5))
+            peaks, _ = find_peaks(
+                smooth, distance=int(0.25 / bw), prominence=0.2 * np.median(smooth[smooth > 0])
+            )
+            # Clear rings (spinning LiDAR): one peak per beam; else (rosette) 0.5 deg per row.
+            rows = len(peaks) if 4 <= len(peaks) <= 256 else int(np.ceil((up - down) / 0.5))
         return cls.from_config(
             {"rows": rows, "fov_up_deg": up, "fov_down_deg": down, "max_range": max_range},
             cols=cols,
@@ -242,11 +246,25 @@ def projection_from_sensor(
 
 
 def gt_projection_for(
-    seq, sensor: Mapping[str, Any], rows: int | None, cols: int | None
+    seq,
+    sensor: Mapping[str, Any],
+    rows: int | None,
+    cols: int | None,
+    sample_points: np.ndarray | None = None,
 ) -> RangeProjection:
     """Overlap ground-truth grid of a sequence: its own sensor (simulator ``meta.yaml``) or
-    ``sensor``; by default half its beams x half its azimuth samples, so pixels are dense."""
+    ``sensor``; by default half its beams x half its azimuth samples, so pixels are dense.
+    ``sensor=auto`` infers beams and field of view from ``sample_points``."""
     s = sequence_sensor(seq, sensor)
+    if s.get("name") == "auto" or s.get("auto"):
+        if sample_points is None:
+            raise ConfigError("sensor=auto needs a sample scan to infer the projection from")
+        inferred = RangeProjection.infer(
+            sample_points, cols=360, max_range=_pick(s, _RANGE_KEYS, 80.0)
+        )
+        s = {"rows": inferred.rows, "fov_up_deg": inferred.fov_up_deg,
+             "fov_down_deg": inferred.fov_down_deg, "max_range": inferred.max_range,
+             "columns": int(cols * 2) if cols else 1024}  # fmt: skip
     beams = int(s.get("rows") or s.get("beams") or 64)
     columns = int(s.get("columns") or 1800)
     return RangeProjection.from_config(
