@@ -98,7 +98,9 @@ def main() -> None:
     nbrs = model.sample_neighbors(pts[:, :3], 0)
     t_nbr = time.perf_counter() - t
     model.predict(
-        pts[:2048], chunk=args.chunk, neighbors=(nbrs[0][:2048] % 2048, nbrs[1][:2048] % 2048)
+        pts[:2048],
+        chunk=args.chunk,
+        neighbors=(nbrs[0][:2048] % 2048, nbrs[1][:2048] % 2048, nbrs[2][:2048]),
     )
     times = []
     for _ in range(args.reps):

@@ -238,18 +238,20 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
         xyz = (pts[:, :3].astype(np.float64) @ rot.T) * scale
         xyz += rng.normal(0, pcfg.augment.jitter_m, xyz.shape)
         xyz = xyz.astype(np.float32)
-        small, large = build(xyz).sample_two_radii(
+        (small, large), counts = build(xyz).sample_two_radii(
             xyz[: pcfg.n_query],
             (mcfg.r_small, mcfg.r_large),
             (mcfg.k_small, mcfg.k_large),
             rng,
             mcfg.max_candidates,
+            return_counts=True,
         )
         views.append({
             "xyz": xyz,
             "intensity": pts[:, 3].astype(np.float32),
             "nbr_small": small,
             "nbr_large": large,
+            "counts": counts,
             "gt": ((lm.clean[gt_ids].astype(np.float64) @ rot.T) * scale).astype(np.float32),
             "gt_mask": gt_mask,
             "gt_sigma": lm.clean_sigma[gt_ids],
@@ -278,7 +280,8 @@ def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int = 5, 
         stamp = [seq.meta.get("fingerprint"), len(seq), seq.scan_paths[-1].stat().st_mtime_ns]
         for kf in kfs:
             params = {"src": str(Path(seq.path).resolve()), "kf": kf, "window": window,
-                      "voxel": voxel_m, "sigma_floor": sigma_floor, "stamp": stamp, "v": 2}  # fmt: skip
+                      "voxel": voxel_m, "sigma_floor": sigma_floor, "stamp": stamp,
+                      "v": 2}  # fmt: skip
 
             def fn(seq=seq, kf=kf, name=name):
                 p, lab, c = sequence_local_map(seq, kf, window)

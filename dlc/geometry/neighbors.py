@@ -114,8 +114,12 @@ class NeighborIndex:
         ks: Sequence[int],
         rng: np.random.Generator | int | None = None,
         max_candidates: int = DEFAULT_MAX_CANDIDATES,
-    ) -> list[np.ndarray]:
+        return_counts: bool = False,
+    ) -> list[np.ndarray] | tuple[list[np.ndarray], np.ndarray]:
         """Random neighbours at several radii from one search; ``int64 (Q, k_s)`` per radius.
+
+        With ``return_counts`` also ``int64 (Q, len(radii))``: points inside each ball,
+        capped at ``max_candidates`` (a cheap density feature).
 
         The search returns the ``max_candidates`` nearest points inside the largest ball.
         Where a ball holds more than that (dense regions), the candidates would only cover
@@ -138,8 +142,10 @@ class NeighborIndex:
             _, nn = self.knn(q, 1)
             nearest = np.where(nearest == len(self), nn[:, 0], nearest)
         out = []
+        counts = []
         for r, k in zip(radii, ks, strict=True):
             valid = d <= r
+            counts.append(valid.sum(1))
             picked = sample_from_candidates(i, valid, k, nearest, gen)
             rows = np.flatnonzero(valid[:, -1]) if kk == max_candidates else np.zeros(0, int)
             level = 1
@@ -156,6 +162,8 @@ class NeighborIndex:
                 rows = rows[enough & v2[:, -1]]  # still saturated: go sparser
                 level += 1
             out.append(picked)
+        if return_counts:
+            return out, np.stack(counts, axis=1).astype(np.int64)
         return out
 
     def _subset(self, level: int) -> tuple[NeighborIndex, np.ndarray] | None:

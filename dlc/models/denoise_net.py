@@ -42,6 +42,7 @@ class DenoiseNetConfig:
     max_disp: float = 0.1  # metres
     ray_feature: bool = True  # (q - p) . ray direction as an extra neighbour input
     intensity_feature: bool = True
+    count_feature: bool = True  # log #points inside each ball (capped) as a head input
     range_scale: float = 50.0  # metres; the head sees range / range_scale
     max_candidates: int = DEFAULT_MAX_CANDIDATES
     backend: str = "kdtree"
@@ -119,7 +120,7 @@ class DenoiseNet(nn.Module):
         self.enc_large = ScaleEncoder(cfg.widths, extra, cfg.ray_feature)
         self.lstm = nn.LSTM(cfg.widths[-1], cfg.lstm_hidden, batch_first=True)
         layers: list[nn.Module] = []
-        prev = cfg.lstm_hidden + 1 + extra  # + range (+ intensity)
+        prev = cfg.lstm_hidden + 1 + extra + (2 if cfg.count_feature else 0)  # + range ...
         for w in cfg.head:
             layers += [nn.Linear(prev, w), nn.ReLU()]
             prev = w
@@ -140,11 +141,13 @@ class DenoiseNet(nn.Module):
         query: torch.Tensor,
         nbr_small: torch.Tensor,
         nbr_large: torch.Tensor,
+        counts: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         """Predictions for ``query`` ``(Q,)`` indices of a flat cloud ``xyz`` ``(C, 3)``.
 
         ``intensity`` ``(C,)`` in [0, 1] (ignored unless ``intensity_feature``); neighbour
-        indices ``(Q, k)`` point into the same cloud. Returns ``disp`` ``(Q, 3)`` metres,
+        indices ``(Q, k)`` point into the same cloud; ``counts`` ``(Q, 2)`` points inside the
+        two balls (required with ``count_feature``). Returns ``disp`` ``(Q, 3)`` metres,
         ``normal`` ``(Q, 3)`` unit, ``logit`` ``(Q,)`` (> 0: outlier), ``points`` = query + disp.
         """
         c = self.cfg
@@ -166,6 +169,11 @@ class DenoiseNet(nn.Module):
         head_in = [h[-1], rng / c.range_scale]
         if extra is not None:
             head_in.append(extra[query])
+        if c.count_feature:
+            if counts is None:
+                raise ValueError("count_feature needs the neighbour counts (Q, 2)")
+            norm = float(np.log1p(c.max_candidates))
+            head_in.append(torch.log1p(counts.to(p.dtype)) / norm)
         out = self.head(torch.cat(head_in, dim=1)).float()
         disp = torch.tanh(out[:, :3]) * c.max_disp
         normal = nn.functional.normalize(out[:, 3:6], dim=1, eps=1e-6)
@@ -174,14 +182,20 @@ class DenoiseNet(nn.Module):
     # -- inference on whole clouds
     def sample_neighbors(
         self, xyz: np.ndarray, rng: np.random.Generator | int | None = 0, index=None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Two-scale random neighbour indices ``(N, k_small)``, ``(N, k_large)`` of a cloud."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Two-scale random neighbour indices ``(N, k_small)``, ``(N, k_large)`` of a cloud
+        and the capped point counts inside both balls ``(N, 2)``."""
         c = self.cfg
         index = index if index is not None else build(xyz, c.backend)
-        small, large = index.sample_two_radii(
-            xyz, (c.r_small, c.r_large), (c.k_small, c.k_large), rng, c.max_candidates
+        (small, large), counts = index.sample_two_radii(
+            xyz,
+            (c.r_small, c.r_large),
+            (c.k_small, c.k_large),
+            rng,
+            c.max_candidates,
+            return_counts=True,
         )
-        return small, large
+        return small, large, counts
 
     @torch.no_grad()
     def predict(
@@ -190,7 +204,7 @@ class DenoiseNet(nn.Module):
         chunk: int = 4096,
         seed: int = 0,
         dtype: torch.dtype = torch.float32,
-        neighbors: tuple[np.ndarray, np.ndarray] | None = None,
+        neighbors: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> dict[str, np.ndarray]:
         """Run on a ``(N, 3|4)`` cloud (x, y, z metres in the sensor/keyframe frame [, intensity])
         in chunks of ``chunk`` query points. Returns numpy ``points`` ``(N, 3)`` (denoised),
@@ -204,19 +218,19 @@ class DenoiseNet(nn.Module):
         was_training = self.training
         self.eval()
         device = next(self.parameters()).device
-        small, large = (
-            neighbors if neighbors is not None else self.sample_neighbors(pts[:, :3], seed)
-        )
+        nb = neighbors if neighbors is not None else self.sample_neighbors(pts[:, :3], seed)
+        small, large, counts = nb
         xyz = torch.from_numpy(np.ascontiguousarray(pts[:, :3])).to(device)
         inten = torch.from_numpy(
             pts[:, 3].copy() if pts.shape[1] > 3 else np.zeros(n, np.float32)
         ).to(device)
         ns, nl = torch.from_numpy(small).to(device), torch.from_numpy(large).to(device)
+        cnt = torch.from_numpy(counts).to(device)
         outs: dict[str, list[torch.Tensor]] = {"points": [], "disp": [], "normal": [], "logit": []}
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=dtype == torch.bfloat16):
             for s in range(0, n, chunk):
                 q = torch.arange(s, min(s + chunk, n), device=device)
-                o = self(xyz, inten, q, ns[s : s + chunk], nl[s : s + chunk])
+                o = self(xyz, inten, q, ns[s : s + chunk], nl[s : s + chunk], cnt[s : s + chunk])
                 for k in outs:
                     outs[k].append(o[k].float())
         self.train(was_training)
@@ -232,6 +246,10 @@ class DenoiseNet(nn.Module):
         point_proj = 2 * (3 + (1 if c.intensity_feature else 0)) * w[0] * 2  # two scales, W1 p
         h = c.lstm_hidden
         lstm = 2 * 4 * h * (w[-1] + h)
-        dims = [h + 1 + (1 if c.intensity_feature else 0), *c.head, 7]
+        dims = [
+            h + 1 + (1 if c.intensity_feature else 0) + (2 if c.count_feature else 0),
+            *c.head,
+            7,
+        ]
         head = sum(a * b for a, b in zip(dims[:-1], dims[1:], strict=True))
         return 2 * (enc + point_proj + lstm + head)

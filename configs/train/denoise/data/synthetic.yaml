@@ -14,9 +14,9 @@ val_patches_per_map: 2
 cache_dir: datasets/cache/denoise
 prepare: true              # build every cached map before training
 patch:
-  n_query: 512
-  n_context: 1536
-  n_gt: 768
+  n_query: 384
+  n_context: 1152
+  n_gt: 576
   noise_centre_prob: 0.3
   views: 2                 # two augmented copies of each patch
   augment: {yaw: true, tilt_deg: 5.0, scale: [0.9, 1.1], jitter_m: 0.005}

@@ -9,6 +9,7 @@ head: [128, 64]           # -> displacement (3), normal (3), outlier logit (1)
 max_disp: 0.1             # |displacement| bound, metres (tanh)
 ray_feature: true         # beyond the paper: (q - p) along the sensor ray
 intensity_feature: true   # beyond the paper: intensity of neighbours and point
+count_feature: true       # beyond the paper: log #points inside each ball (capped)
 range_scale: 50.0
 max_candidates: 48        # candidates per query and density level (see neighbors.sample_two_radii)
 backend: ${geometry.neighbors.backend}   # neighbour search (configs/geometry/neighbors)
