@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -90,10 +92,10 @@ def candidates(row: np.ndarray, r: float, rmax: float, cap: int | None, kmax: in
 @given(clouds, st.floats(0.05, 2.0), st.floats(0.05, 2.0), st.integers(1, 20), st.integers(0, 99))
 def test_sampling_within_r_distinct_padded_seeded(pts, r1, r2, k, seed):
     idx = build(pts, "octree", bucket_size=4, workers=2)
-    q = pts[: min(len(pts), 15)] + 0.01
-    full = brute_dist(q, pts)
     ks = (k, k + 1)
-    for cap in (None, 8):
+    # shifted queries (one traversal each) and the points themselves (one per leaf octant)
+    for q, cap in itertools.product((pts[:15] + 0.01, pts), (None, 8)):
+        full = brute_dist(q, pts)
         a = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, nearest_cap=cap)
         b = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, nearest_cap=cap)
         for s_a, s_b, r, kk in zip(a, b, (r1, r2), ks, strict=True):
@@ -122,11 +124,12 @@ def test_sampling_independent_of_threads_and_random():
     for a, b, c in zip(one, two, other, strict=True):
         np.testing.assert_array_equal(a, b)
         assert (a != c).mean() > 0.5
-    # arbitrary queries (located in the tree first) give the same rows as the points themselves
-    q = pts + 0.0
-    q[0] += 1e-9  # not equal to the points any more
-    moved = build(pts, "octree").sample_two_radii(q, (0.3, 1.0), (16, 16), rng=5)
-    np.testing.assert_array_equal(moved[1][1:], one[1][1:])
+    # arbitrary queries (per-query traversal, not per leaf) are seeded the same way
+    q = pts + 1e-9
+    moved = [build(pts, "octree", workers=w).sample_two_radii(q, (0.3, 1.0), (16, 16), rng=5)
+             for w in (1, 2)]  # fmt: skip
+    for a, b in zip(*moved, strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_uniform_whole_ball_sampling_covers_the_ball():

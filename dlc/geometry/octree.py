@@ -66,7 +66,7 @@ class OctreeIndex(NeighborIndex):
     def __init__(
         self,
         points: np.ndarray,
-        bucket_size: int = 32,
+        bucket_size: int = 16,
         min_extent: float = 0.0,
         workers: int = -1,
     ):

@@ -47,7 +47,7 @@ NB_MODULE(_octree, m) {
             nb::gil_scoped_release nogil;
             new (self) Octree(pts.data(), pts.shape(0), bucket_size, min_extent);
           },
-          nb::arg("points"), nb::arg("bucket_size") = 32, nb::arg("min_extent") = 0.0,
+          nb::arg("points"), nb::arg("bucket_size") = 16, nb::arg("min_extent") = 0.0,
           "Build over float64 (N, 3) points (copied once, reordered octant by octant).")
       .def_prop_ro("size", &Octree::size)
       .def_prop_ro("num_nodes", &Octree::num_nodes)

@@ -238,37 +238,60 @@ bool Octree::radius_rec(int32_t node, const double* q, double r, double thr,
   return ball_inside(nd, q, r);
 }
 
-void Octree::multi_rec(int32_t node, const double* q, const double* thr, int lo, int hi,
-                       double rmax, std::vector<Range>* sure, std::vector<Range>* maybe,
-                       bool* stop) const {
-  // Radii [lo, hi) (ascending thresholds) meet this octant partially; larger radii took it
-  // whole already, smaller ones miss it. No distance tests here: a partial leaf is recorded
-  // as "maybe" and its points are tested only when a draw needs them.
+void Octree::multi_rec(int32_t node, const double* qlo, const double* qhi, const double* thr,
+                       int lo, int hi, double rmax, std::vector<Range>* sure,
+                       std::vector<Range>* maybe, bool* stop) const {
+  // Balls of radii [lo, hi) (ascending thresholds) around every point of the query box
+  // [qlo, qhi] (a point: qlo == qhi) meet this octant partially; larger radii took it whole
+  // already, smaller ones miss it. No distance tests here: a partial leaf is recorded as
+  // "maybe" and its points are tested only when a draw needs them.
   const Node& nd = nodes_[node];
+  auto inside = [&](const Node& o) {  // shortcut 2 for every query of the box
+    const double c[3] = {o.cx, o.cy, o.cz};
+    for (int a = 0; a < 3; ++a) {
+      const double margin = 1e-9 * (o.extent + std::fabs(c[a]) + rmax);
+      if (qlo[a] - rmax <= c[a] - o.extent + margin) return false;
+      if (qhi[a] + rmax >= c[a] + o.extent - margin) return false;
+    }
+    return true;
+  };
   if (nd.leaf) {
     for (int j = lo; j < hi; ++j) push_range(maybe[j], nd.start, nd.end - nd.start);
-    *stop = ball_inside(nd, q, rmax);
+    *stop = inside(nd);
     return;
   }
-  const int first = child_code(nd, q);
+  const double mid[3] = {0.5 * (qlo[0] + qhi[0]), 0.5 * (qlo[1] + qhi[1]),
+                         0.5 * (qlo[2] + qhi[2])};
+  const int first = child_code(nd, mid);
   for (int t = 0; t < 8; ++t) {
     const int32_t c = nd.child[first ^ t];
     if (c < 0) continue;
     const Node& ch = nodes_[c];
-    const double mn = box_min_d2(ch, q);
+    // box-to-box distances with the rounding order of dist2 (exact bounds, see box_min_d2)
+    double mn = 0.0, mx = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      double g = 0.0;
+      if (qhi[a] < ch.lo[a]) {
+        g = ch.lo[a] - qhi[a];
+      } else if (qlo[a] > ch.hi[a]) {
+        g = qlo[a] - ch.hi[a];
+      }
+      const double f = std::max(std::fabs(ch.hi[a] - qlo[a]), std::fabs(qhi[a] - ch.lo[a]));
+      mn = (a == 0) ? g * g : mn + g * g;
+      mx = (a == 0) ? f * f : mx + f * f;
+    }
     int a = lo;
     while (a < hi && mn > thr[a]) ++a;  // shortcut 1 for radii [lo, a)
     if (a == hi) continue;
-    const double mx = box_max_d2(ch, q);
     int b = a;
     while (b < hi && mx > thr[b]) ++b;
     for (int j = b; j < hi; ++j) push_range(sure[j], ch.start, ch.end - ch.start);  // shortcut 3
     if (a < b) {
-      multi_rec(c, q, thr, a, b, rmax, sure, maybe, stop);
+      multi_rec(c, qlo, qhi, thr, a, b, rmax, sure, maybe, stop);
       if (*stop) return;  // shortcut 2
     }
   }
-  *stop = ball_inside(nd, q, rmax);
+  *stop = inside(nd);
 }
 
 bool Octree::knn_rec(int32_t node, const double* q, std::size_t k, double bound,
@@ -463,29 +486,48 @@ void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& 
   const int nt = resolve_threads(threads);
   struct Scratch {
     std::vector<std::vector<Range>> sure, maybe;
+    std::vector<std::vector<uint32_t>> cum_sm;  // per radius: cumulative counts, sure then maybe
+    std::vector<uint32_t> n_sure, n_maybe;
+    std::vector<uint32_t> table;                // open-addressing set of drawn positions + 1
     std::vector<Range> exact, tmp;
     std::vector<std::pair<double, uint32_t>> heap;
     std::vector<uint32_t> pos, cum, drawn, accepted;
   };
   std::vector<Scratch> scr(nt);
+  std::size_t table_size = 16;
+  while (table_size < 2 * static_cast<std::size_t>(8 * kmax + 16)) table_size *= 2;
   for (auto& s : scr) {
     s.sure.resize(m);
     s.maybe.resize(m);
+    s.cum_sm.resize(m);
+    s.n_sure.resize(m);
+    s.n_maybe.resize(m);
+    s.table.assign(table_size, 0);
   }
   auto count_of = [](const std::vector<Range>& rs) {
     uint32_t c = 0;
     for (const Range& rg : rs) c += rg.count;
     return c;
   };
-  for_queries(q, nq, self_queries, nt, [&](std::size_t qi, int tid) {
-    Scratch& s = scr[tid];
-    const double* qp = q + 3 * qi;
+  auto classify = [&](const double* qlo, const double* qhi, Scratch& s) {
     for (int j = 0; j < m; ++j) {
       s.sure[j].clear();
       s.maybe[j].clear();
     }
     bool stop = false;
-    multi_rec(0, qp, thr.data(), 0, m, rmax, s.sure.data(), s.maybe.data(), &stop);
+    multi_rec(0, qlo, qhi, thr.data(), 0, m, rmax, s.sure.data(), s.maybe.data(), &stop);
+    for (int j = 0; j < m; ++j) {
+      auto& cum = s.cum_sm[j];
+      cum.clear();
+      uint32_t acc = 0;
+      for (const Range& rg : s.sure[j]) cum.push_back(acc += rg.count);
+      s.n_sure[j] = acc;
+      for (const Range& rg : s.maybe[j]) cum.push_back(acc += rg.count);
+      s.n_maybe[j] = acc - s.n_sure[j];
+    }
+  };
+  // draw for query qi, given sure (inside every ball j of the query) and maybe ranges
+  auto draw = [&](std::size_t qi, const double* qp, Scratch& s) {
     bool have_nearest_cap = false;
     int64_t nearest = -1;
     Rng rng(seed, qi);
@@ -493,8 +535,8 @@ void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& 
       const int src = rank[j];
       const int k = ks[src];
       int64_t* row = out[src] + qi * static_cast<std::size_t>(k);
-      const uint32_t n_sure = count_of(s.sure[j]);
-      const uint32_t n_maybe = count_of(s.maybe[j]);
+      const uint32_t n_sure = s.n_sure[j];
+      const uint32_t n_maybe = s.n_maybe[j];
       // kd-tree-compatible cap: a ball holding more than `cap` points is sampled among its
       // `cap` nearest (and so is every larger ball); a ball with fewer lies wholly among them.
       bool capped = cap > 0 && n_sure > cap;
@@ -504,24 +546,26 @@ void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& 
         // "maybe" points get a distance test. The accepted sequence is a uniform random
         // ordered k-subset of the ball (ball points are exchangeable under the draw).
         const uint32_t total = n_sure + n_maybe;
-        s.cum.clear();
-        uint32_t acc = 0;
-        for (const Range& rg : s.sure[j]) s.cum.push_back(acc += rg.count);
-        for (const Range& rg : s.maybe[j]) s.cum.push_back(acc += rg.count);
+        const auto& cum = s.cum_sm[j];
         const std::size_t n_sure_ranges = s.sure[j].size();
+        const std::size_t mask = s.table.size() - 1;
         s.drawn.clear();
         s.accepted.clear();
         const int limit = 8 * k + 16;
         for (int attempt = 0; attempt < limit && static_cast<int>(s.accepted.size()) < k;
              ++attempt) {
           const uint32_t p = rng.below(total);
-          if (std::find(s.drawn.begin(), s.drawn.end(), p) != s.drawn.end()) continue;
-          s.drawn.push_back(p);
-          const std::size_t g = std::upper_bound(s.cum.begin(), s.cum.end(), p) - s.cum.begin();
+          std::size_t h = (p * 0x9E3779B1u) & mask;  // drawn before? (set of p + 1)
+          while (s.table[h] != 0 && s.table[h] != p + 1) h = (h + 1) & mask;
+          if (s.table[h] != 0) continue;
+          s.table[h] = p + 1;
+          s.drawn.push_back(static_cast<uint32_t>(h));
+          const std::size_t g = std::upper_bound(cum.begin(), cum.end(), p) - cum.begin();
           const Range& rg = g < n_sure_ranges ? s.sure[j][g] : s.maybe[j][g - n_sure_ranges];
-          const uint32_t i = rg.start + (p - (s.cum[g] - rg.count));
+          const uint32_t i = rg.start + (p - (cum[g] - rg.count));
           if (p < n_sure || dist2(qp, &pts_[3 * i]) <= thr[j]) s.accepted.push_back(i);
         }
+        for (uint32_t h : s.drawn) s.table[h] = 0;
         if (static_cast<int>(s.accepted.size()) == k) {
           for (int c = 0; c < k; ++c) row[c] = perm_[s.accepted[c]];
           continue;
@@ -610,6 +654,44 @@ void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& 
         row[c] = perm_[rs[g].start + (p - before)];
       }
     }
+  };
+  if (self_queries && nq == n_) {
+    // The queries are the indexed points: one classification per leaf octant, for the box
+    // of its points, shared by all of them (sure: inside every query's ball).
+    std::vector<int32_t> leaves;
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+      if (nodes_[i].leaf) leaves.push_back(static_cast<int32_t>(i));
+    }
+    const std::size_t per_item = std::max<std::size_t>(1, kChunk / bucket_size_);
+    const int nt_eff = std::max(1, std::min<int>(nt, static_cast<int>(leaves.size() / per_item)));
+    std::atomic<std::size_t> next{0};
+    auto worker = [&](int tid) {
+      Scratch& s = scr[tid];
+      for (;;) {
+        const std::size_t b = next.fetch_add(per_item);
+        if (b >= leaves.size()) break;
+        const std::size_t e = std::min(leaves.size(), b + per_item);
+        for (std::size_t l = b; l < e; ++l) {
+          const Node& leaf = nodes_[leaves[l]];
+          classify(leaf.lo, leaf.hi, s);
+          for (uint32_t p = leaf.start; p < leaf.end; ++p) {
+            const std::size_t qi = perm_[p];
+            draw(qi, q + 3 * qi, s);
+          }
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < nt_eff; ++t) pool.emplace_back(worker, t);
+    worker(0);
+    for (auto& th : pool) th.join();
+    return;
+  }
+  for_queries(q, nq, self_queries, nt, [&](std::size_t qi, int tid) {
+    Scratch& s = scr[tid];
+    const double* qp = q + 3 * qi;
+    classify(qp, qp, s);
+    draw(qi, qp, s);
   });
 }
 

@@ -80,8 +80,9 @@ class Octree {
 
   bool radius_rec(int32_t node, const double* q, double r, double thr,
                   std::vector<Range>& out) const;
-  void multi_rec(int32_t node, const double* q, const double* thr, int lo, int hi, double rmax,
-                 std::vector<Range>* sure, std::vector<Range>* maybe, bool* stop) const;
+  void multi_rec(int32_t node, const double* qlo, const double* qhi, const double* thr, int lo,
+                 int hi, double rmax, std::vector<Range>* sure, std::vector<Range>* maybe,
+                 bool* stop) const;
   bool knn_rec(int32_t node, const double* q, std::size_t k, double bound,
                std::vector<std::pair<double, uint32_t>>& heap) const;
   bool ball_inside(const Node& nd, const double* q, double r) const;
