@@ -14,7 +14,8 @@ synthetic_val_root: datasets/synthetic_loop   # LC-Net's training-side sequences
 # On the command line `loop=a,b` / `denoiser=a,b` set these lists (the script rewrites them).
 loops: [lcnet, scancontext, mapclosures]   # options of configs/loop
 denoisers: [none]          # options of configs/denoiser, e.g. none,dnet (sor: plumbing)
-loop_overrides: {}         # per detector, e.g. {lcnet: {checkpoint: runs/x/best.ckpt}}
+lcnet_checkpoint: null     # LC-Net weights (null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt)
+loop_overrides: {}         # per detector, e.g. +loop_overrides.scancontext.num_candidates=25
 exclude_recent: 50         # keyframes right before a query that are never candidates
 sensor_from_meta: true     # simulator sequences: the sensor recorded in meta.yaml wins
 

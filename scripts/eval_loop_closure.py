@@ -101,6 +101,8 @@ def make_detector(name: str, cfg: DictConfig, sensor: dict):
     if cfg.get("exclude_recent") is not None and "exclude_recent" in node:
         node.exclude_recent = cfg.exclude_recent
     kwargs = {"sensor": sensor} if name == "lcnet" else {}
+    if name == "lcnet" and cfg.get("lcnet_checkpoint"):
+        node.checkpoint = str(cfg.lcnet_checkpoint)
     if name == "lcnet" and node.get("checkpoint"):
         node.checkpoint = to_absolute_path(str(node.checkpoint))
     return instantiate(node, **kwargs)

@@ -30,17 +30,25 @@ from dlc.models.lc_net import LCNet, LCNetConfig
 
 
 def load_lcnet(path: str | Path) -> tuple[LCNet, RangeProjection, dict]:
-    """Model (eval mode), its training projection and the checkpoint dict."""
-    from dlc.train.trainer import load_checkpoint, load_model_weights
+    """Model (eval mode), its training projection and the checkpoint dict.
+
+    Accepts the shipped weights and training checkpoints (``best.ckpt``, whose state dict is
+    the task's: keys prefixed ``model.``)."""
+    from dlc.train.trainer import apply_state_dict, load_checkpoint
 
     ckpt = load_checkpoint(path)
+    if ckpt.get("model_name") not in (None, "lc_net"):
+        raise DataError(path, f"checkpoint is for model {ckpt.get('model_name')!r}, not 'lc_net'")
     mc = dict(ckpt.get("model_config") or {})
     proj = mc.pop("projection", None)
     if proj is None:
         raise DataError(path, "LC-Net checkpoint has no projection in its model_config")
     fields = LCNetConfig.__dataclass_fields__
     model = LCNet(LCNetConfig(**{k: v for k, v in mc.items() if k in fields}))
-    load_model_weights(model, path, model_name="lc_net")
+    state = ckpt["model"]
+    if state and all(k.startswith("model.") for k in state):
+        state = {k[len("model.") :]: v for k, v in state.items()}
+    apply_state_dict(model, state, path)
     model.eval()
     return model, RangeProjection(**proj), ckpt
 
