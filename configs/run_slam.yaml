@@ -2,8 +2,13 @@
 #     pipeline=odometry out_dir=DIR          (dataset=synthetic / dataset=generic dataset.path=...)
 defaults:
   - dataset: kitti
+  - sensor: hdl64          # range-image projection / filter parameters of the recording
   - odometry: kiss_icp
-  - pipeline: odometry
+  - pipeline: odometry     # odometry (bare KISS-ICP) | full (the groups below)
+  - denoiser: none         # pipeline=full: none | sor | ror | dror | dnet
+  - loop: none             # pipeline=full: none | scancontext | lcnet | mapclosures
+  - verification: open3d   # pipeline=full: open3d | kiss
+  - backend: isam2         # pipeline=full: isam2 | posegraph
   - _self_
 
 out_dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}

@@ -1,0 +1,27 @@
+# pipeline=full: odometry -> keyframe -> denoiser= -> loop= detector -> verification= -> backend=.
+# The keyframe work runs on a background worker so it does not stall the per-scan path.
+name: full
+keyframes:
+  distance_m: 2.0
+  rotation_deg: 15.0
+  local_map: true        # Denoise-Net and the loop detector consume keyframe local maps
+  voxel_size_m: 0.2
+stages:
+  - _target_: dlc.slam.full.KeyframeSlam
+    _recursive_: false   # the stage builds its parts (the detector needs the sequence's sensor)
+    out_dir: ${out_dir}
+    denoiser: ${denoiser}
+    detector: ${loop}
+    verifier: ${verification}
+    backend: ${backend}
+    sensor: ${sensor}
+    sensor_from_meta: true
+    min_score: null          # verify every candidate the detector returns
+    candidate_neighbors: 2   # keyframes on each side merged into the candidate's map
+    drift_floor_m: 5.0       # reject candidates farther (current estimate) than floor + ratio x path
+    drift_ratio: 0.1         # between them: odometry cannot have drifted that much (null: off)
+    odometry_sigmas: [0.002, 0.02]         # rad, m per odometry factor ...
+    odometry_sigma_per_m: [0.001, 0.01]    # ... plus this per metre of the step
+    asynchronous: true
+    write_map: true
+    map_voxel_m: 0.2
