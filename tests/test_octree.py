@@ -97,7 +97,12 @@ def test_sampling_within_r_distinct_padded_seeded(pts, r1, r2, k, seed):
     for q, cap in itertools.product((pts[:15] + 0.01, pts), (None, 8)):
         full = brute_dist(q, pts)
         a = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, nearest_cap=cap)
-        b = idx.sample_two_radii(q, (r1, r2), ks, rng=seed, nearest_cap=cap)
+        b, counts = idx.sample_two_radii(
+            q, (r1, r2), ks, rng=seed, max_candidates=5, return_counts=True, nearest_cap=cap
+        )
+        count_cap = min(max(5, max(ks)), len(pts))
+        for c, r in zip(counts.T, (r1, r2), strict=True):  # points inside each ball, capped
+            np.testing.assert_array_equal(c, np.minimum((full <= r).sum(1), count_cap))
         for s_a, s_b, r, kk in zip(a, b, (r1, r2), ks, strict=True):
             np.testing.assert_array_equal(s_a, s_b)  # reproducible
             assert s_a.shape == (len(q), kk) and s_a.dtype == np.int64

@@ -150,20 +150,22 @@ class OctreeIndex(NeighborIndex):
         ks: Sequence[int],
         rng: np.random.Generator | int | None = None,
         max_candidates: int = DEFAULT_MAX_CANDIDATES,
+        return_counts: bool = False,
         *,
         nearest_cap: int | None = None,
-    ) -> list[np.ndarray]:
+    ) -> list[np.ndarray] | tuple[list[np.ndarray], np.ndarray]:
         """Random neighbours at several radii from one native traversal per query.
 
         Same contract as :meth:`NeighborIndex.sample_two_radii`, but exact: draws are
         uniform over the whole ball (without replacement; fewer than ``k`` points are
         repeated cyclically in random order; an empty ball gives the nearest point), which
-        the kd-tree approximates with density levels. ``max_candidates`` (the kd-tree's work
-        cap) is therefore not needed and ignored. ``nearest_cap=C`` instead restricts the
-        draw to the ``max(C, k)`` nearest points inside the largest ball (the kd-tree's
-        semantics before density levels). The draw depends on ``rng`` only, not on threads.
+        the kd-tree approximates with density levels. ``max_candidates`` only caps the
+        counts of ``return_counts`` (``int64 (Q, len(radii))``, points inside each ball,
+        capped at ``max(max_candidates, max(ks))`` like the kd-tree). ``nearest_cap=C``
+        restricts the draw to the ``max(C, k)`` nearest points inside the largest ball (the
+        kd-tree's semantics before density levels). The draw depends on ``rng`` only, not on
+        the thread count.
         """
-        del max_candidates  # exact uniform sampling needs no candidate cap
         if len(radii) != len(ks) or not radii:
             raise ValueError(f"radii {radii} and ks {ks} must be non-empty and equally long")
         if any(not r > 0 for r in radii) or any(k < 1 for k in ks):
@@ -175,6 +177,18 @@ class OctreeIndex(NeighborIndex):
         q, same = self._queries(queries)
         seed = int(as_rng(rng).integers(0, 2**63))
         cap = 0 if nearest_cap is None else int(nearest_cap)
-        return self.tree.sample(
-            q, [float(r) for r in radii], [int(k) for k in ks], seed, cap, same, self.threads
+        count_cap = int(min(max(max_candidates, max(ks)), len(self))) if return_counts else 0
+        res = self.tree.sample(
+            q,
+            [float(r) for r in radii],
+            [int(k) for k in ks],
+            seed,
+            cap,
+            same,
+            self.threads,
+            count_cap,
         )
+        if return_counts:
+            samples, counts = res
+            return list(samples), counts
+        return res

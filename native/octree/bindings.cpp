@@ -133,7 +133,8 @@ NB_MODULE(_octree, m) {
       .def(
           "sample",
           [](const Octree& t, Points q, std::vector<double> radii, std::vector<int> ks,
-             uint64_t seed, int max_candidates, bool self_queries, int threads) {
+             uint64_t seed, int max_candidates, bool self_queries, int threads,
+             int64_t count_cap) -> nb::object {
             check_finite(q);
             if (radii.empty() || radii.size() != ks.size()) {
               throw nb::value_error("radii and ks must be non-empty and equally long");
@@ -152,20 +153,24 @@ NB_MODULE(_octree, m) {
               bufs[s].resize(nq * ks[s]);
               outs.push_back(bufs[s].data());
             }
+            std::vector<int64_t> cnt(count_cap > 0 ? nq * radii.size() : 0);
             {
               nb::gil_scoped_release nogil;
               t.sample(q.data(), nq, radii, ks, seed, max_candidates, self_queries, threads,
-                       outs);
+                       outs, count_cap > 0 ? cnt.data() : nullptr, count_cap);
             }
             nb::list res;
             for (std::size_t s = 0; s < ks.size(); ++s) {
               res.append(to_numpy(std::move(bufs[s]), {nq, static_cast<std::size_t>(ks[s])}));
             }
-            return res;
+            if (count_cap <= 0) return res;
+            const std::size_t m = radii.size();
+            return nb::make_tuple(res, to_numpy(std::move(cnt), {nq, m}));
           },
           nb::arg("queries"), nb::arg("radii"), nb::arg("ks"), nb::arg("seed"),
           nb::arg("max_candidates") = 0, nb::arg("self_queries") = false,
-          nb::arg("threads") = 0,
+          nb::arg("threads") = 0, nb::arg("count_cap") = 0,
           "k_j random neighbours within r_j per query (list of int64 (Q, k_j)); "
-          "max_candidates > 0 restricts the draw to that many nearest points.");
+          "max_candidates > 0 restricts the draw to that many nearest points; count_cap > 0 "
+          "also returns the points inside each ball, capped, int64 (Q, len(radii)).");
 }

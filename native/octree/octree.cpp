@@ -462,7 +462,8 @@ void Octree::knn(const double* q, std::size_t nq, int k, double bound, bool self
 
 void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& radii,
                     const std::vector<int>& ks, uint64_t seed, int max_candidates,
-                    bool self_queries, int threads, const std::vector<int64_t*>& out) const {
+                    bool self_queries, int threads, const std::vector<int64_t*>& out,
+                    int64_t* counts, int64_t count_cap) const {
   const int m = static_cast<int>(radii.size());
   if (m == 0 || ks.size() != radii.size() || out.size() != radii.size()) {
     throw std::invalid_argument("radii, ks and outputs must be non-empty and equally long");
@@ -537,6 +538,16 @@ void Octree::sample(const double* q, std::size_t nq, const std::vector<double>& 
       int64_t* row = out[src] + qi * static_cast<std::size_t>(k);
       const uint32_t n_sure = s.n_sure[j];
       const uint32_t n_maybe = s.n_maybe[j];
+      if (counts) {  // points inside ball j, capped: test maybe points only while needed
+        int64_t c = n_sure;
+        for (std::size_t g = 0; g < s.maybe[j].size() && c < count_cap; ++g) {
+          const Range& rg = s.maybe[j][g];
+          for (uint32_t i = rg.start; i < rg.start + rg.count && c < count_cap; ++i) {
+            if (dist2(qp, &pts_[3 * i]) <= thr[j]) ++c;
+          }
+        }
+        counts[qi * m + src] = std::min(c, count_cap);
+      }
       // kd-tree-compatible cap: a ball holding more than `cap` points is sampled among its
       // `cap` nearest (and so is every larger ball); a ball with fewer lies wholly among them.
       bool capped = cap > 0 && n_sure > cap;

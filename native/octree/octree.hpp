@@ -70,9 +70,12 @@ class Octree {
   // none exists, the nearest point. With max_candidates > 0 the draw is among the
   // max_candidates nearest points within the largest radius (the kd-tree backend's
   // semantics), otherwise uniform over the whole ball. out[j] is (nq, k_j) row-major.
+  // With `counts` (nq, m) row-major: the number of points inside each ball, capped at
+  // count_cap (only as many distance tests as the cap needs).
   void sample(const double* q, std::size_t nq, const std::vector<double>& radii,
               const std::vector<int>& ks, uint64_t seed, int max_candidates, bool self_queries,
-              int threads, const std::vector<int64_t*>& out) const;
+              int threads, const std::vector<int64_t*>& out, int64_t* counts = nullptr,
+              int64_t count_cap = 0) const;
 
  private:
   int32_t build(uint32_t start, uint32_t end, double cx, double cy, double cz, double extent,
