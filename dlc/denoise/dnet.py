@@ -20,7 +20,8 @@ class DNetDenoiser(Denoiser):
     Args:
         checkpoint: a training (``last/best.ckpt``) or exported (``denoise_net.pt``) checkpoint.
         model: an already built model instead of a checkpoint.
-        threshold: outlier-logit threshold.
+        threshold: outlier-logit threshold; None: the checkpoint's calibrated ``threshold``
+            (max F1 on the validation patches, see :func:`export_dnet`), else 0.
         chunk: query points per forward chunk.
         precision: ``fp32`` or ``bf16`` (autocast).
         seed: neighbour-sampling seed (inference is deterministic for a given seed).
@@ -30,9 +31,10 @@ class DNetDenoiser(Denoiser):
     name = "dnet"
 
     def __init__(self, checkpoint: str | Path | None = None, model: DenoiseNet | None = None,
-                 threshold: float = 0.0, move: bool = True, chunk: int = 1024,
+                 threshold: float | None = None, move: bool = True, chunk: int = 1024,
                  precision: str = "fp32", seed: int = 0, threads: int | None = None,
                  device: str = "cpu"):  # fmt: skip
+        stored_threshold = 0.0
         if model is None:
             if checkpoint is None:
                 raise ValueError("DNetDenoiser needs a checkpoint or a model")
@@ -40,6 +42,7 @@ class DNetDenoiser(Denoiser):
             if ckpt.get("model_name") not in (None, "DenoiseNet"):
                 raise DataError(checkpoint, f"checkpoint is for model {ckpt.get('model_name')!r}, "
                                             "not 'DenoiseNet'")  # fmt: skip
+            stored_threshold = float(ckpt.get("threshold", 0.0))
             cfg = ckpt.get("model_config")
             if cfg is None:
                 raise DataError(checkpoint, "checkpoint has no model_config")
@@ -57,7 +60,8 @@ class DNetDenoiser(Denoiser):
                 }
             apply_state_dict(model, ckpt["model"], checkpoint)
         self.model = model.to(device).eval()
-        self.threshold, self.move, self.chunk = float(threshold), bool(move), int(chunk)
+        self.threshold = stored_threshold if threshold is None else float(threshold)
+        self.move, self.chunk = bool(move), int(chunk)
         if precision not in ("fp32", "bf16"):
             raise ValueError(f"precision must be fp32|bf16, got {precision!r}")
         self.dtype = torch.bfloat16 if precision == "bf16" else torch.float32
@@ -75,9 +79,41 @@ class DNetDenoiser(Denoiser):
         return keep, moved, out["logit"]
 
 
-def export_dnet(train_ckpt: str | Path, out_path: str | Path, extra: dict | None = None) -> dict:
+def calibrate_threshold(model: DenoiseNet, dataset, max_samples: int | None = None) -> dict:
+    """Outlier-logit threshold with the best F1 on ``dataset`` (denoising patches, e.g. the
+    validation split). Returns ``{"threshold", "f1", "precision", "recall"}``."""
+    from torch.utils.data import default_collate
+
+    from dlc.train.denoise_task import DenoiseTask
+
+    task = DenoiseTask(model, None).eval()
+    logits, labels = [], []
+    n = len(dataset) if max_samples is None else min(max_samples, len(dataset))
+    with torch.no_grad():
+        for i in range(n):
+            out, b = task.run(default_collate([dataset[i]]))
+            logits.append(out["logit"].flatten())
+            labels.append(b["noise"].flatten() > 0.5)
+    lg, lb = torch.cat(logits).numpy(), torch.cat(labels).numpy()
+    order = np.argsort(-lg)
+    tp = np.cumsum(lb[order])
+    fp = np.cumsum(~lb[order])
+    prec = tp / np.maximum(tp + fp, 1)
+    rec = tp / max(lb.sum(), 1)
+    f1 = 2 * prec * rec / np.maximum(prec + rec, 1e-12)
+    best = int(np.argmax(f1))
+    thr = float(0.5 * (lg[order][best] + lg[order][min(best + 1, len(lg) - 1)]))
+    return {"threshold": thr, "f1": float(f1[best]), "precision": float(prec[best]),
+            "recall": float(rec[best])}  # fmt: skip
+
+
+def export_dnet(
+    train_ckpt: str | Path, out_path: str | Path, extra: dict | None = None, calibrate: bool = True
+) -> dict:
     """Write a small inference checkpoint (fp32 weights of the network only, its config, the
-    run's config and metrics) from a ``train.py denoise`` checkpoint. Returns what was saved."""
+    run's config and metrics) from a ``train.py denoise`` checkpoint. With ``calibrate`` the
+    outlier threshold is set to the max-F1 one on patches of the run's validation maps
+    (rebuilt from the stored config, uniformly random centres). Returns what was saved."""
     from dlc.train.trainer import atomic_save, plain
 
     ckpt = load_checkpoint(train_ckpt)
@@ -96,13 +132,34 @@ def export_dnet(train_ckpt: str | Path, out_path: str | Path, extra: dict | None
         "config": ckpt.get("config"),
         **plain(extra or {}),
     }
+    if calibrate and ckpt.get("config"):
+        small["calibration"] = calibrate_threshold(model.eval(), _val_set(ckpt["config"]))
+        small["threshold"] = small["calibration"]["threshold"]
     atomic_save(small, out_path)
     return small
 
 
-if __name__ == "__main__":  # python -m dlc.denoise.dnet TRAIN_CKPT OUT.pt
+def _val_set(config: dict, per_map: int = 8):
+    from omegaconf import OmegaConf
+
+    from dlc.data.denoise_dataset import DenoisePatches, patch_config
+    from dlc.train.denoise_task import _maps
+
+    cfg = OmegaConf.create(config)
+    d = cfg.data
+    mcfg = DenoiseNetConfig.from_any(OmegaConf.to_container(cfg.model, resolve=True))
+    pcfg = patch_config(OmegaConf.to_container(d.patch, resolve=True))
+    # uniformly random patch centres: the class balance of whole local maps, not the
+    # noise-enriched one of training
+    pcfg.noise_centre_prob = 0.0
+    return DenoisePatches(_maps(d, "val"), mcfg, pcfg, per_map, d.cache_dir, seed=54321,
+                          fixed=True)  # fmt: skip
+
+
+if __name__ == "__main__":  # python -m dlc.denoise.dnet TRAIN_CKPT OUT.pt [--no-calibrate]
     import sys
 
-    saved = export_dnet(sys.argv[1], sys.argv[2])
+    saved = export_dnet(sys.argv[1], sys.argv[2], calibrate="--no-calibrate" not in sys.argv)
     size = Path(sys.argv[2]).stat().st_size / 1e6
-    print(f"wrote {sys.argv[2]} ({size:.2f} MB, epoch {saved['epoch']})")
+    print(f"wrote {sys.argv[2]} ({size:.2f} MB, epoch {saved['epoch']}, "
+          f"calibration {saved.get('calibration')})")  # fmt: skip
