@@ -1,7 +1,8 @@
 """Neighbour search behind one narrow interface, with backends chosen by name.
 
-Callers build an index with :func:`build` (``backend="kdtree"`` today; an octree backend is
-registered later with :func:`register_backend`) and use only the methods of
+Callers build an index with :func:`build` (``backend="octree"``, the native octree of
+dlc/geometry/octree.py and the default when built, or ``"kdtree"``, scipy; more with
+:func:`register_backend`) and use only the methods of
 :class:`NeighborIndex`:
 
 - ``radius(queries, r)``: all neighbours within ``r`` metres (ragged),
@@ -243,8 +244,18 @@ def register_backend(name: str, factory: Callable[..., NeighborIndex]) -> None:
     BACKENDS[name] = factory
 
 
-def build(points: np.ndarray, backend: str = "kdtree", **kwargs) -> NeighborIndex:
-    """Build a neighbour index over ``(N, >=3)`` points with the named backend."""
+def default_backend() -> str:
+    """``"octree"`` when its native module is built (make setup), else ``"kdtree"``."""
+    from dlc.geometry.octree import available
+
+    return "octree" if available() else "kdtree"
+
+
+def build(points: np.ndarray, backend: str | None = None, **kwargs) -> NeighborIndex:
+    """Build a neighbour index over ``(N, >=3)`` points with the named backend (default:
+    :func:`default_backend`, the octree: faster, and exact uniform sampling in the ball)."""
+    if backend is None:
+        backend = default_backend()
     if backend not in BACKENDS:
         raise ConfigError(
             f"unknown neighbour-search backend {backend!r}; available: {sorted(BACKENDS)}"
