@@ -52,6 +52,7 @@ def test_summary_and_table():
     )
 
 
+@pytest.mark.slow
 def test_eval_script_end_to_end(tmp_path):
     import torch
 
