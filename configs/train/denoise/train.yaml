@@ -5,7 +5,7 @@ defaults:
   - loss: full
   - data: synthetic
   - trainer: default
-  - geometry/neighbors@geometry.neighbors: kdtree
+  - geometry/neighbors@geometry.neighbors: octree
   - experiment: cpu
   - _self_
 
