@@ -14,6 +14,7 @@ knn_k: 16
 radius: ${dnet.r_small}          # (c) radius search
 methods: [octree, ckdtree, pykdtree, o3d_flann, o3d_nns, brute]
 o3d_flann_max_points: 100000     # the per-query Python loop of KDTreeFlann on a subset above
+radius_max_queries: 100000       # (c) on this many queries (lists of all neighbours), scaled
 seed: 0
 dnet_e2e: true                   # Denoise-Net predict() end to end with kdtree and octree
 dnet_e2e_points: 100000

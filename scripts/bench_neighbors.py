@@ -10,7 +10,8 @@ scans in ../shared/data (one scan, and four merged with the ground-truth poses) 
 
 Tasks, every point of the map is a query: (a) Denoise-Net's two-scale sampling (k_small
 within r_small and k_large within r_large, max_candidates nearest candidates: the values of
-configs/train/denoise/model/dnet.yaml), (b) kNN with k=knn_k, (c) radius search with r=radius.
+configs/train/denoise/model/dnet.yaml), (b) kNN with k=knn_k, (c) radius search with r=radius
+(all neighbour lists; on at most radius_max_queries queries, scaled to all).
 Methods: ours (native octree), scipy cKDTree (workers=threads), pykdtree (OpenMP threads),
 Open3D KDTreeFlann (a per-query Python loop: run on a subset and scaled), open3d.core.nns,
 brute force (torch.cdist in chunks, threads fixed; a subset of queries, scaled). For the
@@ -201,7 +202,8 @@ class Bench:
         return self.measure("b", lambda q: self.index.knn(q, self.cfg.knn_k), None)
 
     def octree_c(self):
-        return self.measure("c", lambda q: self.index.radius_csr(q, self.cfg.radius), None)
+        lim = self.cfg.radius_max_queries
+        return self.measure("c", lambda q: self.index.radius_csr(q, self.cfg.radius), lim)
 
     # -- scipy cKDTree (the interface's kdtree backend)
     def ckdtree_build(self):
@@ -225,7 +227,8 @@ class Bench:
 
     def ckdtree_c(self):
         tree, r, w = self.index.tree, self.cfg.radius, self.threads
-        return self.measure("c", lambda q: tree.query_ball_point(q, r, workers=w), None)
+        lim = self.cfg.radius_max_queries
+        return self.measure("c", lambda q: tree.query_ball_point(q, r, workers=w), lim)
 
     # -- pykdtree (OpenMP, OMP_NUM_THREADS)
     def pykdtree_build(self):
@@ -289,7 +292,8 @@ class Bench:
         return self.measure("b", lambda q: [tree.search_knn_vector_3d(p, k) for p in q], lim)
 
     def o3d_flann_c(self):
-        lim, tree, r = self.cfg.o3d_flann_max_points, self.index, self.cfg.radius
+        lim = min(self.cfg.o3d_flann_max_points, self.cfg.radius_max_queries)
+        tree, r = self.index, self.cfg.radius
         return self.measure("c", lambda q: [tree.search_radius_vector_3d(p, r) for p in q], lim)
 
     # -- open3d.core.nns
@@ -343,7 +347,7 @@ class Bench:
         def run(q):
             return self._o3d_nns("fixed_radius", radius=r).fixed_radius_search(o3c.Tensor(q), r)
 
-        return self.measure("c", run, None)
+        return self.measure("c", run, self.cfg.radius_max_queries)
 
     # -- brute force: torch.cdist in chunks
     def brute_build(self):
