@@ -4,8 +4,8 @@ method: kiss
 voxel_size_m: 0.5
 max_correspondence_m: [3.0, 1.0, 0.5]
 inlier_distance_m: 0.5
-min_fitness: 0.5
-min_structure_fitness: 0.5   # inlier fraction of wall/pole points (the ground matches anywhere)
+min_fitness: 0.7            # chosen on validation sequence 19 (scripts/calibrate_verification.py)
+min_structure_fitness: 0.8  # inlier fraction of wall/pole points (the ground matches anywhere)
 structure_max_abs_nz: 0.7
 max_rmse_m: 0.3
 min_points: 100

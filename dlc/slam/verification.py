@@ -51,7 +51,9 @@ class LoopVerifier:
         voxel_size_m: downsampling of both clouds before registration.
         max_correspondence_m: per-stage correspondence distances, coarse to fine.
         inlier_distance_m: distance under which a query point counts as an inlier.
-        min_fitness: minimum inlier fraction to accept.
+        min_fitness: minimum inlier fraction to accept. The defaults (0.7 / 0.8) were chosen on
+            the validation sequence 19 (LC-Net's training side, never a test sequence) with
+            ``scripts/calibrate_verification.py``: zero false loops, 24 of 30 true ones.
         min_structure_fitness: minimum inlier fraction among structure points (|n_z| below
             ``structure_max_abs_nz``); skipped when the query has fewer than ``min_points``.
         max_rmse_m: maximum inlier RMSE to accept.
@@ -64,8 +66,8 @@ class LoopVerifier:
     voxel_size_m: float = 0.5
     max_correspondence_m: tuple[float, ...] = (3.0, 1.0, 0.5)
     inlier_distance_m: float = 0.5
-    min_fitness: float = 0.5
-    min_structure_fitness: float = 0.5
+    min_fitness: float = 0.7
+    min_structure_fitness: float = 0.8
     structure_max_abs_nz: float = 0.7
     max_rmse_m: float = 0.3
     min_points: int = 100

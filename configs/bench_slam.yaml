@@ -1,0 +1,16 @@
+# python scripts/bench_slam.py dataset=synthetic dataset.sequence=00 denoiser=dnet loop=lcnet
+# pipeline=odometry vs pipeline=full on the same frames, one process; prints the ratio.
+defaults:
+  - run_slam
+  - override pipeline: full
+  - override dataset: synthetic
+  - override denoiser: dnet
+  - override loop: lcnet
+  - _self_
+
+frames: 300           # first N frames (null: all)
+repeats: 2            # rounds of (odometry, full); the fastest of each counts
+threads: 2            # torch / KISS-ICP threads, fixed for both
+out_dir: outputs/bench_slam/${now:%Y-%m-%d}/${now:%H-%M-%S}
+progress: false
+plots: false
