@@ -6,6 +6,8 @@ Hamming-tree database; a query matches features and verifies by RANSAC. Score = 
 RANSAC inliers; yaw from the estimated ``target_T_source`` (source = candidate, target =
 query), which is our ``query_T_cand`` convention. ``map_closures`` inserts the query into its
 database while it searches, so :meth:`query` also inserts and :meth:`add` then only records.
+``map_closures`` never matches a map against the 3 ids before it; the adapter spaces its map
+ids by :data:`ID_STRIDE` so that only our ``exclude_recent`` window applies.
 """
 
 from __future__ import annotations
@@ -15,6 +17,9 @@ import numpy as np
 from dlc.errors import ConfigError
 from dlc.geometry.se3 import yaw_of
 from dlc.loop.base import LoopCandidate, LoopDetector, keyframe_points
+
+#: map id = database position x ID_STRIDE (map_closures skips ids within 3 of the query)
+ID_STRIDE = 4
 
 
 class MapClosuresDetector(LoopDetector):
@@ -52,7 +57,7 @@ class MapClosuresDetector(LoopDetector):
         self._pending: dict[int, list] = {}
 
     def _insert(self, kf_id: int, points: np.ndarray) -> list:
-        pos = len(self._pos_of)
+        pos = len(self._pos_of) * ID_STRIDE
         self._pos_of[kf_id] = pos
         xyz = np.ascontiguousarray(points[:, :3], dtype=np.float64)
         return self._mc.get_top_k_closures(pos, xyz, self.num_candidates)
