@@ -108,12 +108,18 @@ def calibrate_threshold(model: DenoiseNet, dataset, max_samples: int | None = No
 
 
 def export_dnet(
-    train_ckpt: str | Path, out_path: str | Path, extra: dict | None = None, calibrate: bool = True
+    train_ckpt: str | Path,
+    out_path: str | Path,
+    extra: dict | None = None,
+    calibrate: bool = True,
+    calibration_split: str = "val",
+    per_map: int = 8,
 ) -> dict:
     """Write a small inference checkpoint (fp32 weights of the network only, its config, the
     run's config and metrics) from a ``train.py denoise`` checkpoint. With ``calibrate`` the
-    outlier threshold is set to the max-F1 one on patches of the run's validation maps
-    (rebuilt from the stored config, uniformly random centres). Returns what was saved."""
+    outlier threshold is set to the max-F1 one on patches (uniformly random centres, so the
+    class balance of whole maps) of the run's ``calibration_split`` maps (validation by
+    default; never test data). Returns what was saved."""
     from dlc.train.trainer import atomic_save, plain
 
     ckpt = load_checkpoint(train_ckpt)
@@ -133,13 +139,15 @@ def export_dnet(
         **plain(extra or {}),
     }
     if calibrate and ckpt.get("config"):
-        small["calibration"] = calibrate_threshold(model.eval(), _val_set(ckpt["config"]))
+        ds = _val_set(ckpt["config"], per_map, calibration_split)
+        small["calibration"] = {**calibrate_threshold(model.eval(), ds), "split": calibration_split,
+                                "samples": len(ds)}  # fmt: skip
         small["threshold"] = small["calibration"]["threshold"]
     atomic_save(small, out_path)
     return small
 
 
-def _val_set(config: dict, per_map: int = 8):
+def _val_set(config: dict, per_map: int = 8, split: str = "val"):
     from omegaconf import OmegaConf
 
     from dlc.data.denoise_dataset import DenoisePatches, patch_config
@@ -152,7 +160,7 @@ def _val_set(config: dict, per_map: int = 8):
     # uniformly random patch centres: the class balance of whole local maps, not the
     # noise-enriched one of training
     pcfg.noise_centre_prob = 0.0
-    return DenoisePatches(_maps(d, "val"), mcfg, pcfg, per_map, d.cache_dir, seed=54321,
+    return DenoisePatches(_maps(d, split), mcfg, pcfg, per_map, d.cache_dir, seed=54321,
                           fixed=True)  # fmt: skip
 
 
