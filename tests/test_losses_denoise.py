@@ -56,9 +56,9 @@ def test_gradcheck_double():
     sigma = torch.rand(2, 5, dtype=torch.float64, generator=g) + 0.5
     assert torch.autograd.gradcheck(lambda p, q: geo_loss(p, q, sigma), (pred, gt))
     assert torch.autograd.gradcheck(lambda p: repulsion_loss(p, k=2, lam=0.7), (pred,))
-    n = torch.nn.functional.normalize(torch.randn(2, 6, 3, dtype=torch.float64, generator=g), dim=2)
-    n.requires_grad_(True)
-    ng = torch.nn.functional.normalize(torch.randn(2, 6, 3, dtype=torch.float64, generator=g), dim=2)
+    unit = torch.nn.functional.normalize
+    n = unit(torch.randn(2, 6, 3, dtype=torch.float64, generator=g), dim=2).requires_grad_(True)
+    ng = unit(torch.randn(2, 6, 3, dtype=torch.float64, generator=g), dim=2)
     assert torch.autograd.gradcheck(lambda a: normal_loss(a, ng), (n,))
     logit = torch.randn(2, 6, dtype=torch.float64, generator=g, requires_grad=True)
     tgt = (torch.rand(2, 6, generator=g) > 0.5).double()
