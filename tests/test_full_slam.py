@@ -1,0 +1,177 @@
+"""pipeline=full end to end on a tiny generated sequence with one known loop."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from dlc.eval.odometry import ate_rmse
+from dlc.eval.slam_loops import loop_closure_counts
+from dlc.geometry.se3 import inverse, make_pose, rotz
+from dlc.io import KittiSequence
+from dlc.loop.base import LoopCandidate
+from dlc.slam.odometry import KissOdometry, OdometryResult
+from dlc.slam.pipeline import build_pipeline
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+YAW_DRIFT_RAD = np.deg2rad(0.15)  # per frame: ~40 deg after one lap, a loop must fix it
+
+
+@pytest.fixture(scope="module")
+def loop_root(tmp_path_factory) -> Path:
+    """One lap around a 15-18 m block and half a side again (VLP-16, 180 columns): the end
+    revisits the start in the same direction more than 30 s later."""
+    from dlc.sim import base_config, generate_sequence
+
+    cfg = base_config(
+        scene="urban",
+        sensor="vlp16",
+        frames="route",
+        seed=11,
+        route=[[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0]],
+    )
+    cfg["scene"].update({"blocks_x": 1, "blocks_y": 1, "block_size_m": [15.0, 18.0]})
+    cfg["sensor"]["columns"] = 180
+    root = tmp_path_factory.getbasetemp() / "loop_synthetic"
+    generate_sequence(cfg, root, "00", progress=False)
+    return root
+
+
+class DriftingOdometry(KissOdometry):
+    """KISS-ICP with a constant yaw error added to every frame-to-frame motion (a biased
+    gyro): gives the back end drift to remove, on the real registration results."""
+
+    def __init__(self, yaw_per_frame: float, **kwargs):
+        super().__init__(**kwargs)
+        self.yaw_per_frame = yaw_per_frame
+        self._last_true = self._last_drifted = None
+
+    def register(self, frame, points=None) -> OdometryResult:
+        result = super().register(frame, points)
+        if self._last_true is None:
+            drifted = result.pose
+        else:
+            step = inverse(self._last_true) @ result.pose
+            drifted = self._last_drifted @ make_pose(rotz(self.yaw_per_frame), [0, 0, 0]) @ step
+        correction = drifted @ inverse(result.pose)
+        self._last_true, self._last_drifted = result.pose, drifted
+        result.pose, result.sweep_pose = drifted, correction @ result.sweep_pose
+        return result
+
+
+def full_config(out_dir: Path, *overrides: str):
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        return compose(
+            "run_slam",
+            overrides=[
+                "dataset=synthetic",
+                "pipeline=full",
+                "loop=scancontext",
+                "sensor=vlp16",
+                "loop.exclude_recent=30",
+                f"out_dir={out_dir}",
+                "odometry.max_num_threads=2",
+                *overrides,
+            ],
+        )
+
+
+def run_full(root: Path, out_dir: Path, *overrides: str, detector=None, stop_after=None):
+    """Run the full pipeline with drifting odometry; returns (odometry poses, metrics)."""
+    cfg = full_config(out_dir, f"dataset.root={root}", *overrides)
+    seq = KittiSequence(root, "00")
+    pipe = build_pipeline(cfg, seq, "synthetic")
+    pipe.odometry = DriftingOdometry(YAW_DRIFT_RAD, deskew=False, max_num_threads=2)
+    if detector is not None:
+        pipe.stages[0]._detector_spec = detector(pipe.stages[0])
+    run = pipe.start(seq, out_dir, progress=False, plots=False)
+    frames = len(seq) if stop_after is None else stop_after
+    for i in range(frames):
+        run.step(i)
+    odometry = np.stack(run.state.poses)
+    if stop_after is None:
+        run.finish()
+    else:
+        run.status = "interrupted"
+    return seq, odometry, run.close()
+
+
+def loops(out_dir: Path) -> list[dict]:
+    with open(out_dir / "loops.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_loop_found_accepted_and_ate_lower(loop_root, tmp_path):
+    out = tmp_path / "full"
+    seq, odometry, metrics = run_full(loop_root, out)
+    odom_ate = ate_rmse(odometry, seq.poses)
+    assert metrics["status"] == "ok" and metrics["loops"] > 0
+    accepted = [r for r in loops(out) if r["accepted"] == "1"]
+    assert accepted, "no loop accepted"
+    # every accepted loop is a true one (ground-truth keyframe distance within 4 m)
+    assert all(float(r["gt_distance_m"]) < 4.0 for r in accepted)
+    # the lap takes ~25 s: revisits counted with a 20 s gap (the default 30 s is for real runs)
+    counts = loop_closure_counts(out, seq.poses, seq.times, min_time_gap=20.0)
+    assert counts["revisits"] > 0 and counts["success"] > 0 and counts["false"] == 0
+    assert odom_ate > 1.0  # the injected drift is real
+    assert metrics["ate_rmse_m"] < 0.3 * odom_ate
+    for name in ("poses_kitti.txt", "loops.csv", "keyframe_timing.csv", "timing.csv", "map.ply"):
+        assert (out / name).is_file(), name
+    with open(out / "timing.csv") as f:
+        assert "slam" in next(csv.DictReader(f))
+
+
+class FalseLoopDetector:
+    """Wraps the real detector and adds a confident wrong candidate: the keyframe 40
+    keyframes back (another place) with score 1.0."""
+
+    name = "false-loop"
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def query(self, kf):
+        found = list(self.inner.query(kf))
+        if kf.id >= 45:
+            found.append(LoopCandidate(kf.id - 40, 1.0, 0.0))
+        return found
+
+    def add(self, kf):
+        self.inner.add(kf)
+
+
+@pytest.fixture(scope="module")
+def reference(loop_root, tmp_path_factory) -> dict:
+    """Metrics of the full run without injected loops."""
+    return run_full(loop_root, tmp_path_factory.mktemp("reference"))[2]
+
+
+@pytest.mark.parametrize("gate", ["on", "off"])
+def test_false_loop_does_not_wreck_the_map(loop_root, tmp_path, gate, reference):
+    # gate off: only verification (and the robust kernel) stand between it and the graph
+    overrides = [] if gate == "on" else ["pipeline.stages.0.drift_ratio=null"]
+
+    def wrap(stage):
+        return FalseLoopDetector(stage._make_detector(KittiSequence(loop_root, "00")))
+
+    out = tmp_path / "false"
+    _, _, metrics = run_full(loop_root, out, *overrides, detector=lambda stage: wrap(stage))
+    rows = loops(out)
+    injected = [r for r in rows if float(r["score"]) == 1.0]
+    assert injected and not any(r["accepted"] == "1" for r in injected)
+    assert metrics["ate_rmse_m"] <= 1.1 * reference["ate_rmse_m"]
+
+
+def test_killed_half_way_keeps_odometry_poses_and_loops(loop_root, tmp_path):
+    out = tmp_path / "killed"
+    _, odometry, metrics = run_full(loop_root, out, stop_after=60)
+    assert metrics["status"] == "interrupted"
+    written = np.loadtxt(out / "poses_kitti.txt").reshape(-1, 3, 4)
+    assert len(written) == 60
+    assert (out / "loops.csv").read_text().startswith("query,candidate")
+    assert json.loads((out / "metrics.json").read_text())["frames_done"] == 60
