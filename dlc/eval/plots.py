@@ -26,8 +26,13 @@ def plot_trajectory(
     keyframe_indices: Sequence[int] = (),
     title: str = "",
     others: dict[str, np.ndarray] | None = None,
+    loop_edges: Sequence[tuple[int, int]] = (),
 ) -> Path:
-    """Top-down (x-y of the LiDAR world frame) plot of ``(T, 4, 4)`` poses, written as PNG."""
+    """Top-down (x-y of the LiDAR world frame) plot of ``(T, 4, 4)`` poses, written as PNG.
+
+    ``loop_edges`` are ``(query_frame, candidate_frame)`` pairs drawn as lines between the
+    two estimated positions (accepted loop closures).
+    """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 6), dpi=110)
     if gt is not None:
@@ -39,6 +44,16 @@ def plot_trajectory(
     kf = kf[(kf >= 0) & (kf < len(est))]
     if len(kf):
         ax.plot(est[kf, 0, 3], est[kf, 1, 3], "o", ms=3, color="tab:orange", label="keyframes")
+    for n, (a, b) in enumerate(loop_edges):
+        if 0 <= a < len(est) and 0 <= b < len(est):
+            ax.plot(
+                est[[a, b], 0, 3],
+                est[[a, b], 1, 3],
+                "-",
+                color="tab:red",
+                lw=0.8,
+                label="loop closures" if n == 0 else None,
+            )
     ax.plot(est[:1, 0, 3], est[:1, 1, 3], "g^", ms=8, label="start")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")

@@ -195,12 +195,19 @@ class Pipeline:
         from dlc.eval.plots import plot_error_vs_distance, plot_trajectory
 
         gt = sequence.poses
+        frame_of = {k.id: k.frame_index for k in state.keyframes}
+        edges = [
+            (frame_of[a], frame_of[b])
+            for a, b, *_ in state.loops
+            if a in frame_of and b in frame_of
+        ]
         plot_trajectory(
             out_dir / "trajectory.png",
             poses,
             gt,
             [k.frame_index for k in state.keyframes],
             title=f"{self.name}: {getattr(sequence, 'name', '')}",
+            loop_edges=edges,
         )
         if gt is not None:
             plot_error_vs_distance(out_dir / "error_vs_distance.png", poses, gt)
