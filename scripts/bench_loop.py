@@ -92,6 +92,10 @@ def main(cfg: DictConfig) -> None:
         bar.close()
         add_ms.append(1e3 * t_add / max(next_id, 1))
         results[str(name)] = {"per_size": per_size, "add_ms": add_ms[0]}
+        print(f"{name}: " + ", ".join(f"{s}: {v['median_ms']:.2f} ms" for s, v in per_size.items())
+              + f", add {add_ms[0]:.2f} ms", flush=True)  # fmt: skip
+        (out_dir / "bench_loop.partial.json").write_text(json.dumps(results, indent=1))
+        del det
 
     ref = results.get("scancontext")
     lines = ["| detector | " + " | ".join(f"query ms @ {s}" for s in sizes)
