@@ -308,28 +308,31 @@ class KeyframeSlam(Stage):
 
     def _verify(self, kf: Keyframe, cand) -> LoopRecord:
         """Register ``kf``'s local map against the candidate's neighbourhood map."""
-        candidate = self.keyframes[cand.candidate_id]
-        cand_map = self._neighbourhood_map(candidate.id)
+        cand_map = self._neighbourhood_map(cand.candidate_id)
         # LoopCandidate.yaw: query_T_candidate ~ rotz(yaw), so candidate_T_query ~ rotz(-yaw).
         result = self.verifier.verify(
             _cloud(kf), cand_map, initial_guess=make_pose(rotz(-cand.yaw), np.zeros(3))
         )
-        query_T_candidate = inverse(result.candidate_T_query)
+        return self._record(
+            kf, cand, accepted=bool(result.accepted), fitness=float(result.fitness),
+            structure_fitness=float(result.structure_fitness), rmse_m=float(result.rmse_m),
+            reason=result.reason, query_T_candidate=inverse(result.candidate_T_query),
+        )  # fmt: skip
+
+    def _reject(self, kf: Keyframe, cand, reason: str) -> LoopRecord:
+        """A candidate rejected without registration."""
+        nan = float("nan")
+        return self._record(kf, cand, accepted=False, fitness=nan, structure_fitness=nan,
+                            rmse_m=nan, reason=reason)  # fmt: skip
+
+    def _record(self, kf: Keyframe, cand, **result) -> LoopRecord:
+        candidate = self.keyframes[cand.candidate_id]
         return LoopRecord(
-            query=kf.id,
-            candidate=candidate.id,
-            query_frame=kf.frame_index,
-            candidate_frame=candidate.frame_index,
-            score=float(cand.score),
-            yaw_deg=float(np.degrees(cand.yaw)),
-            accepted=bool(result.accepted),
-            fitness=float(result.fitness),
-            structure_fitness=float(result.structure_fitness),
-            rmse_m=float(result.rmse_m),
-            reason=result.reason,
-            query_T_candidate=query_T_candidate,
-            gt_distance_m=self._gt_distance(kf, candidate),
-        )
+            query=kf.id, candidate=candidate.id, query_frame=kf.frame_index,
+            candidate_frame=candidate.frame_index, score=float(cand.score),
+            yaw_deg=float(np.degrees(cand.yaw)), gt_distance_m=self._gt_distance(kf, candidate),
+            **result,
+        )  # fmt: skip
 
     def _drift_gate(self, query: int, candidate: int) -> str | None:
         """Why the pair cannot be a loop given the current estimate, or None when it can."""
@@ -344,23 +347,6 @@ class KeyframeSlam(Stage):
         if distance <= allowed:
             return None
         return f"estimated {distance:.1f} m apart, drift gate {allowed:.1f} m"
-
-    def _reject(self, kf: Keyframe, cand, reason: str) -> LoopRecord:
-        candidate = self.keyframes[cand.candidate_id]
-        return LoopRecord(
-            query=kf.id,
-            candidate=candidate.id,
-            query_frame=kf.frame_index,
-            candidate_frame=candidate.frame_index,
-            score=float(cand.score),
-            yaw_deg=float(np.degrees(cand.yaw)),
-            accepted=False,
-            fitness=float("nan"),
-            structure_fitness=float("nan"),
-            rmse_m=float("nan"),
-            reason=reason,
-            gt_distance_m=self._gt_distance(kf, candidate),
-        )
 
     def _gt_distance(self, kf: Keyframe, candidate: Keyframe) -> float | None:
         if self.gt_poses is None:
