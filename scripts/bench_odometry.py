@@ -111,7 +111,7 @@ def main(cfg: DictConfig) -> None:
     cfg.odometry.max_num_threads = int(cfg.threads)
     sequence = SequenceHead(instantiate(cfg.dataset), cfg.frames)
     n = len(sequence)
-    settings = kiss_settings(OmegaConf.to_container(cfg.odometry, resolve=True))
+    settings = kiss_settings(OmegaConf.to_container(cfg.odometry, resolve=True), sequence)
     correction = build_pipeline(cfg, sequence, dataset_choice).scan_correction
     console = Console()
     console.print(

@@ -4,7 +4,8 @@ max_range_m: 100.0
 min_range_m: 0.0
 voxel_size_m: null          # null: max_range_m / 100 (KISS-ICP's rule)
 max_points_per_voxel: 20
-deskew: true                # from per-point timestamps when the dataset has them
+deskew: auto                # true | false | auto: from per-point timestamps unless the scans are
+                            # already motion-compensated (meta.yaml; dlc's simulator output)
 max_num_iterations: 500
 convergence_criterion: 1.0e-4
 max_num_threads: 0          # 0: all cores (TBB)

@@ -27,11 +27,12 @@ Conventions:
 - **Frames.** The world frame is the LiDAR frame at frame 0 (so ``poses[0]`` is the identity,
   like KITTI); the mesh is written in it. Frame ``k`` is the sweep that *starts* at
   ``times[k]``; its pose is the LiDAR pose at that time. With ``motion_distortion`` (default)
-  every ray is cast from the pose at its own time ``times[k] + timestamps[i]`` and the point is
-  expressed in the frame of the pose at ``times[k]`` — i.e. the scan is distorted as a real
-  spinning LiDAR's, and deskewing with the ground-truth poses and the per-point timestamps
-  removes the distortion exactly (``p_world = pose(t_k + ts_i) · pose(t_k)^-1 · ...`` is
-  what the simulator inverted). Without it, all rays leave from ``poses[k]``.
+  every ray is cast from the pose at its own time ``times[k] + timestamps[i]`` (what the sensor
+  sees depends on its motion during the sweep), and the point is then expressed in the frame of
+  the pose at ``times[k]``: the scans are **motion-compensated**, as from a driver that deskews
+  with a good trajectory (``meta.yaml: points_motion_compensated: true``; the odometry's
+  ``deskew=auto`` therefore does not deskew them again). Mapping any point through
+  ``poses[k]`` lands on the mesh. Without it, all rays leave from ``poses[k]``.
 - **clean/ vs velodyne/.** Row ``i < N`` of ``clean/NNNNNN.bin`` is the noise-free
   first-surface return (the true point where the ray met the first surface, noise-free
   intensity) of the *same ray* that produced row ``i`` of the noisy scan. Hence where

@@ -201,6 +201,7 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
         "frames": len(times),
         "route": [list(map(int, n)) for n in traj.route],
         "motion_distortion": bool(cfg["motion_distortion"]),
+        "points_motion_compensated": True,
         "conventions": {
             "points": "sensor frame at the frame time (scan start); per-point timestamps in "
             "timestamps/ are seconds after it",

@@ -44,9 +44,14 @@ KISS_SETTINGS = (
 )
 
 
-def kiss_settings(odometry_cfg: dict) -> dict:
-    """The KISS-ICP fields of an ``odometry`` config (drops ``_target_``, imu, ...)."""
-    return {k: odometry_cfg[k] for k in KISS_SETTINGS if k in odometry_cfg}
+def kiss_settings(odometry_cfg: dict, sequence=None) -> dict:
+    """The KISS-ICP fields of an ``odometry`` config (drops ``_target_``, imu, ...), with
+    ``deskew: auto`` resolved for ``sequence`` (:func:`dlc.slam.odometry.resolve_deskew`)."""
+    from dlc.slam.odometry import resolve_deskew
+
+    settings = {k: odometry_cfg[k] for k in KISS_SETTINGS if k in odometry_cfg}
+    settings["deskew"] = resolve_deskew(settings.get("deskew", "auto"), sequence)
+    return settings
 
 
 class _KissICPStepper:
@@ -135,8 +140,9 @@ def run_baseline(
     from dlc.slam.pipeline import _progress
 
     out_dir = Path(out_dir)
-    stepper = STEPPERS[method](kiss_settings(odometry_cfg), dict(method_cfg or {}))
-    deskew = bool(odometry_cfg.get("deskew", True))
+    settings = kiss_settings(odometry_cfg, sequence)
+    stepper = STEPPERS[method](settings, dict(method_cfg or {}))
+    deskew = settings["deskew"]
     writer = RunWriter(out_dir, getattr(sequence, "tr", None), ["load", "preprocess", method])
     n = len(sequence)
     good: list[int] = []

@@ -62,6 +62,29 @@ def correct_scan(points: np.ndarray, correction: str) -> np.ndarray:
     raise ConfigError(f"scan_correction={correction!r}: choose one of {SCAN_CORRECTIONS}")
 
 
+def points_motion_compensated(sequence) -> bool:
+    """Whether a sequence's scans are already motion-compensated (deskewed).
+
+    ``meta.yaml`` may say so (``points_motion_compensated``); dlc's simulator always writes
+    compensated scans (every point in the sensor frame at the frame time, per-point timestamps
+    kept), so its sequences count as compensated when the key is absent.
+    """
+    meta = getattr(sequence, "meta", None) or {}
+    if "points_motion_compensated" in meta:
+        return bool(meta["points_motion_compensated"])
+    return meta.get("generator") == "dlc.sim"
+
+
+def resolve_deskew(setting: bool | str, sequence) -> bool:
+    """``odometry.deskew``: true / false, or ``auto`` = deskew unless the scans are already
+    motion-compensated (:func:`points_motion_compensated`). Deskewing needs per-point stamps."""
+    if isinstance(setting, str):
+        if setting != "auto":
+            raise ConfigError(f"odometry.deskew={setting!r}: use true, false or auto")
+        return not points_motion_compensated(sequence)
+    return bool(setting)
+
+
 def normalised_stamps(stamps: np.ndarray | None) -> tuple[np.ndarray, float]:
     """Per-scan timestamps for KISS-ICP and the sweep fraction back to the frame time.
 
@@ -155,6 +178,8 @@ class KissOdometry:
         min_points: scans with fewer points (after the range crop) are not registered.
         pose_reference: ``"frame_time"`` (ground-truth convention) or ``"sweep_end"``
             (KISS-ICP's raw output).
+        deskew: true / false; ``auto`` is resolved per sequence by the pipeline
+            (:func:`resolve_deskew`) and means true when no sequence is known.
     """
 
     def __init__(
@@ -167,6 +192,8 @@ class KissOdometry:
     ):
         if pose_reference not in ("frame_time", "sweep_end"):
             raise ConfigError(f"odometry.pose_reference={pose_reference!r}: frame_time|sweep_end")
+        if kiss_settings.get("deskew") == "auto":
+            kiss_settings["deskew"] = True
         self.config = kiss_config(**kiss_settings)
         self.kiss = KissICP(self.config)
         self.use_imu = imu

@@ -377,9 +377,9 @@ def build_pipeline(cfg, sequence: Sequence, dataset_choice: str | None = None) -
     """The :class:`Pipeline` of a resolved ``run_slam`` config (groups odometry, pipeline)."""
     from hydra.utils import instantiate
 
-    from dlc.slam.odometry import resolve_scan_correction
+    from dlc.slam.odometry import resolve_deskew, resolve_scan_correction
 
-    odometry = instantiate(cfg.odometry)
+    odometry = instantiate(cfg.odometry, deskew=resolve_deskew(cfg.odometry.deskew, sequence))
     keyframes = KeyframeBuilder(**cfg.pipeline.keyframes)
     stages = [instantiate(stage) for stage in cfg.pipeline.get("stages", [])]
     correction = resolve_scan_correction(cfg.scan_correction, dataset_choice, sequence)
