@@ -54,18 +54,11 @@ def main(cfg: DictConfig) -> None:
     generate_suite("demo", base_config(), root=cfg.dataset_root, threads=int(cfg.threads))
     times = {"generate": time.perf_counter() - t0}
 
-    table3 = {
-        "none": "ours_wo_denoising",
-        **{d.upper(): f"den_{d}" for d in cfg.classical_denoisers},
-        "D-Net (full loss)": "ours_full",
-    }
     overrides = [
         f"dataset_root={cfg.dataset_root}",
         f"sequences={seq_list}",
         f"runs_dir={(out / 'runs').resolve()}",
         f"out_dir={(out / 'tables').resolve()}",
-        "~tables.III",
-        f"+tables.III={{{','.join(f'{k!r}:{v}' for k, v in table3.items())}}}",
         f"loop_eval_overrides=[dataset=synthetic,'sequences={seq_list}',"
         "'loop=lcnet,scancontext','denoiser=none,dnet']",
     ]

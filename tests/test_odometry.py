@@ -104,7 +104,7 @@ def test_config_maps_to_kiss_icp():
 
 
 def test_harness_equals_bare_kiss_icp(tiny):
-    """Same input, same settings: the wrapper's KISS-ICP poses are bit-identical to a bare loop."""
+    """Same input, same settings: the wrapper's KISS-ICP poses equal a bare loop's."""
     from kiss_icp.kiss_icp import KissICP
 
     odom = KissOdometry(max_num_threads=1, pose_reference="sweep_end")
@@ -115,7 +115,10 @@ def test_harness_equals_bare_kiss_icp(tiny):
         bare.register_frame(
             frame.points[:, :3].astype(np.float64), normalised_stamps(frame.timestamps)[0]
         )
-        assert np.array_equal(ours.pose, bare.last_pose)
+        # Equal to round-off, not bit for bit: KISS-ICP caps its TBB threads once per process
+        # (the first registration created wins), so after another test made a multi-threaded
+        # KissICP, "1 thread" still reduces in parallel (differences ~1e-15 m).
+        np.testing.assert_allclose(ours.pose, bare.last_pose, rtol=0, atol=1e-9)
         assert ours.keep is not None and ours.keep.sum() == len(ours.deskewed)
 
 

@@ -146,10 +146,13 @@ def test_run_baseline_kiss_icp_equals_harness_and_kiss_slam_runs(root, tmp_path)
         "kiss_icp", seq, tmp_path / "bare", odometry_cfg, progress=False, plots=False
     )
     harness = pipeline().run(seq, tmp_path / "harness", progress=False, plots=False)
-    assert bare["ate_rmse_m"] == pytest.approx(harness["ate_rmse_m"], rel=1e-9)
-    assert np.array_equal(
+    assert bare["ate_rmse_m"] == pytest.approx(harness["ate_rmse_m"], rel=1e-6)
+    # to round-off: KISS-ICP's TBB thread cap is process-wide (see test_odometry)
+    np.testing.assert_allclose(
         read_pose_matrix_file(tmp_path / "bare" / "poses_kitti.txt"),
         read_pose_matrix_file(tmp_path / "harness" / "poses_kitti.txt"),
+        rtol=0,
+        atol=1e-9,
     )
 
 
