@@ -6,4 +6,5 @@ move: true
 chunk: 1024
 precision: fp32       # fp32 | bf16 (bf16 is slower on CPUs without AVX512-BF16/AMX)
 seed: 0
+backend: auto         # neighbour search at inference: auto (octree when built) | octree | kdtree | null (checkpoint)
 threads: null

@@ -33,7 +33,7 @@ class DNetDenoiser(Denoiser):
     def __init__(self, checkpoint: str | Path | None = None, model: DenoiseNet | None = None,
                  threshold: float | None = None, move: bool = True, chunk: int = 1024,
                  precision: str = "fp32", seed: int = 0, threads: int | None = None,
-                 device: str = "cpu"):  # fmt: skip
+                 device: str = "cpu", backend: str | None = None):  # fmt: skip
         stored_threshold = 0.0
         if model is None:
             if checkpoint is None:
@@ -59,6 +59,10 @@ class DNetDenoiser(Denoiser):
                     "model": {k[6:]: v for k, v in state.items() if k.startswith("model.")},
                 }
             apply_state_dict(model, ckpt["model"], checkpoint)
+        if backend is not None:  # neighbour search at inference (same distribution of draws)
+            from dlc.geometry.neighbors import default_backend
+
+            model.cfg.backend = default_backend() if backend == "auto" else backend
         self.model = model.to(device).eval()
         self.threshold = stored_threshold if threshold is None else float(threshold)
         self.move, self.chunk = bool(move), int(chunk)
