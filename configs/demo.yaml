@@ -3,7 +3,7 @@
 # and the baselines with the shipped checkpoints and prints Tables I-IV (scripts/make_tables.py)
 # plus the denoising evaluation (before/after PNGs).
 dataset_root: datasets/synthetic
-sequences: ["80", "81", "82"]
+sequences: ["80"]        # the urban demo sequence; ["80", "81", "82"] for all three scenes (~3x longer)
 out_dir: outputs/demo
 checkpoints: [checkpoints/denoise_net.pt, checkpoints/lc_net.pt]
 threads: 2

@@ -60,7 +60,7 @@ def main(cfg: DictConfig) -> None:
         f"runs_dir={(out / 'runs').resolve()}",
         f"out_dir={(out / 'tables').resolve()}",
         f"loop_eval_overrides=[dataset=synthetic,'sequences={seq_list}',"
-        "'loop=lcnet,scancontext','denoiser=none,dnet']",
+        "'loop=lcnet,scancontext','denoiser=none']",
     ]
     times["tables"] = step(
         "2/3 full system, baselines, Tables I-IV", ["scripts/make_tables.py", *overrides]
