@@ -24,30 +24,10 @@ from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-from dlc.io.frame import Sequence
+from dlc.io.frame import FirstFrames, Sequence
 from dlc.slam.baselines import kiss_settings
 from dlc.slam.odometry import correct_scan, kiss_config, normalised_stamps
 from dlc.slam.pipeline import build_pipeline
-
-
-class SequenceHead(Sequence):
-    """The first ``n`` frames of a sequence (same frames, poses, calibration)."""
-
-    def __init__(self, sequence: Sequence, n: int | None):
-        self.inner = sequence
-        self.n = len(sequence) if n is None else min(int(n), len(sequence))
-        self.name = sequence.name
-        self.path = sequence.path
-        self.times = sequence.times[: self.n]
-        self.poses = None if sequence.poses is None else sequence.poses[: self.n]
-        self.imu = sequence.imu
-        self.meta = sequence.meta
-        self.skip_bad_frames = sequence.skip_bad_frames
-        if hasattr(sequence, "tr"):
-            self.tr = sequence.tr
-
-    def load_frame(self, index: int):
-        return self.inner.load_frame(index)
 
 
 class BareLoop:
@@ -109,7 +89,7 @@ def main(cfg: DictConfig) -> None:
     out_dir = Path(hydra_cfg.runtime.output_dir)
     dataset_choice = hydra_cfg.runtime.choices.get("dataset")
     cfg.odometry.max_num_threads = int(cfg.threads)
-    sequence = SequenceHead(instantiate(cfg.dataset), cfg.frames)
+    sequence = FirstFrames(instantiate(cfg.dataset), cfg.frames)
     n = len(sequence)
     settings = kiss_settings(OmegaConf.to_container(cfg.odometry, resolve=True), sequence)
     correction = build_pipeline(cfg, sequence, dataset_choice).scan_correction

@@ -26,25 +26,8 @@ from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-from dlc.io.frame import Sequence
+from dlc.io.frame import FirstFrames, Sequence
 from dlc.slam.pipeline import build_pipeline
-
-
-class FirstFrames(Sequence):
-    """The first ``n`` frames of a sequence (same data, poses, calibration)."""
-
-    def __init__(self, sequence: Sequence, n: int | None):
-        self.inner = sequence
-        n = len(sequence) if n is None else min(int(n), len(sequence))
-        self.name, self.path, self.meta = sequence.name, sequence.path, sequence.meta
-        self.times = sequence.times[:n]
-        self.poses = None if sequence.poses is None else sequence.poses[:n]
-        self.imu, self.skip_bad_frames = sequence.imu, sequence.skip_bad_frames
-        if hasattr(sequence, "tr"):
-            self.tr = sequence.tr
-
-    def load_frame(self, index: int):
-        return self.inner.load_frame(index)
 
 
 def read_column(path: Path, column: str) -> np.ndarray:

@@ -8,10 +8,11 @@ from slam_fixtures import tiny_synthetic
 
 from dlc.errors import ConfigError
 from dlc.geometry.se3 import inverse, make_pose, relative, rotation_angle, rotz, transform_points
+from dlc.geometry.voxel import voxel_downsample_indices
 from dlc.io import KittiSequence
 from dlc.io.frame import Frame
 from dlc.slam.imu import GyroIntegrator
-from dlc.slam.keyframes import KeyframeBuilder, voxel_first_indices
+from dlc.slam.keyframes import KeyframeBuilder
 from dlc.slam.motion import interpolate_pose, se3_exp, se3_log
 from dlc.slam.odometry import (
     KissOdometry,
@@ -166,10 +167,10 @@ def test_too_few_points_coast_on_constant_velocity(tiny):
     assert np.linalg.norm(result.pose[:3, 3] - tiny.poses[6][:3, 3]) < 0.3
 
 
-def test_voxel_first_indices_one_point_per_voxel():
+def test_voxel_downsample_one_point_per_voxel():
     rng = np.random.default_rng(1)
     pts = rng.uniform(-5, 5, (5000, 3))
-    idx = voxel_first_indices(pts, 1.0)
+    idx = voxel_downsample_indices(pts, 1.0)
     keys = np.floor(pts / 1.0).astype(int)
     assert len(idx) == len(np.unique(keys, axis=0)) == len(np.unique(keys[idx], axis=0))
     assert np.all(np.diff(idx) > 0)

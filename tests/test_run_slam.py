@@ -18,6 +18,7 @@ from dlc.errors import DataError
 from dlc.eval.odometry import ate_rmse
 from dlc.geometry.se3 import make_pose, rotation_angle
 from dlc.io import GenericFolderSequence, KittiSequence
+from dlc.io.frame import FirstFrames
 from dlc.io.kitti import read_pose_matrix_file, read_poses
 from dlc.slam.baselines import run_baseline
 from dlc.slam.keyframes import KeyframeBuilder
@@ -300,7 +301,7 @@ def test_bench_odometry_rounds(root, tmp_path):
             "scan_correction": "auto",
         }
     )
-    seq = bench.SequenceHead(KittiSequence(root, "00"), 6)
+    seq = FirstFrames(KittiSequence(root, "00"), 6)
     assert len(seq) == 6 and len(seq.poses) == 6
     t_bare, t_harness = bench.interleaved_round(
         cfg, seq, FAST_ODOMETRY, "none", "synthetic", tmp_path / "round0"

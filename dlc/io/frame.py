@@ -70,3 +70,24 @@ class Sequence:
     def frame_path(self, index: int) -> Path:  # pragma: no cover - interface
         """Path of the file that holds frame ``index`` (for error messages)."""
         raise NotImplementedError
+
+
+class FirstFrames(Sequence):
+    """The first ``n`` frames of ``sequence`` (same frames, poses, calibration, metadata);
+    ``n=None`` keeps all. Benchmarks use it to time a prefix of a long sequence."""
+
+    def __init__(self, sequence: Sequence, n: int | None):
+        self.inner = sequence
+        n = len(sequence) if n is None else min(int(n), len(sequence))
+        self.name, self.path, self.meta = sequence.name, sequence.path, sequence.meta
+        self.times = sequence.times[:n]
+        self.poses = None if sequence.poses is None else sequence.poses[:n]
+        self.imu, self.skip_bad_frames = sequence.imu, sequence.skip_bad_frames
+        if hasattr(sequence, "tr"):
+            self.tr = sequence.tr
+
+    def load_frame(self, index: int) -> Frame:
+        return self.inner.load_frame(index)
+
+    def frame_path(self, index: int) -> Path:
+        return self.inner.frame_path(index)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dlc.geometry.se3 import inverse, relative, rotation_angle
-from dlc.geometry.voxel import voxel_keys
+from dlc.geometry.voxel import voxel_downsample_indices
 
 
 @dataclass
@@ -44,20 +44,6 @@ class Keyframe:
     local_map: np.ndarray | None = None
     local_map_labels: np.ndarray | None = None
     source_frames: list[int] = field(default_factory=list)
-
-
-def voxel_first_indices(points: np.ndarray, voxel_size: float) -> np.ndarray:
-    """Sorted indices of the first point in every occupied voxel of ``(N, >=3)`` points.
-
-    Packs the integer voxel coordinates into one int64 key (21 bits per axis, +-1e6 voxels),
-    which is ~20x faster than a row-wise unique on ``(N, 3)`` keys.
-    """
-    if len(points) == 0:
-        return np.zeros(0, dtype=np.int64)
-    keys = voxel_keys(points, voxel_size) + (1 << 20)
-    packed = (keys[:, 0] << 42) | (keys[:, 1] << 21) | keys[:, 2]
-    _, first = np.unique(packed, return_index=True)
-    return np.sort(first)
 
 
 @dataclass
@@ -156,7 +142,7 @@ class KeyframeBuilder:
             keyframe.local_map = np.zeros((0, 4), dtype=np.float32)
             return
         merged = np.concatenate(clouds)
-        keep = voxel_first_indices(merged, self.voxel_size_m)
+        keep = voxel_downsample_indices(merged, self.voxel_size_m)
         keyframe.local_map = merged[keep]
         if all(lab is not None for lab in labels):
             keyframe.local_map_labels = np.concatenate(labels)[keep]
