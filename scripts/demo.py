@@ -59,7 +59,7 @@ def main(cfg: DictConfig) -> None:
         f"sequences={seq_list}",
         f"runs_dir={(out / 'runs').resolve()}",
         f"out_dir={(out / 'tables').resolve()}",
-        f"loop_eval_overrides=[dataset=synthetic,'sequences={seq_list}',"
+        f"loop_eval_overrides=['dataset=synthetic','sequences={seq_list}',"
         "'loop=lcnet,scancontext','denoiser=none']",
     ]
     times["tables"] = step(
