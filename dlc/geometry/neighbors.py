@@ -78,6 +78,14 @@ class NeighborIndex:
     def __len__(self) -> int:
         return len(self.points)
 
+    def _knn_count(self, k: int) -> int:
+        """Validated ``k`` capped at the cloud size (``knn`` repeats the farthest point)."""
+        if k < 1:
+            raise ValueError(f"k must be >= 1, got {k}")
+        if len(self) == 0:
+            raise ValueError("knn on an empty index")
+        return min(int(k), len(self))
+
     def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:  # pragma: no cover
         raise NotImplementedError
 
@@ -215,12 +223,8 @@ class KDTreeIndex(NeighborIndex):
 
         ``k`` larger than the cloud repeats the farthest point, so shapes stay dense.
         """
-        if k < 1:
-            raise ValueError(f"k must be >= 1, got {k}")
-        if len(self) == 0:
-            raise ValueError("knn on an empty index")
+        kk = self._knn_count(k)
         q = _xyz(queries, "queries")
-        kk = min(k, len(self))
         d, i = self.tree.query(q, k=kk, workers=self.workers)
         d = np.asarray(d).reshape(len(q), kk)
         i = np.asarray(i, dtype=np.int64).reshape(len(q), kk)

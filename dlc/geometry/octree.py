@@ -127,12 +127,8 @@ class OctreeIndex(NeighborIndex):
 
         ``k`` larger than the cloud repeats the farthest point, so shapes stay dense.
         """
-        if k < 1:
-            raise ValueError(f"k must be >= 1, got {k}")
-        if len(self) == 0:
-            raise ValueError("knn on an empty index")
+        kk = self._knn_count(k)
         q, same = self._queries(queries)
-        kk = min(int(k), len(self))
         d, i = self.tree.knn(q, kk, np.inf, same, self.threads)
         if kk < k:
             d = np.concatenate([d, np.repeat(d[:, -1:], k - kk, 1)], 1)
