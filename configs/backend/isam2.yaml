@@ -1,7 +1,7 @@
 # Incremental GTSAM iSAM2 pose graph: one Pose3 per keyframe, robust loop factors.
 _target_: dlc.slam.backend.ISAM2Backend
 prior_sigmas: [1.0e-4, 1.0e-4]   # rad, m
-odometry_sigmas: [0.01, 0.05]    # rad, m (the pipeline may pass per-edge sigmas)
+odometry_sigmas: [0.002, 0.02]   # rad, m per odometry factor (pipeline=full adds a per-metre term)
 robust_kernel: cauchy            # cauchy | huber | tukey | gemanmcclure | dcs | none
 robust_scale: 10.0          # Cauchy scale in sigmas: residuals below ~10 sigma count fully
 gps_sigma_m: 1.0

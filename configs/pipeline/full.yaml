@@ -20,8 +20,7 @@ stages:
     candidate_neighbors: 2   # keyframes on each side merged into the candidate's map
     drift_floor_m: 5.0       # reject candidates farther (current estimate) than floor + ratio x path
     drift_ratio: 0.1         # between them: odometry cannot have drifted that much (null: off)
-    odometry_sigmas: [0.002, 0.02]         # rad, m per odometry factor ...
-    odometry_sigma_per_m: [0.001, 0.01]    # ... plus this per metre of the step
+    odometry_sigma_per_m: [0.001, 0.01]    # rad, m added per metre of the step to backend.odometry_sigmas
     asynchronous: true
     write_map: true
     map_voxel_m: 0.2

@@ -62,7 +62,7 @@ class Backend(ABC):
     def __init__(
         self,
         prior_sigmas: tuple[float, float] = (1e-4, 1e-4),
-        odometry_sigmas: tuple[float, float] = (0.01, 0.05),
+        odometry_sigmas: tuple[float, float] = (0.002, 0.02),
         robust_kernel: str = "cauchy",
         robust_scale: float = 10.0,
         gps_sigma_m: float = 1.0,

@@ -107,8 +107,8 @@ class KeyframeSlam(Stage):
             exceeds ``drift_floor_m + drift_ratio x`` (path length between them) are rejected
             before registration: odometry cannot have drifted that far, so the place only
             looks alike (long straight streets, corridors). ``drift_ratio=null`` disables it.
-        odometry_sigmas: ``(rot_rad, trans_m)`` base sigmas of an odometry factor ...
-        odometry_sigma_per_m: ``(rot_rad, trans_m)`` added per metre of the step.
+        odometry_sigma_per_m: ``(rot_rad, trans_m)`` added per metre of the step to the back
+            end's ``odometry_sigmas`` (the base sigmas of an odometry factor).
         asynchronous: run the keyframe work on a background thread.
         write_map: write ``map.ply`` at the end.
         map_voxel_m: voxel size of ``map.ply``.
@@ -129,7 +129,6 @@ class KeyframeSlam(Stage):
         candidate_neighbors: int = 2,
         drift_floor_m: float = 5.0,
         drift_ratio: float | None = 0.1,
-        odometry_sigmas: tuple[float, float] = (0.002, 0.02),
         odometry_sigma_per_m: tuple[float, float] = (0.001, 0.01),
         asynchronous: bool = True,
         write_map: bool = True,
@@ -153,7 +152,6 @@ class KeyframeSlam(Stage):
         self.drift_floor_m = float(drift_floor_m)
         self.drift_ratio = None if drift_ratio is None else float(drift_ratio)
         self.path_m: dict[int, float] = {}  # keyframe id -> odometry path length so far
-        self.odometry_sigmas = tuple(odometry_sigmas)
         self.odometry_sigma_per_m = tuple(odometry_sigma_per_m)
         self.asynchronous = bool(asynchronous)
         self.write_map = bool(write_map)
@@ -268,9 +266,10 @@ class KeyframeSlam(Stage):
             step_m = float(np.linalg.norm(rel[:3, 3]))
             self.path_m[kf.id] = self.path_m[previous] + step_m
             step_rad = float(rotation_angle(rel[:3, :3]))
+            base = self.backend.odometry_sigmas
             sigmas = (
-                self.odometry_sigmas[0] + self.odometry_sigma_per_m[0] * (step_m + step_rad),
-                self.odometry_sigmas[1] + self.odometry_sigma_per_m[1] * step_m,
+                base[0] + self.odometry_sigma_per_m[0] * (step_m + step_rad),
+                base[1] + self.odometry_sigma_per_m[1] * step_m,
             )
             guess = self.backend.pose(previous) @ rel
             self.backend.add_keyframe(kf.id, guess, odometry=(previous, rel), sigmas=sigmas)
