@@ -46,9 +46,10 @@ class DriftingOdometry(KissOdometry):
     """KISS-ICP with a constant yaw error added to every frame-to-frame motion (a biased
     gyro): gives the back end drift to remove, on the real registration results."""
 
-    def __init__(self, yaw_per_frame: float, **kwargs):
+    def __init__(self, yaw_per_frame: float, kick: tuple[int, float] | None = None, **kwargs):
         super().__init__(**kwargs)
         self.yaw_per_frame = yaw_per_frame
+        self.kick = kick  # (frame index, rad): one extra yaw error, like a bad registration
         self._last_true = self._last_drifted = None
 
     def register(self, frame, points=None) -> OdometryResult:
@@ -57,7 +58,10 @@ class DriftingOdometry(KissOdometry):
             drifted = result.pose
         else:
             step = inverse(self._last_true) @ result.pose
-            drifted = self._last_drifted @ make_pose(rotz(self.yaw_per_frame), [0, 0, 0]) @ step
+            yaw = self.yaw_per_frame
+            if self.kick is not None and frame.index == self.kick[0]:
+                yaw += self.kick[1]
+            drifted = self._last_drifted @ make_pose(rotz(yaw), [0, 0, 0]) @ step
         correction = drifted @ inverse(result.pose)
         self._last_true, self._last_drifted = result.pose, drifted
         result.pose, result.sweep_pose = drifted, correction @ result.sweep_pose
@@ -81,12 +85,13 @@ def full_config(out_dir: Path, *overrides: str):
         )
 
 
-def run_full(root: Path, out_dir: Path, *overrides: str, detector=None, stop_after=None):
+def run_full(root: Path, out_dir: Path, *overrides: str, detector=None, stop_after=None,
+             yaw_drift: float = YAW_DRIFT_RAD, kick: tuple[int, float] | None = None):  # fmt: skip
     """Run the full pipeline with drifting odometry; returns (odometry poses, metrics)."""
     cfg = full_config(out_dir, f"dataset.root={root}", *overrides)
     seq = KittiSequence(root, "00")
     pipe = build_pipeline(cfg, seq, "synthetic")
-    pipe.odometry = DriftingOdometry(YAW_DRIFT_RAD, deskew=False, max_num_threads=2)
+    pipe.odometry = DriftingOdometry(yaw_drift, kick, deskew=False, max_num_threads=2)
     if detector is not None:
         pipe.stages[0]._detector_spec = detector(pipe.stages[0])
     run = pipe.start(seq, out_dir, progress=False, plots=False)
@@ -175,3 +180,42 @@ def test_killed_half_way_keeps_odometry_poses_and_loops(loop_root, tmp_path):
     assert len(written) == 60
     assert (out / "loops.csv").read_text().startswith("query,candidate")
     assert json.loads((out / "metrics.json").read_text())["frames_done"] == 60
+
+
+def test_gps_factors_remove_the_drift_without_loops(loop_root, tmp_path):
+    """No loop detector: the simulator's 1 Hz GPS (0.5 m noise) alone undoes most of the
+    injected yaw drift."""
+    out = tmp_path / "gps"
+    seq, odometry, metrics = run_full(
+        loop_root, out, "pipeline.stages.0.gps=true", detector=lambda stage: None
+    )
+    odom_ate = ate_rmse(odometry, seq.poses)
+    assert odom_ate > 1.0 and metrics["status"] == "ok"
+    assert metrics["ate_rmse_m"] < 0.5 * odom_ate
+
+
+def test_imu_factors_repair_a_bad_registration(loop_root, tmp_path):
+    """One registration turned 12 deg wrong (no loops): the gyro preintegration sees the true
+    turn, so the optimised trajectory loses much of the error (measured: 0.99 -> 0.54 m). A
+    constant yaw-rate drift would look like a gyro bias: IMU factors cannot tell those apart."""
+    kick = (40, np.deg2rad(12.0))
+    seq, odometry, metrics = run_full(
+        loop_root, tmp_path / "imu", "backend.imu={}", detector=lambda s: None, yaw_drift=0.0,
+        kick=kick,
+    )  # fmt: skip
+    odom_ate = ate_rmse(odometry, seq.poses)
+    assert odom_ate > 0.8 and metrics["status"] == "ok"
+    assert metrics["ate_rmse_m"] < 0.7 * odom_ate
+
+
+def test_gps_requested_without_a_gps_file_names_it(tmp_path):
+    from dlc.errors import ConfigError
+    from dlc.sim import base_config, generate_sequence
+
+    cfg = base_config(scene="corridor", sensor="vlp16", frames=3, seed=2)
+    cfg["gps"] = {"enabled": False}
+    cfg["sensor"]["columns"] = 90
+    root = tmp_path / "nogps"
+    generate_sequence(cfg, root, "00", progress=False)
+    with pytest.raises(ConfigError, match="gps.txt"):
+        run_full(root, tmp_path / "out", "pipeline.stages.0.gps=true", detector=lambda s: None)

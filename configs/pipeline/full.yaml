@@ -21,6 +21,8 @@ stages:
     drift_floor_m: 5.0       # reject candidates farther (current estimate) than floor + ratio x path
     drift_ratio: 0.1         # between them: odometry cannot have drifted that much (null: off)
     odometry_sigma_per_m: [0.001, 0.01]    # rad, m added per metre of the step to backend.odometry_sigmas
+    gps: false               # GPS factors from the sequence's gps.txt (t x y z, world frame)
+    gps_max_dt_s: 0.05       # a GPS sample is tied to the frame nearest in time, within this
     asynchronous: true
     write_map: true
     map_voxel_m: 0.2

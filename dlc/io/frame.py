@@ -38,7 +38,8 @@ class Sequence:
 
     Subclasses set ``name``, ``times`` (``float64 (T,)`` seconds), ``poses``
     (``float64 (T, 4, 4)`` world_T_lidar or None), ``imu`` (``(M, 7)`` t, gyro xyz rad/s,
-    accel xyz m/s², or None) and ``path``, and implement :meth:`load_frame`.
+    accel xyz m/s², or None), ``gps`` (``(M, 4)`` t, x y z metres in the poses' world frame, or
+    None) and ``path``, and implement :meth:`load_frame`.
     """
 
     name: str = ""
@@ -46,6 +47,7 @@ class Sequence:
     times: np.ndarray
     poses: np.ndarray | None = None
     imu: np.ndarray | None = None
+    gps: np.ndarray | None = None
     meta: dict
     skip_bad_frames: bool = False
 
@@ -83,6 +85,7 @@ class FirstFrames(Sequence):
         self.times = sequence.times[:n]
         self.poses = None if sequence.poses is None else sequence.poses[:n]
         self.imu, self.skip_bad_frames = sequence.imu, sequence.skip_bad_frames
+        self.gps = sequence.gps
         if hasattr(sequence, "tr"):
             self.tr = sequence.tr
 

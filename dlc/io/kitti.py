@@ -223,19 +223,37 @@ def write_poses(path: str | Path, poses_lidar: np.ndarray, tr: np.ndarray) -> No
     write_pose_matrix_file(path, lidar_to_cam(np.asarray(poses_lidar, dtype=np.float64), tr))
 
 
-def read_imu(path: str | Path) -> np.ndarray:
-    """Read ``imu.txt``: ``(M, 7)`` t [s], gyro xyz [rad/s], accel xyz [m/s²] in the LiDAR frame."""
+def read_table(path: str | Path, columns: str, what: str) -> np.ndarray:
+    """Read a whitespace table of finite numbers with ``len(columns.split())`` columns
+    (``#`` comments) as ``float64 (M, C)``; ``what`` names the file kind in errors."""
     path = Path(path)
     if not path.is_file():
-        raise DataError(path, "IMU file does not exist")
+        raise DataError(path, f"{what} file does not exist")
     try:
         data = np.loadtxt(path, dtype=np.float64, ndmin=2, comments="#")
     except ValueError as err:
         raise DataError(path, f"not a table of numbers ({err})") from None
-    if data.shape[1] != 7:
-        raise DataError(path, f"expected 7 columns (t wx wy wz ax ay az), got {data.shape[1]}")
+    n = len(columns.split())
+    if data.size == 0:
+        return np.zeros((0, n))
+    if data.shape[1] != n:
+        raise DataError(path, f"expected {n} columns ({columns}), got {data.shape[1]}")
     if not np.isfinite(data).all():
         raise DataError(path, "contains NaN/inf values")
+    return data
+
+
+def read_imu(path: str | Path) -> np.ndarray:
+    """Read ``imu.txt``: ``(M, 7)`` t [s], gyro xyz [rad/s], accel xyz [m/s²] in the LiDAR frame."""
+    return read_table(path, "t wx wy wz ax ay az", "IMU")
+
+
+def read_gps(path: str | Path) -> np.ndarray:
+    """Read ``gps.txt``: ``(M, 4)`` t [s since the sequence start], x y z [m] of the LiDAR origin
+    in the world frame of the poses (the simulator writes it, 1 Hz, with noise)."""
+    data = read_table(path, "t x y z", "GPS")
+    if len(data) > 1 and np.any(np.diff(data[:, 0]) < 0):
+        raise DataError(Path(path), "GPS times must be non-decreasing")
     return data
 
 
@@ -327,6 +345,8 @@ class KittiSequence(Sequence):
 
         imu_path = self.path / "imu.txt"
         self.imu = read_imu(imu_path) if imu_path.is_file() else None
+        gps_path = self.path / "gps.txt"
+        self.gps = read_gps(gps_path) if gps_path.is_file() else None
         meta_path = self.path / "meta.yaml"
         self.meta = yaml.safe_load(meta_path.read_text()) if meta_path.is_file() else {}
         self.has_labels = (self.path / "labels").is_dir()

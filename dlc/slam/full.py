@@ -39,9 +39,10 @@ from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from dlc.denoise.base import Denoiser, NoDenoiser
+from dlc.errors import ConfigError
 from dlc.geometry.se3 import inverse, make_pose, rotation_angle, rotz, transform_points
 from dlc.geometry.voxel import voxel_downsample
-from dlc.slam.backend import Backend, ISAM2Backend, LoopConstraint
+from dlc.slam.backend import Backend, ImuSegment, ISAM2Backend, LoopConstraint
 from dlc.slam.keyframes import Keyframe
 from dlc.slam.pipeline import RunState, Stage
 from dlc.slam.verification import LoopVerifier
@@ -109,7 +110,16 @@ class KeyframeSlam(Stage):
             looks alike (long straight streets, corridors). ``drift_ratio=null`` disables it.
         odometry_sigma_per_m: ``(rot_rad, trans_m)`` added per metre of the step to the back
             end's ``odometry_sigmas`` (the base sigmas of an odometry factor).
+        gps: add a GPS factor per sample of the sequence's ``gps.txt`` (``t x y z``, metres, the
+            LiDAR origin in the poses' world frame): the sample is tied to the frame nearest in
+            time (within ``gps_max_dt_s``) and moved to that frame's keyframe with the odometry
+            offset between them.
+        gps_max_dt_s: largest time gap between a GPS sample and its frame (seconds).
         asynchronous: run the keyframe work on a background thread.
+
+    With ``backend.imu`` set, the samples of the sequence's ``imu.txt`` between consecutive
+    keyframes become IMU preintegration factors (gravity: ``backend.imu.gravity_direction``, or
+    with ``gravity_from_start`` the mean accelerometer reading of the first half second).
         write_map: write ``map.ply`` at the end.
         map_voxel_m: voxel size of ``map.ply``.
     """
@@ -130,6 +140,8 @@ class KeyframeSlam(Stage):
         drift_floor_m: float = 5.0,
         drift_ratio: float | None = 0.1,
         odometry_sigma_per_m: tuple[float, float] = (0.001, 0.01),
+        gps: bool = False,
+        gps_max_dt_s: float = 0.05,
         asynchronous: bool = True,
         write_map: bool = True,
         map_voxel_m: float = 0.2,
@@ -153,6 +165,11 @@ class KeyframeSlam(Stage):
         self.drift_ratio = None if drift_ratio is None else float(drift_ratio)
         self.path_m: dict[int, float] = {}  # keyframe id -> odometry path length so far
         self.odometry_sigma_per_m = tuple(odometry_sigma_per_m)
+        self.use_gps = bool(gps)
+        self.gps_max_dt_s = float(gps_max_dt_s)
+        self._gps_next = 0  # first gps.txt row not yet tied to a keyframe
+        self._sensor_factors: dict[int, dict] = {}  # keyframe id -> GPS / IMU data (main thread)
+        self._last_keyframe: Keyframe | None = None
         self.asynchronous = bool(asynchronous)
         self.write_map = bool(write_map)
         self.map_voxel_m = float(map_voxel_m)
@@ -180,6 +197,8 @@ class KeyframeSlam(Stage):
             self.detector = self._make_detector(state.sequence)
             self._detector_spec = None
             self.gt_poses = state.sequence.poses
+        self._sensor_factors[keyframe.id] = self._collect_sensor_factors(state, keyframe)
+        self._last_keyframe = keyframe
         if self.asynchronous:
             self._queue.put(keyframe)
         else:
@@ -210,6 +229,40 @@ class KeyframeSlam(Stage):
         ]
         if self.write_map:
             self._write_map(optimised)
+
+    def _collect_sensor_factors(self, state: RunState, kf: Keyframe) -> dict:
+        """GPS measurements and the IMU segment of a new keyframe (main thread: it reads the
+        odometry poses of the frames since the previous keyframe)."""
+        seq, out = state.sequence, {}
+        if self.use_gps:
+            if seq.gps is None:
+                raise ConfigError(f"pipeline gps=true, but {seq.path} has no gps.txt")
+            out["gps"] = []
+            while self._gps_next < len(seq.gps):
+                t, *xyz = seq.gps[self._gps_next]
+                j = int(np.argmin(np.abs(seq.times - t)))
+                if j > kf.frame_index:
+                    break  # belongs to a later keyframe
+                self._gps_next += 1
+                if abs(seq.times[j] - t) <= self.gps_max_dt_s and state.poses[j] is not None:
+                    offset = (inverse(kf.pose) @ state.poses[j])[:3, 3]
+                    out["gps"].append((np.array(xyz), offset))
+        if self.backend.imu is not None:
+            if seq.imu is None or not len(seq.imu):
+                raise ConfigError(f"backend.imu is set, but {seq.path} has no imu.txt")
+            prev = self._last_keyframe
+            if prev is None:
+                if self.backend.imu.gravity_from_start:
+                    start = seq.imu[seq.imu[:, 0] <= seq.imu[0, 0] + 0.5, 4:7].mean(axis=0)
+                    self.backend.set_gravity(kf.pose[:3, :3] @ start)
+                out["imu"] = ImuSegment(None, kf.time, kf.time, np.zeros(3))
+            else:
+                t0, t1 = prev.time, kf.time
+                lo, hi = np.searchsorted(seq.imu[:, 0], [t0, t1])
+                rows = seq.imu[max(lo - 1, 0) : hi + 1]
+                velocity = (kf.pose[:3, 3] - prev.pose[:3, 3]) / max(t1 - t0, 1e-3)
+                out["imu"] = ImuSegment(rows if len(rows) else None, t0, t1, velocity)
+        return out
 
     def _make_detector(self, sequence):
         spec = self._detector_spec
@@ -258,8 +311,9 @@ class KeyframeSlam(Stage):
         previous = max(self.keyframes) if self.keyframes else None
         self.keyframes[kf.id] = kf
         self.odometry_pose[kf.id] = kf.pose.copy()
+        sensors = self._sensor_factors.pop(kf.id, {})
         if previous is None:
-            self.backend.add_keyframe(kf.id, kf.pose)
+            self.backend.add_keyframe(kf.id, kf.pose, imu=sensors.get("imu"))
             self.path_m[kf.id] = 0.0
         else:
             rel = inverse(self.odometry_pose[previous]) @ kf.pose
@@ -272,7 +326,12 @@ class KeyframeSlam(Stage):
                 base[1] + self.odometry_sigma_per_m[1] * step_m,
             )
             guess = self.backend.pose(previous) @ rel
-            self.backend.add_keyframe(kf.id, guess, odometry=(previous, rel), sigmas=sigmas)
+            self.backend.add_keyframe(
+                kf.id, guess, odometry=(previous, rel), sigmas=sigmas, imu=sensors.get("imu")
+            )
+        for position, offset in sensors.get("gps", []):
+            # the sample is the frame's position: keyframe + rotated odometry offset
+            self.backend.add_gps(kf.id, position - self.backend.pose(kf.id)[:3, :3] @ offset)
         t2 = time.perf_counter()
         ms["backend"] += (t2 - t1) * 1e3
 

@@ -35,14 +35,20 @@ class GyroIntegrator:
         """``(3, 3)`` rotation ``R_{t0 t1}``: body at ``t1`` expressed in the body at ``t0``."""
         if t1 < t0:
             return self.rotation(t1, t0).T
-        # sample k holds on [t_k, t_{k+1}); intersect those intervals with [t0, t1]
-        k0 = max(int(np.searchsorted(self.t, t0, side="right")) - 1, 0)
-        k1 = max(int(np.searchsorted(self.t, t1, side="left")), k0 + 1)
-        starts = self.t[k0:k1].copy()
-        starts[0] = t0
-        ends = np.minimum(np.append(self.t[k0 + 1 : k1], t1), t1)
-        dt = np.clip(ends - starts, 0.0, None)
+        samples, dt = hold_intervals(np.c_[self.t, self.gyro], t0, t1)
         rot = np.eye(3)
-        for step in exp_so3(self.gyro[k0:k1] * dt[:, None]):
+        for step in exp_so3(samples[:, 1:4] * dt[:, None]):
             rot = rot @ step
         return rot
+
+
+def hold_intervals(samples: np.ndarray, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
+    """Samples and their durations (s) inside ``[t0, t1]`` under a zero-order hold (sample k
+    holds from its time to the next sample's; the first one extends back to ``t0``)."""
+    t = samples[:, 0]
+    k0 = max(int(np.searchsorted(t, t0, side="right")) - 1, 0)
+    k1 = max(int(np.searchsorted(t, t1, side="left")), k0 + 1)
+    starts = t[k0:k1].copy()
+    starts[0] = t0
+    ends = np.minimum(np.append(t[k0 + 1 : k1], t1), t1)
+    return samples[k0:k1], np.clip(ends - starts, 0.0, None)
