@@ -11,6 +11,8 @@ defaults:
 frames: 300           # first N frames (null: all)
 repeats: 2            # rounds of (odometry, full); the fastest of each counts
 threads: 2            # torch / KISS-ICP threads, fixed for both
+realtime: true        # play frames back at the sensor rate (live sensor) instead of flat out
+max_backlog: 1        # keyframe worker budget: skip denoising while > 1 keyframe waits (null: never)
 out_dir: outputs/bench_slam/${now:%Y-%m-%d}/${now:%H-%M-%S}
 progress: false
 plots: false

@@ -6,7 +6,11 @@ Both run in this process on the same first ``frames`` frames, ``repeats`` rounds
 fastest round counts). Reported per pipeline: the median per-scan time of the scan path
 (``timing.csv``: what delays the next scan), wall time per frame including the keyframe worker
 (denoise, loop detection, verification, back end run in a background thread), the rate (Hz),
-and the keyframe worker's median ms per keyframe. The ratio full / odometry is the headline
+the keyframe worker's median ms per keyframe, its latency (hand-over to done, queueing
+included) and the fraction of keyframes it denoised. ``realtime=true`` plays the frames back
+at the sensor rate (a live sensor; the worker uses the idle time between scans) and
+``max_backlog`` is the worker's budget (skip denoising while more keyframes wait; null: never).
+The ratio full / odometry is the headline
 (the paper's full system costs 1.73x its LIO-SAM front end; target <= 1.3x at >= 10 Hz).
 """
 
@@ -45,15 +49,23 @@ def measure(cfg: DictConfig, sequence: Sequence, pipeline_name: str, out_dir: Pa
         )
     pipeline = build_pipeline(run_cfg, sequence, HydraConfig.get().runtime.choices.get("dataset"))
     t0 = time.perf_counter()
-    metrics = pipeline.run(sequence, out_dir, progress=False, plots=False)
+    metrics = pipeline.run(
+        sequence, out_dir, progress=False, plots=False, realtime=bool(cfg.realtime)
+    )
     wall = time.perf_counter() - t0
-    keyframe_ms = read_column(out_dir / "keyframe_timing.csv", "total")
+    timing = out_dir / "keyframe_timing.csv"
+    keyframe_ms = read_column(timing, "total")
+    latency = read_column(timing, "latency_ms")
+    denoised = read_column(timing, "denoised")
     return {
         "pipeline": pipeline_name,
         "scan_path_ms": float(np.median(read_column(out_dir / "timing.csv", "total"))),
         "wall_ms_per_frame": 1e3 * wall / len(sequence),
         "hz": len(sequence) / wall,
         "keyframe_worker_ms": float(np.median(keyframe_ms)) if len(keyframe_ms) else None,
+        "keyframe_latency_ms_median": float(np.median(latency)) if len(latency) else None,
+        "keyframe_latency_ms_max": float(np.max(latency)) if len(latency) else None,
+        "denoised_fraction": float(np.mean(denoised)) if len(denoised) else None,
         "keyframes": metrics.get("keyframes"),
         "ate_rmse_m": metrics.get("ate_rmse_m"),
     }
@@ -64,6 +76,7 @@ def main(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     torch.set_num_threads(int(cfg.threads))
     cfg.odometry.max_num_threads = int(cfg.threads)
+    OmegaConf.update(cfg, "pipeline.stages.0.max_backlog", cfg.max_backlog)
     sequence = FirstFrames(instantiate(cfg.dataset), cfg.frames)
     best: dict[str, dict] = {}
     for round_ in range(int(cfg.repeats)):
@@ -86,19 +99,28 @@ def main(cfg: DictConfig) -> None:
         "wall ms/frame",
         "Hz",
         "keyframe ms",
+        "keyframe latency ms (median / max)",
+        "denoised",
         "keyframes",
         "ATE [m]",
     ):
         table.add_column(col, justify="right")
+
+    def cell(value, fmt: str = ".1f") -> str:
+        return "-" if value is None else format(value, fmt)
+
     for r in (odo, full):
         table.add_row(
             r["pipeline"],
-            f"{r['scan_path_ms']:.1f}",
-            f"{r['wall_ms_per_frame']:.1f}",
-            f"{r['hz']:.1f}",
-            "-" if r["keyframe_worker_ms"] is None else f"{r['keyframe_worker_ms']:.1f}",
+            cell(r["scan_path_ms"]),
+            cell(r["wall_ms_per_frame"]),
+            cell(r["hz"]),
+            cell(r["keyframe_worker_ms"]),
+            f"{cell(r['keyframe_latency_ms_median'], '.0f')} / "
+            f"{cell(r['keyframe_latency_ms_max'], '.0f')}",
+            cell(r["denoised_fraction"], ".0%"),
             str(r["keyframes"]),
-            f"{r['ate_rmse_m']:.3f}" if r["ate_rmse_m"] is not None else "n/a",
+            cell(r["ate_rmse_m"], ".3f"),
         )
     Console().print(table)
     Console().print(

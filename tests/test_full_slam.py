@@ -4,19 +4,23 @@ from __future__ import annotations
 
 import csv
 import json
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
+from dlc.denoise.base import Denoiser
 from dlc.eval.odometry import ate_rmse
 from dlc.eval.slam_loops import loop_closure_counts
 from dlc.geometry.se3 import inverse, make_pose, rotz
 from dlc.io import KittiSequence
 from dlc.loop.base import LoopCandidate
+from dlc.slam.full import KeyframeSlam
+from dlc.slam.keyframes import Keyframe
 from dlc.slam.odometry import KissOdometry, OdometryResult
-from dlc.slam.pipeline import build_pipeline
+from dlc.slam.pipeline import RunState, build_pipeline
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 YAW_DRIFT_RAD = np.deg2rad(0.15)  # per frame: ~40 deg after one lap, a loop must fix it
@@ -219,3 +223,38 @@ def test_gps_requested_without_a_gps_file_names_it(tmp_path):
     generate_sequence(cfg, root, "00", progress=False)
     with pytest.raises(ConfigError, match="gps.txt"):
         run_full(root, tmp_path / "out", "pipeline.stages.0.gps=true", detector=lambda s: None)
+
+
+class SlowDenoiser(Denoiser):
+    """Keeps everything, but takes 0.2 s per local map (a stand-in for a heavy network)."""
+
+    name = "slow"
+
+    def filter(self, points):
+        time.sleep(0.2)
+        return np.ones(len(points), dtype=bool), None, None
+
+
+def test_worker_budget_skips_denoising_when_keyframes_pile_up(tmp_path):
+    """Ten keyframes handed over at once with max_backlog=1: the worker denoises only while
+    at most one keyframe waits, every keyframe still reaches the back end, and
+    keyframe_timing.csv records which ones were denoised and their latency."""
+    stage = KeyframeSlam(tmp_path, denoiser=SlowDenoiser(), max_backlog=1, write_map=False)
+    state = RunState(sequence=None)
+    rng = np.random.default_rng(0)
+    for k in range(10):
+        pose = make_pose(np.eye(3), [2.0 * k, 0.0, 0.0])
+        kf = Keyframe(
+            k, 3 * k, 0.3 * k, pose, local_map=rng.normal(size=(50, 4)).astype(np.float32)
+        )
+        state.poses += [pose] * 3
+        state.keyframes.append(kf)
+        stage.on_keyframe(state, kf)
+    stage.finish(state)
+    with open(tmp_path / "keyframe_timing.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["keyframe"]) for r in rows] == list(range(10))
+    denoised = [r["denoised"] == "1" for r in rows]
+    assert denoised[-1] and 0 < sum(denoised) < 10  # the queue is empty at the last one
+    assert all(float(r["latency_ms"]) >= 0 for r in rows)
+    assert len(stage.backend.poses()) == 10

@@ -23,6 +23,7 @@ stages:
     odometry_sigma_per_m: [0.001, 0.01]    # rad, m added per metre of the step to backend.odometry_sigmas
     gps: false               # GPS factors from the sequence's gps.txt (t x y z, world frame)
     gps_max_dt_s: 0.05       # a GPS sample is tied to the frame nearest in time, within this
+    max_backlog: null         # worker budget: skip denoising while more keyframes wait (null: never)
     asynchronous: true
     write_map: true
     map_voxel_m: 0.2

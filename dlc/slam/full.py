@@ -115,6 +115,10 @@ class KeyframeSlam(Stage):
             time (within ``gps_max_dt_s``) and moved to that frame's keyframe with the odometry
             offset between them.
         gps_max_dt_s: largest time gap between a GPS sample and its frame (seconds).
+        max_backlog: per-keyframe budget of the background worker: when more than this many
+            keyframes wait in its queue, the keyframe at hand is not denoised (loop detection,
+            verification and the back end still run), so a slow denoiser cannot make the
+            worker fall ever further behind a live sensor. None: denoise every keyframe.
         asynchronous: run the keyframe work on a background thread.
 
     With ``backend.imu`` set, the samples of the sequence's ``imu.txt`` between consecutive
@@ -142,6 +146,7 @@ class KeyframeSlam(Stage):
         odometry_sigma_per_m: tuple[float, float] = (0.001, 0.01),
         gps: bool = False,
         gps_max_dt_s: float = 0.05,
+        max_backlog: int | None = None,
         asynchronous: bool = True,
         write_map: bool = True,
         map_voxel_m: float = 0.2,
@@ -170,6 +175,8 @@ class KeyframeSlam(Stage):
         self._gps_next = 0  # first gps.txt row not yet tied to a keyframe
         self._sensor_factors: dict[int, dict] = {}  # keyframe id -> GPS / IMU data (main thread)
         self._last_keyframe: Keyframe | None = None
+        self.max_backlog = None if max_backlog is None else int(max_backlog)
+        self._queued_at: dict[int, float] = {}  # keyframe id -> perf_counter when handed over
         self.asynchronous = bool(asynchronous)
         self.write_map = bool(write_map)
         self.map_voxel_m = float(map_voxel_m)
@@ -182,7 +189,10 @@ class KeyframeSlam(Stage):
         self._loops_csv.writeheader()
         self._loops_file.flush()
         self._timing_file = open(self.out_dir / "keyframe_timing.csv", "w")  # noqa: SIM115
-        self._timing_file.write(",".join(["keyframe", "frame", *KEYFRAME_STEPS, "total"]) + "\n")
+        self._timing_file.write(
+            ",".join(["keyframe", "frame", *KEYFRAME_STEPS, "total", "denoised", "latency_ms"])
+            + "\n"
+        )
         self._queue: queue.Queue = queue.Queue()
         self._error: BaseException | None = None
         self._worker: threading.Thread | None = None
@@ -199,6 +209,7 @@ class KeyframeSlam(Stage):
             self.gt_poses = state.sequence.poses
         self._sensor_factors[keyframe.id] = self._collect_sensor_factors(state, keyframe)
         self._last_keyframe = keyframe
+        self._queued_at[keyframe.id] = time.perf_counter()
         if self.asynchronous:
             self._queue.put(keyframe)
         else:
@@ -300,7 +311,9 @@ class KeyframeSlam(Stage):
         """Run the keyframe steps on ``kf`` (denoise, odometry factor, loops, database)."""
         ms = dict.fromkeys(KEYFRAME_STEPS, 0.0)
         t0 = time.perf_counter()
-        if kf.local_map is not None and len(kf.local_map):
+        over_budget = self.max_backlog is not None and self._queue.qsize() > self.max_backlog
+        denoised = kf.local_map is not None and len(kf.local_map) > 0 and not over_budget
+        if denoised:
             result = self.denoiser(kf.local_map)
             if kf.local_map_labels is not None:
                 kf.local_map_labels = kf.local_map_labels[result.kept]
@@ -361,7 +374,9 @@ class KeyframeSlam(Stage):
             self.detector.add(kf)
             ms["detect"] += (time.perf_counter() - t5) * 1e3
         self.loops.extend(records)
-        self._log(kf, records, ms)
+        queued = self._queued_at.pop(kf.id, None)
+        latency = (time.perf_counter() - queued) * 1e3 if queued is not None else float("nan")
+        self._log(kf, records, ms, denoised, latency)
         return records
 
     def _verify(self, kf: Keyframe, cand) -> LoopRecord:
@@ -424,7 +439,8 @@ class KeyframeSlam(Stage):
         return np.concatenate(parts) if parts else np.zeros((0, 4), np.float32)
 
     # -- outputs ------------------------------------------------------------------------------
-    def _log(self, kf: Keyframe, records: list[LoopRecord], ms: dict[str, float]) -> None:
+    def _log(self, kf: Keyframe, records: list[LoopRecord], ms: dict[str, float],
+             denoised: bool, latency_ms: float) -> None:  # fmt: skip
         for r in records:
             t = r.query_T_candidate[:3, 3] if r.query_T_candidate is not None else [np.nan] * 3
             values = {
@@ -448,7 +464,17 @@ class KeyframeSlam(Stage):
         cells = [f"{ms[s]:.3f}" for s in KEYFRAME_STEPS]
         total = sum(ms.values())
         self._timing_file.write(
-            ",".join([str(kf.id), str(kf.frame_index), *cells, f"{total:.3f}"]) + "\n"
+            ",".join(
+                [
+                    str(kf.id),
+                    str(kf.frame_index),
+                    *cells,
+                    f"{total:.3f}",
+                    str(int(denoised)),
+                    f"{latency_ms:.1f}",
+                ]
+            )
+            + "\n"  # fmt: skip
         )
         self._timing_file.flush()
 

@@ -101,16 +101,26 @@ class Pipeline:
         progress: bool = True,
         info: dict | None = None,
         plots: bool = True,
+        realtime: bool = False,
     ) -> dict:
         """Process every frame; returns the metrics written to ``metrics.json``.
+
+        ``realtime`` plays the sequence back like a live sensor: frame ``i`` is not processed
+        before ``times[i] - times[0]`` seconds have passed since the start (a slower frame
+        makes the next ones late, never early).
 
         A frame that cannot be read raises :class:`DataError` (after the poses so far are
         written) unless ``sequence.skip_bad_frames`` is true: then it is skipped, counted,
         and its pose interpolated between its neighbours. Ctrl-C keeps the poses so far.
         """
         run = self.start(sequence, out_dir, progress=progress, info=info, plots=plots)
+        t_start, times = time.perf_counter(), np.asarray(sequence.times, float)
         try:
             for i in range(len(sequence)):
+                if realtime:
+                    wait = (times[i] - times[0]) - (time.perf_counter() - t_start)
+                    if wait > 0:
+                        time.sleep(wait)
                 run.step(i)
             run.finish()
         except KeyboardInterrupt:
