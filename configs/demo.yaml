@@ -6,6 +6,15 @@ dataset_root: datasets/synthetic
 sequences: ["80"]        # the urban demo sequence; ["80", "81", "82"] for all three scenes (~3x longer)
 out_dir: outputs/demo
 checkpoints: [checkpoints/denoise_net.pt, checkpoints/lc_net.pt]
+# Denoise-Net loss ablations (python train.py denoise -m experiment=ablation loss=...): within the
+# time budget the demo evaluates them on denoising quality (step 3) and leaves their SLAM rows of
+# Table III to `python scripts/make_tables.py` (skipped here).
+ablations:
+  abl_no_geo: checkpoints/ablations/denoise_no_geo.pt
+  abl_no_rep: checkpoints/ablations/denoise_no_rep.pt
+  abl_no_normal: checkpoints/ablations/denoise_no_normal.pt
+  abl_no_outlier: checkpoints/ablations/denoise_no_outlier.pt
+  abl_full: checkpoints/ablations/denoise_full.pt
 threads: 2
 
 hydra:

@@ -6,10 +6,12 @@ defaults:
 
 methods: [dnet, sor, ror, dror, none]    # options of configs/denoiser; on the CLI: denoiser=a,b,c
 dnet_checkpoint: checkpoints/denoise_net.pt
+dnet_variants: {}          # more D-Net rows: {label: checkpoint}, e.g. the loss ablations
 sequences: ["00", "02", "05", "08", "60", "70"]
 maps_per_sequence: 3       # keyframes spread evenly over each sequence
-window: 5                  # scans per local map (as in training)
-voxel_m: 0.05              # same thinning as the training data
+keyframe_distance_m: 2.0   # local maps as pipeline=full builds them: the scans since the last
+window: null               #   keyframe (null: a fixed `window` of scans ending at each frame)
+voxel_m: 0.2               # the pipeline's local-map voxel (configs/pipeline/full.yaml)
 mesh: true                 # point-to-mesh distance with sequences/XX/mesh.ply
 png: true
 threads: 2

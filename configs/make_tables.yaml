@@ -10,6 +10,7 @@ run: missing          # missing: only configurations without a finished metrics.
 format: markdown      # markdown | latex
 sensor: hdl64         # the sensor= group of every run (simulator sequences use their meta.yaml)
 common_overrides: [progress=false]   # appended to every run
+skip: []              # configurations not to run now (their cells say so), e.g. [abl_no_geo]
 
 # configuration name -> script (run_slam | run_baseline) + Hydra overrides
 configs:

@@ -39,20 +39,22 @@ def matmul_peak(threads: int, n: int = 1024, reps: int = 20) -> float:
 
 
 def test_cloud(n: int, seed: int = 0):
-    """A 20 k-point local map: a real synthetic one when datasets/synthetic exists, else a
-    generated street (ground, two facades, clutter) with a few outliers."""
+    """A 20 k-point local map: a keyframe map of the synthetic suite (0.2 m voxels) when
+    datasets/synthetic exists, else a generated street (ground, two facades, clutter) with a
+    few outliers."""
     import numpy as np
 
     root = ROOT / "datasets" / "synthetic"
     for seq in ("00", "10", "19"):
         if (root / "sequences" / seq / "velodyne").is_dir():
-            from dlc.data.denoise_dataset import sequence_local_map
+            from dlc.data.denoise_dataset import local_map_windows, sequence_local_map
             from dlc.geometry.voxel import voxel_downsample_indices
             from dlc.io import KittiSequence
 
-            s = KittiSequence(root, seq)
-            pts, _, _ = sequence_local_map(s, min(len(s) - 1, 20), 5)
-            pts = pts[voxel_downsample_indices(pts, 0.05)]
+            s = KittiSequence(root, seq)  # a keyframe local map as pipeline=full builds it
+            windows = local_map_windows(s, keyframe_distance_m=2.0)
+            pts, _, _ = sequence_local_map(s, *windows[min(len(windows) - 1, 10)])
+            pts = pts[voxel_downsample_indices(pts, 0.2)]
             rng = np.random.default_rng(seed)
             return pts[rng.choice(len(pts), min(n, len(pts)), replace=False)], f"{root}/{seq}"
     rng = np.random.default_rng(seed)

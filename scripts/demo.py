@@ -3,8 +3,10 @@
 1. generate ``suite=demo`` (one short sequence per scene) unless it is already there;
 2. run the full system (Denoise-Net + LC-Net + GTSAM), its ablations and the baselines
    (KISS-ICP, KISS-SLAM) on it with the shipped checkpoints, and print Tables I-IV
-   (``scripts/make_tables.py``);
-3. evaluate the denoisers on its local maps (``scripts/eval_denoise.py``: before/after PNGs).
+   (``scripts/make_tables.py``; the SLAM runs of the D-Net loss ablations are skipped to keep
+   the time budget);
+3. evaluate the denoisers, and the loss-ablation checkpoints that are present, on its local
+   maps (``scripts/eval_denoise.py``: table, before/after PNGs).
 
 Finished runs are reused, so a second ``make demo`` only prints. Ends with where every
 output went.
@@ -19,7 +21,7 @@ import time
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 
 from dlc.errors import ConfigError
@@ -36,6 +38,9 @@ def step(title: str, args: list[str]) -> float:
     if proc.returncode != 0:
         raise SystemExit(f"demo step failed: {' '.join(args)} (exit {proc.returncode})")
     return time.perf_counter() - t0
+
+
+TABLE_CONFIGS = set(OmegaConf.load(REPO / "configs" / "make_tables.yaml").configs)
 
 
 @hydra.main(config_path="../configs", config_name="demo", version_base="1.3")
@@ -61,7 +66,10 @@ def main(cfg: DictConfig) -> None:
         f"out_dir={(out / 'tables').resolve()}",
         f"loop_eval_overrides=['dataset=synthetic','sequences={seq_list}',"
         "'loop=lcnet,scancontext','denoiser=none']",
+        f"skip=[{','.join(k for k in cfg.ablations if k in TABLE_CONFIGS)}]",
     ]
+    present = {k: v for k, v in cfg.ablations.items() if (REPO / v).is_file()}
+    variants = ",".join(f"{k}:'{v}'" for k, v in present.items())
     times["tables"] = step(
         "2/3 full system, baselines, Tables I-IV", ["scripts/make_tables.py", *overrides]
     )
@@ -75,6 +83,7 @@ def main(cfg: DictConfig) -> None:
             f"out_dir={(out / 'denoise').resolve()}",
             "progress=false",
             "maps_per_sequence=2",
+            f"dnet_variants={{{variants}}}",
         ],
     )
     console.rule("outputs")

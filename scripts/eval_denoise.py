@@ -41,8 +41,14 @@ def rewrite_argv(argv: list[str]) -> list[str]:
 
 
 def make_denoiser(name: str, cfg: DictConfig):
+    """A denoiser by ``configs/denoiser`` option, or a labelled D-Net of ``dnet_variants``."""
     from hydra.utils import instantiate
 
+    variants = cfg.get("dnet_variants") or {}
+    if name in variants:
+        node = OmegaConf.load(ROOT / "configs" / "denoiser" / "dnet.yaml")
+        node.checkpoint = variants[name]
+        return instantiate(node)
     path = ROOT / "configs" / "denoiser" / f"{name}.yaml"
     if not path.is_file():
         options = sorted(p.stem for p in path.parent.glob("*.yaml"))
@@ -55,25 +61,32 @@ def make_denoiser(name: str, cfg: DictConfig):
 
 def local_maps(cfg: DictConfig):
     """Yield ``(seq_name, kf, points, labels, clean, world_T_kf, mesh)`` for the test maps."""
-    from dlc.data.denoise_dataset import sequence_local_map
+    from dlc.data.denoise_dataset import local_map_windows, sequence_local_map
     from dlc.geometry.voxel import voxel_downsample_indices
     from dlc.io import KittiSequence
     from dlc.io.ply import read_mesh
 
     for name in cfg.sequences:
         seq = KittiSequence(cfg.dataset.root, str(name))
-        n = len(seq)
-        kfs = np.linspace(cfg.window - 1, n - 1, cfg.maps_per_sequence + 2)[1:-1].astype(int)
+        wins = local_map_windows(seq, cfg.window, cfg.get("keyframe_distance_m"))
+        picks = np.linspace(0, len(wins) - 1, cfg.maps_per_sequence + 2)[1:-1].astype(int)
         mesh = None
         mesh_path = seq.path / "mesh.ply"
         if cfg.mesh and mesh_path.is_file():
             mesh = read_mesh(mesh_path)[:2]
-        for kf in kfs:
-            pts, lab, clean = sequence_local_map(seq, int(kf), cfg.window)
+        for kf, window in (wins[i] for i in picks):
+            pts, lab, clean = sequence_local_map(seq, int(kf), window)
             rng = np.random.default_rng(int(kf))
             keep = voxel_downsample_indices(pts, cfg.voxel_m, rng)
             clean = clean[voxel_downsample_indices(clean, cfg.voxel_m, rng)]
             yield str(name), int(kf), pts[keep], lab[keep], clean, seq.poses[int(kf)], mesh
+
+
+def map_rule(cfg: DictConfig) -> str:
+    """How the local maps were cut, for the table caption."""
+    if cfg.get("keyframe_distance_m") is not None:
+        return f"the scans since the previous keyframe, keyframes every {cfg.keyframe_distance_m} m"
+    return f"{cfg.window} scans each"
 
 
 def render(path: Path, maps_out: dict, title: str) -> None:
@@ -129,7 +142,7 @@ def main(cfg: DictConfig) -> None:
     torch.set_num_threads(int(cfg.threads))
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    names = [str(x) for x in cfg.methods]
+    names = [str(x) for x in cfg.methods] + [str(x) for x in (cfg.get("dnet_variants") or {})]
     denoisers = {n: make_denoiser(n, cfg) for n in names}
     records: dict[str, list] = {n: [] for n in names}
     per_seq: dict[str, dict[str, list]] = {}
@@ -168,7 +181,7 @@ def main(cfg: DictConfig) -> None:
     }
     (out_dir / "results.json").write_text(json.dumps(results, indent=2))
     md = [f"# Denoising on {', '.join(map(str, cfg.sequences))} ({cfg.dataset.root})", "",
-          f"{total} local maps ({cfg.window} scans each, voxel {cfg.voxel_m} m)", "",
+          f"{total} local maps ({map_rule(cfg)}, voxel {cfg.voxel_m} m)", "",
           markdown_table(summary)]  # fmt: skip
     for s, d in results["per_sequence"].items():
         md += [f"## sequence {s}", "", markdown_table(d)]

@@ -57,6 +57,8 @@ def run_configuration(cfg: DictConfig, sequence: str, name: str) -> tuple[Path, 
         return out, None
     if cfg.run == "none":
         return out, "not run (run=none)"
+    if name in (cfg.get("skip") or []):
+        return out, f"skipped (skip={name}); run scripts/make_tables.py without it"
     required = spec.get("requires")
     if required and not (REPO / required).is_file() and not Path(required).is_file():
         return out, f"needs {required}"

@@ -10,15 +10,18 @@ from dlc.data.augment import inject_noise
 from dlc.data.denoise_dataset import (
     DenoisePatches,
     PatchConfig,
+    local_map_windows,
     paris_maps,
     sequence_local_map,
     synthetic_maps,
 )
 from dlc.errors import DataError
+from dlc.geometry.se3 import make_pose, rotz
 from dlc.io import KittiSequence
 from dlc.io.kitti import write_calib, write_labels, write_poses, write_scan, write_times
 from dlc.io.labels import CLEAN, GHOST, OUTLIER
 from dlc.models import DenoiseNetConfig
+from dlc.slam.keyframes import keyframe_windows
 
 
 def tiny_scene(rng, n=3000):
@@ -87,6 +90,26 @@ def test_local_map_in_keyframe_frame(tiny_root):
     ground = clean[np.abs(clean[:, 2] + 1.7) < 0.05]
     assert len(ground) > 0.5 * len(clean)
     assert len(pts) == len(lab) and len(pts) > len(seq[5].points)
+
+
+def test_keyframe_windows_follow_the_pipeline_rule():
+    """Keyframes every 2 m along x at 0.9 m per frame: each local map holds the scans since
+    the previous keyframe, exactly as KeyframeBuilder cuts them."""
+    poses = np.stack([make_pose(np.eye(3), [0.9 * i, 0.0, 0.0]) for i in range(12)])
+    assert keyframe_windows(poses, 2.0) == [(0, 0), (1, 3), (4, 6), (7, 9)]
+    turn = np.stack([make_pose(rotz(np.radians(10.0 * i)), [0, 0, 0]) for i in range(5)])
+    assert keyframe_windows(turn, 2.0, 15.0) == [(0, 0), (1, 2), (3, 4)]
+
+
+def test_local_map_windows_modes(tiny_root):
+    seq = KittiSequence(tiny_root, "10")
+    fixed = local_map_windows(seq, window=3)
+    assert fixed[0] == (2, 3) and len(fixed) == len(seq) - 2
+    by_keyframe = local_map_windows(seq, keyframe_distance_m=0.5)
+    wins = keyframe_windows(seq.poses, 0.5)
+    assert by_keyframe == [(last, last - first + 1) for first, last in wins[1:]]
+    with pytest.raises(ValueError, match="window"):
+        local_map_windows(seq)
 
 
 def test_patches_two_views_and_targets(tiny_root, tmp_path):

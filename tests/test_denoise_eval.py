@@ -69,7 +69,7 @@ def test_eval_script_end_to_end(tmp_path):
     out = tmp_path / "eval"
     cmd = [sys.executable, str(REPO / "scripts" / "eval_denoise.py"), f"dataset.root={root}",
            "denoiser=dnet,sor,dror,none", f"dnet_checkpoint={ck}", "sequences=[00]",
-           "maps_per_sequence=1", "window=3", f"out_dir={out}", "progress=false"]  # fmt: skip
+           "maps_per_sequence=1", f"out_dir={out}", "progress=false"]  # fmt: skip
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
                        env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip
     assert p.returncode == 0, p.stderr[-3000:]

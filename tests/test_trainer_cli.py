@@ -25,7 +25,7 @@ def tiny(tmp_path_factory):
 
 def run(args, tiny, tmp):
     common = ["experiment=smoke", f"data.root={tiny}", "data.train_sequences=[10]",
-              "data.window=3", "data.stride=2", f"data.cache_dir={tmp / 'cache'}",
+              "data.stride=2", f"data.cache_dir={tmp / 'cache'}",
               "model.widths=[8,16,32]", "model.lstm_hidden=16", "model.head=[16]"]  # fmt: skip
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     p = subprocess.run([sys.executable, str(REPO / "train.py"), *args, *common], cwd=tmp,
@@ -59,12 +59,19 @@ def test_train_and_resume(tiny, tmp_path):
 @pytest.mark.slow
 def test_loss_ablation_multirun(tiny, tmp_path):
     out = tmp_path / "sweep"
-    run(["denoise", "-m", "loss=full,no_geo", f"out_dir={out}", "trainer.epochs=1"], tiny, tmp_path)
+    run(["denoise", "-m", "loss=no_geo,no_outlier", f"out_dir={out}", "trainer.epochs=1"], tiny,
+        tmp_path)  # fmt: skip
     runs = sorted(p.name for p in out.iterdir() if (p / "last.ckpt").is_file())
     assert len(runs) == 2 and any("no_geo" in r for r in runs)
     ck = torch.load(out / next(r for r in runs if "no_geo" in r) / "last.ckpt", weights_only=True)
     assert ck["config"]["loss"]["weights"]["geo"] == 0.0
     assert "train/geo" not in ck["metrics"] and "train/outlier" in ck["metrics"]
+    # without the outlier term the logit means nothing: the export removes no point
+    from dlc.denoise.dnet import DNetDenoiser, export_dnet
+
+    no_out = out / next(r for r in runs if "no_outlier" in r) / "last.ckpt"
+    assert export_dnet(no_out, tmp_path / "no_outlier.pt")["threshold"] == float("inf")
+    assert DNetDenoiser(tmp_path / "no_outlier.pt")(torch.rand(50, 4).numpy()).kept.all()
 
 
 def test_unknown_task_message():

@@ -99,6 +99,26 @@ def make_local_map(
     )
 
 
+def local_map_windows(
+    seq, window: int | None = None, keyframe_distance_m: float | None = None,
+    keyframe_rotation_deg: float = 15.0,
+) -> list[tuple[int, int]]:  # fmt: skip
+    """``(keyframe, window)`` pairs of a sequence with ground-truth poses: with
+    ``keyframe_distance_m`` the pipeline's keyframe rule (the scans since the previous keyframe,
+    :func:`dlc.slam.keyframes.keyframe_windows`; the first keyframe is skipped), otherwise every
+    frame with ``window`` scans ending at it."""
+    if keyframe_distance_m is not None:
+        if seq.poses is None:
+            raise DataError(seq.path, "keyframe local maps need ground-truth poses")
+        from dlc.slam.keyframes import keyframe_windows
+
+        wins = keyframe_windows(seq.poses, keyframe_distance_m, keyframe_rotation_deg)
+        return [(last, last - first + 1) for first, last in wins[1:]]
+    if not window or window < 1:
+        raise ValueError(f"need window >= 1 or keyframe_distance_m, got window={window!r}")
+    return [(kf, window) for kf in range(window - 1, len(seq))]
+
+
 def sequence_local_map(
     seq, keyframe: int, window: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -264,26 +284,29 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
 # ----------------------------------------------------------------------------- sources
 
 
-def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int = 5, stride: int = 10,
-                   voxel_m: float = 0.05, max_maps_per_sequence: int | None = None,
-                   sigma_floor: float = 0.2) -> list:  # fmt: skip
-    """``(key, build_fn)`` local maps of KITTI-layout sequences with labels/ and clean/."""
+def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int | None = 5,
+                   stride: int = 10, voxel_m: float = 0.05,
+                   max_maps_per_sequence: int | None = None, sigma_floor: float = 0.2,
+                   keyframe_distance_m: float | None = None) -> list:  # fmt: skip
+    """``(key, build_fn)`` local maps of KITTI-layout sequences with labels/ and clean/:
+    every ``stride``-th window of :func:`local_map_windows` (fixed ``window`` scans, or the
+    pipeline's keyframe rule with ``keyframe_distance_m``)."""
     from dlc.io import KittiSequence
 
     out = []
     for name in sequences:
         seq = KittiSequence(root, str(name))
-        kfs = list(range(window - 1, len(seq), stride))
+        wins = local_map_windows(seq, window, keyframe_distance_m)[::stride]
         if max_maps_per_sequence:
-            kfs = kfs[:: max(1, len(kfs) // max_maps_per_sequence)][:max_maps_per_sequence]
+            wins = wins[:: max(1, len(wins) // max_maps_per_sequence)][:max_maps_per_sequence]
         # the key changes when the sequence is regenerated (simulator fingerprint, file times)
         stamp = [seq.meta.get("fingerprint"), len(seq), seq.scan_paths[-1].stat().st_mtime_ns]
-        for kf in kfs:
+        for kf, window in wins:
             params = {"src": str(Path(seq.path).resolve()), "kf": kf, "window": window,
                       "voxel": voxel_m, "sigma_floor": sigma_floor, "stamp": stamp,
                       "v": 2}  # fmt: skip
 
-            def fn(seq=seq, kf=kf, name=name):
+            def fn(seq=seq, kf=kf, name=name, window=window):
                 p, lab, c = sequence_local_map(seq, kf, window)
                 return make_local_map(
                     p, lab, c, f"{name}/{kf:06d}", voxel_m, sigma_floor=sigma_floor
@@ -339,5 +362,5 @@ def patch_config(cfg) -> PatchConfig:
     return PatchConfig(**d, augment=AugmentConfig(**aug))
 
 
-__all__ = ["LocalMap", "DenoisePatches", "PatchConfig", "make_local_map", "patch_config",
-           "paris_maps", "sequence_local_map", "synthetic_maps"]  # fmt: skip
+__all__ = ["LocalMap", "DenoisePatches", "PatchConfig", "local_map_windows", "make_local_map",
+           "patch_config", "paris_maps", "sequence_local_map", "synthetic_maps"]  # fmt: skip

@@ -142,7 +142,13 @@ def export_dnet(
         "config": ckpt.get("config"),
         **plain(extra or {}),
     }
-    if calibrate and ckpt.get("config"):
+    weights = ((ckpt.get("config") or {}).get("loss") or {}).get("weights") or {}
+    if weights.get("outlier", 1.0) == 0.0:
+        # trained without the outlier term (loss=no_outlier, the paper's D-Net): its logit
+        # means nothing, so nothing is removed and points are only moved
+        small["threshold"] = float("inf")
+        small["calibration"] = {"threshold": float("inf"), "reason": "outlier loss weight 0"}
+    elif calibrate and ckpt.get("config"):
         ds = _val_set(ckpt["config"], per_map, calibration_split)
         small["calibration"] = {**calibrate_threshold(model.eval(), ds), "split": calibration_split,
                                 "samples": len(ds)}  # fmt: skip

@@ -146,3 +146,19 @@ class KeyframeBuilder:
         keyframe.local_map = merged[keep]
         if all(lab is not None for lab in labels):
             keyframe.local_map_labels = np.concatenate(labels)[keep]
+
+
+def keyframe_windows(
+    poses: np.ndarray, distance_m: float = 2.0, rotation_deg: float = 15.0
+) -> list[tuple[int, int]]:
+    """``(first, last)`` frame indices of every keyframe's local map under the
+    :class:`KeyframeBuilder` rule applied to ``poses`` ``(T, 4, 4)`` world_T_lidar: keyframe
+    ``last`` owns the scans ``first .. last`` (those since the previous keyframe). Lets the
+    denoising data and evaluation build local maps exactly as the pipeline does."""
+    builder = KeyframeBuilder(distance_m, rotation_deg, local_map=False)
+    windows, previous = [], -1
+    for i, pose in enumerate(np.asarray(poses)):
+        if builder.add(i, 0.0, pose) is not None:
+            windows.append((previous + 1, i))
+            previous = i
+    return windows

@@ -111,7 +111,8 @@ def _maps(data_cfg, split: str) -> list:
         return synthetic_maps(data_cfg.root, [str(s) for s in seqs], data_cfg.window,
                               data_cfg.stride, data_cfg.voxel_m,
                               data_cfg.get(f"max_maps_per_sequence_{split}"),
-                              data_cfg.sigma_floor)  # fmt: skip
+                              data_cfg.sigma_floor,
+                              data_cfg.get("keyframe_distance_m"))  # fmt: skip
     if src == "paris":
         files = data_cfg[f"{split}_files"]
         out = []
