@@ -6,7 +6,7 @@ defaults:
 
 methods: [dnet, sor, ror, dror, none]    # options of configs/denoiser; on the CLI: denoiser=a,b,c
 dnet_checkpoint: checkpoints/denoise_net.pt
-dnet_variants: {}          # more D-Net rows: {label: checkpoint}, e.g. the loss ablations
+dnet_variants: null        # more D-Net rows: {label: checkpoint}, e.g. the loss ablations
 sequences: ["00", "02", "05", "08", "60", "70"]
 maps_per_sequence: 3       # keyframes spread evenly over each sequence
 keyframe_distance_m: 2.0   # local maps as pipeline=full builds them: the scans since the last
