@@ -100,8 +100,14 @@ def render(path: Path, maps_out: dict, title: str) -> None:
 
     pts, lab = maps_out["input"]
     methods = [k for k in maps_out if k != "input"]
-    fig, axes = plt.subplots(1, 1 + len(methods), figsize=(4 * (1 + len(methods)), 4.4), dpi=90)
-    axes = np.atleast_1d(axes)
+    panels = 1 + len(methods)
+    cols = min(panels, 6)  # wrap into rows of six panels
+    rows = -(-panels // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4.4 * rows), dpi=90, squeeze=False)
+    axes = axes.ravel()
+    for ax in axes[panels:]:
+        ax.axis("off")
+    axes = axes[:panels]
     colors = np.array([[0.6, 0.6, 0.6], [0.9, 0.1, 0.1], [0.1, 0.3, 0.9], [0.95, 0.6, 0.0]])
     nl = np.minimum(noise_label(lab), 3)
     lim = np.percentile(np.abs(pts[:, :2]), 98) if len(pts) else 1.0
