@@ -120,12 +120,12 @@ class KeyframeSlam(Stage):
             verification and the back end still run), so a slow denoiser cannot make the
             worker fall ever further behind a live sensor. None: denoise every keyframe.
         asynchronous: run the keyframe work on a background thread.
+        write_map: write ``map.ply`` at the end.
+        map_voxel_m: voxel size of ``map.ply``.
 
     With ``backend.imu`` set, the samples of the sequence's ``imu.txt`` between consecutive
     keyframes become IMU preintegration factors (gravity: ``backend.imu.gravity_direction``, or
     with ``gravity_from_start`` the mean accelerometer reading of the first half second).
-        write_map: write ``map.ply`` at the end.
-        map_voxel_m: voxel size of ``map.ply``.
     """
 
     name = "slam"
