@@ -70,9 +70,8 @@ class ImuConfig:
     # "up" in the world frame (the first LiDAR frame: level for a car-mounted sensor) ...
     gravity_direction: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
     gravity_from_start: bool = False  # ... or the mean accelerometer of the first 0.5 s (at rest)
-    level_prior_rad: float | None = (
-        None  # roll / pitch sigma of the first pose (None: prior_sigmas)
-    )
+    # roll / pitch sigma of the first pose, so gravity can level it (None: prior_sigmas)
+    level_prior_rad: float | None = None
 
 
 def velocity_key(key: int) -> int:
