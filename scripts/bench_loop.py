@@ -28,8 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 from dlc.geometry.se3 import make_pose, rotz, transform_points  # noqa: E402
 from dlc.io import KittiSequence  # noqa: E402
-from dlc.loop.base import SimpleKeyframe  # noqa: E402
-from dlc.loop.ground_truth import select_keyframes  # noqa: E402
+from dlc.keyframes import Keyframe, select_keyframes  # noqa: E402
 
 
 def _load_detector(name: str, cfg: DictConfig):
@@ -75,13 +74,13 @@ def main(cfg: DictConfig) -> None:
             while next_id < size:
                 pts = db[next_id] if db is not None else variant(next_id)
                 t0 = time.perf_counter()
-                det.add(SimpleKeyframe(next_id, np.eye(4), pts))
+                det.add(Keyframe.of_cloud(next_id, np.eye(4), pts))
                 t_add += time.perf_counter() - t0
                 next_id += 1
                 bar.update()
             times = []
             for j, q in enumerate(queries):
-                kf = SimpleKeyframe(10_000_000 + size * n_q + j, np.eye(4), q)
+                kf = Keyframe.of_cloud(10_000_000 + size * n_q + j, np.eye(4), q)
                 t0 = time.perf_counter()
                 det.query(kf, k=1)
                 times.append(1e3 * (time.perf_counter() - t0))

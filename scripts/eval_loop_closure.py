@@ -30,16 +30,16 @@ from omegaconf import DictConfig, OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from dlc.cache import cache_key  # noqa: E402
 from dlc.errors import ConfigError  # noqa: E402
-from dlc.io import KittiSequence  # noqa: E402
-from dlc.loop.evaluation import keyframes_from_ground_truth, run_detector  # noqa: E402
-from dlc.loop.ground_truth import (  # noqa: E402
-    cache_key,
+from dlc.eval.loop_detection import keyframes_from_ground_truth, run_detector  # noqa: E402
+from dlc.eval.loop_ground_truth import (  # noqa: E402
     cached_ground_truth,
     distance_ground_truth,
     overlap_ground_truth,
 )
-from dlc.loop.metrics import f1_max, judge, pr_curve, sequence_metrics  # noqa: E402
+from dlc.eval.loop_metrics import f1_max, judge, pr_curve, sequence_metrics  # noqa: E402
+from dlc.io import KittiSequence  # noqa: E402
 from dlc.loop.range_image import gt_projection_for, sequence_sensor  # noqa: E402
 
 DEFAULT_SEQUENCES = ["00", "02", "05", "08", "60", "70"]

@@ -20,8 +20,8 @@ from dlc.geometry.se3 import make_pose, rotz
 from dlc.io import KittiSequence
 from dlc.io.kitti import write_calib, write_labels, write_poses, write_scan, write_times
 from dlc.io.labels import CLEAN, GHOST, OUTLIER
+from dlc.keyframes import keyframe_windows
 from dlc.models import DenoiseNetConfig
-from dlc.slam.keyframes import keyframe_windows
 
 
 def tiny_scene(rng, n=3000):

@@ -16,9 +16,9 @@ from dlc.eval.odometry import ate_rmse
 from dlc.eval.slam_loops import loop_closure_counts
 from dlc.geometry.se3 import inverse, make_pose, rotz
 from dlc.io import KittiSequence
+from dlc.keyframes import Keyframe
 from dlc.loop.base import LoopCandidate
 from dlc.slam.full import KeyframeSlam
-from dlc.slam.keyframes import Keyframe
 from dlc.slam.odometry import KissOdometry, OdometryResult
 from dlc.slam.pipeline import RunState, build_pipeline
 

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from dlc.errors import DataError
-from dlc.loop.base import SimpleKeyframe
+from dlc.keyframes import Keyframe
 from dlc.loop.lcnet import LCNetDetector
 from dlc.loop.range_image import RangeProjection
 from dlc.loop.train_task import LoopNetTask
@@ -124,11 +124,11 @@ def test_detector_retrieval_exclusion_and_errors(tmp_path):
                         num_candidates=3)  # fmt: skip
     rng = np.random.default_rng(0)
     clouds = [_cloud(rng) for _ in range(6)]
-    assert det.query(SimpleKeyframe(0, np.eye(4), clouds[0])) == []  # empty database
+    assert det.query(Keyframe.of_cloud(0, np.eye(4), clouds[0])) == []  # empty database
     for i, c in enumerate(clouds):
-        det.add(SimpleKeyframe(i, np.eye(4), c))
-    det.add(SimpleKeyframe(99, np.eye(4), clouds[0][:10]))  # too few points: no descriptor
-    out = det.query(SimpleKeyframe(100, np.eye(4), clouds[1]), k=3)
+        det.add(Keyframe.of_cloud(i, np.eye(4), c))
+    det.add(Keyframe.of_cloud(99, np.eye(4), clouds[0][:10]))  # too few points: no descriptor
+    out = det.query(Keyframe.of_cloud(100, np.eye(4), clouds[1]), k=3)
     assert 1 <= len(out) <= 3
     assert all(c.candidate_id in (0, 1, 2, 3, 4) for c in out)  # 5 and 99 are too recent
     assert 1 in [c.candidate_id for c in out]  # the same cloud: descriptor distance 0
@@ -146,7 +146,7 @@ def test_detector_retrieval_exclusion_and_errors(tmp_path):
     narrow = _cloud(rng)
     narrow[:, 2] = np.abs(narrow[:, 2]) * 20 + 20  # far above a -24.8..2 deg field of view
     with pytest.raises(DataError, match="sensor projection"):
-        ok.add(SimpleKeyframe(0, np.eye(4), narrow))
+        ok.add(Keyframe.of_cloud(0, np.eye(4), narrow))
 
 
 def test_pair_dataset_labels_and_yaw_augmentation():

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dlc.eval.loop_ground_truth import LoopGroundTruth
+from dlc.eval.loop_metrics import Detections, sequence_metrics
 from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points
 from dlc.io.kitti import write_calib, write_poses, write_scan, write_times
-from dlc.loop.ground_truth import LoopGroundTruth
-from dlc.loop.metrics import Detections, sequence_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,13 +5,9 @@ import numpy as np
 import pytest
 
 from dlc.errors import ConfigError, DataError
+from dlc.eval.loop_ground_truth import cached_ground_truth, distance_ground_truth
 from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points
-from dlc.loop.ground_truth import (
-    cached_ground_truth,
-    distance_ground_truth,
-    overlap,
-    relative_yaw,
-)
+from dlc.loop.overlap import overlap, relative_yaw
 from dlc.loop.range_image import RangeProjection
 
 PROJ = RangeProjection(rows=16, cols=90, fov_up_deg=10.0, fov_down_deg=-10.0, max_range=50.0)

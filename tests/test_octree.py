@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from dlc.errors import ConfigError
-from dlc.geometry import octree as octree_mod
+from dlc.geometry.neighbors import octree as octree_mod
 from dlc.geometry.neighbors import build
 
 pytestmark = pytest.mark.skipif(

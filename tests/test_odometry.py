@@ -7,13 +7,22 @@ import pytest
 from slam_fixtures import tiny_synthetic
 
 from dlc.errors import ConfigError
-from dlc.geometry.se3 import inverse, make_pose, relative, rotation_angle, rotz, transform_points
+from dlc.geometry.se3 import (
+    interpolate_pose,
+    inverse,
+    make_pose,
+    relative,
+    rotation_angle,
+    rotz,
+    se3_exp,
+    se3_log,
+    transform_points,
+)
 from dlc.geometry.voxel import voxel_downsample_indices
 from dlc.io import KittiSequence
 from dlc.io.frame import Frame
+from dlc.keyframes import KeyframeBuilder
 from dlc.slam.imu import GyroIntegrator
-from dlc.slam.keyframes import KeyframeBuilder
-from dlc.slam.motion import interpolate_pose, se3_exp, se3_log
 from dlc.slam.odometry import (
     KissOdometry,
     correct_scan,

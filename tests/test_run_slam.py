@@ -20,8 +20,8 @@ from dlc.geometry.se3 import make_pose, rotation_angle
 from dlc.io import GenericFolderSequence, KittiSequence
 from dlc.io.frame import FirstFrames
 from dlc.io.kitti import read_pose_matrix_file, read_poses
+from dlc.keyframes import KeyframeBuilder
 from dlc.slam.baselines import run_baseline
-from dlc.slam.keyframes import KeyframeBuilder
 from dlc.slam.odometry import KissOdometry
 from dlc.slam.pipeline import Pipeline, Stage
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dlc.geometry.se3 import rotz
-from dlc.loop.base import SimpleKeyframe
+from dlc.keyframes import Keyframe
 from dlc.loop.scancontext import ScanContextDetector, sc_distance, scan_context
 
 
@@ -41,26 +41,26 @@ def test_detector_finds_rotated_revisit_and_yaw():
     det = ScanContextDetector(exclude_recent=2)
     scans = [_scan(rng) for _ in range(8)]
     for i, s in enumerate(scans):
-        det.add(SimpleKeyframe(i, np.eye(4), s))
+        det.add(Keyframe.of_cloud(i, np.eye(4), s))
     yaw = np.radians(6.0 * 13)
-    best = det.query(SimpleKeyframe(100, np.eye(4), _rotate(scans[3], yaw)))[0]
+    best = det.query(Keyframe.of_cloud(100, np.eye(4), _rotate(scans[3], yaw)))[0]
     assert best.candidate_id == 3
     assert best.score == pytest.approx(1.0)
     assert best.yaw == pytest.approx(yaw)
     # Opposite direction: 180 deg wraps to -pi.
-    best = det.query(SimpleKeyframe(101, np.eye(4), _rotate(scans[2], np.pi)))[0]
+    best = det.query(Keyframe.of_cloud(101, np.eye(4), _rotate(scans[2], np.pi)))[0]
     assert best.candidate_id == 2 and abs(abs(best.yaw) - np.pi) < 1e-9
 
 
 def test_bad_input_exclusion_and_tiny_keyframes():
     rng = np.random.default_rng(0)
     det = ScanContextDetector(exclude_recent=1)
-    kf = SimpleKeyframe(0, np.eye(4), _scan(rng))
+    kf = Keyframe.of_cloud(0, np.eye(4), _scan(rng))
     assert det.query(kf) == []  # empty database
     det.add(kf)
     assert det.query(kf) == []  # the only entry is inside the exclusion window
-    det.add(SimpleKeyframe(1, np.eye(4), _scan(rng)[:5]))  # too few points: no descriptor
-    assert det.query(SimpleKeyframe(2, np.eye(4), _scan(rng)[:5])) == []
-    det.add(SimpleKeyframe(2, np.eye(4), _scan(rng)))
+    det.add(Keyframe.of_cloud(1, np.eye(4), _scan(rng)[:5]))  # too few points: no descriptor
+    assert det.query(Keyframe.of_cloud(2, np.eye(4), _scan(rng)[:5])) == []
+    det.add(Keyframe.of_cloud(2, np.eye(4), _scan(rng)))
     out = det.query(kf)
     assert [c.candidate_id for c in out] == [0]  # the tiny keyframe 1 is never proposed

@@ -15,8 +15,6 @@ Randomness comes from ``(seed, epoch, index)`` only, so runs and resumes are rep
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections import OrderedDict
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -26,14 +24,15 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from dlc.cache import cache_key
 from dlc.data.augment import AugmentConfig, inject_noise, random_similarity
 from dlc.errors import DataError
 from dlc.geometry.curvature import curvature_weights, normal_section_curvature
 from dlc.geometry.neighbors import build
 from dlc.geometry.normals import pca_normals
-from dlc.geometry.se3 import inverse, transform_points
 from dlc.geometry.voxel import voxel_downsample_indices
 from dlc.io.labels import is_noise, noise_label
+from dlc.keyframes import keyframe_windows, merge_local_map
 
 
 @dataclass
@@ -105,13 +104,11 @@ def local_map_windows(
 ) -> list[tuple[int, int]]:  # fmt: skip
     """``(keyframe, window)`` pairs of a sequence with ground-truth poses: with
     ``keyframe_distance_m`` the pipeline's keyframe rule (the scans since the previous keyframe,
-    :func:`dlc.slam.keyframes.keyframe_windows`; the first keyframe is skipped), otherwise every
+    :func:`dlc.keyframes.keyframe_windows`; the first keyframe is skipped), otherwise every
     frame with ``window`` scans ending at it."""
     if keyframe_distance_m is not None:
         if seq.poses is None:
             raise DataError(seq.path, "keyframe local maps need ground-truth poses")
-        from dlc.slam.keyframes import keyframe_windows
-
         wins = keyframe_windows(seq.poses, keyframe_distance_m, keyframe_rotation_deg)
         return [(last, last - first + 1) for first, last in wins[1:]]
     if not window or window < 1:
@@ -126,17 +123,15 @@ def sequence_local_map(
     returns) at frame ``keyframe``: scans ``keyframe-window+1 .. keyframe`` in its frame."""
     if seq.poses is None:
         raise DataError(seq.path, "denoising local maps need ground-truth poses")
-    kf_inv = inverse(seq.poses[keyframe])
-    pts, labs, cln = [], [], []
-    for i in range(max(0, keyframe - window + 1), keyframe + 1):
-        f = seq[i]
+    frames = list(range(max(0, keyframe - window + 1), keyframe + 1))
+    scans = [seq[i] for i in frames]
+    for i, f in zip(frames, scans, strict=True):
         if f.labels is None or f.clean is None:
             raise DataError(seq.frame_path(i), "denoising needs labels/ and clean/ for every scan")
-        rel = kf_inv @ seq.poses[i]
-        pts.append(transform_points(rel, f.points))
-        labs.append(f.labels)
-        cln.append(transform_points(rel, f.clean)[:, :3])
-    return np.concatenate(pts), np.concatenate(labs), np.concatenate(cln)
+    poses = seq.poses[frames]
+    points, _ = merge_local_map(seq.poses[keyframe], poses, [f.points for f in scans])
+    clean, _ = merge_local_map(seq.poses[keyframe], poses, [f.clean for f in scans])
+    return points, np.concatenate([f.labels for f in scans]), clean[:, :3]
 
 
 @dataclass
@@ -149,10 +144,6 @@ class PatchConfig:
     noise_centre_prob: float = 0.3  # centre a patch on a noise point this often
     views: int = 2
     augment: AugmentConfig = field(default_factory=AugmentConfig)
-
-
-def _cache_key(obj) -> str:
-    return hashlib.sha1(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
 class LocalMapCache:
@@ -312,7 +303,7 @@ def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int | Non
                     p, lab, c, f"{name}/{kf:06d}", voxel_m, sigma_floor=sigma_floor
                 )
 
-            out.append((f"syn_{name}_{kf:06d}_{_cache_key(params)}", fn))
+            out.append((f"syn_{name}_{kf:06d}_{cache_key(params)}", fn))
     return out
 
 
@@ -349,7 +340,7 @@ def paris_maps(path: str | Path, tile_size_m: float = 20.0, sensor_height_m: flo
             return make_local_map(noisy, labels, clean[:, :3], f"paris/{patch.tile}", voxel_m,
                                   sigma_floor=sigma_floor)  # fmt: skip
 
-        out.append((f"paris_{patch.tile[0]}_{patch.tile[1]}_{_cache_key(params)}", fn))
+        out.append((f"paris_{patch.tile[0]}_{patch.tile[1]}_{cache_key(params)}", fn))
     return out
 
 

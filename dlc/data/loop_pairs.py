@@ -29,15 +29,11 @@ from scipy.spatial import cKDTree
 from torch.utils.data import Dataset
 from tqdm import tqdm
 
+from dlc.cache import cache_key
 from dlc.geometry.se3 import inverse
 from dlc.io import KittiSequence
-from dlc.loop.ground_truth import (
-    cache_key,
-    overlap_with_range,
-    relative_yaw,
-    select_keyframes,
-    wrap_angle,
-)
+from dlc.keyframes import select_keyframes
+from dlc.loop.overlap import overlap_with_range, relative_yaw, wrap_angle
 from dlc.loop.preprocess import Preprocessor
 from dlc.loop.range_image import RangeProjection, gt_projection_for
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from dlc.errors import DataError
-from dlc.loop.ground_truth import distance_ground_truth
+from dlc.eval.loop_ground_truth import distance_ground_truth
 
 
 def read_keyframes(path: str | Path) -> tuple[np.ndarray, np.ndarray]:

@@ -4,21 +4,19 @@ A detector keeps a database of keyframes. The SLAM loop and the evaluation call,
 keyframe, ``query(kf)`` (candidates among the database, outside the exclusion window of the
 most recent ``exclude_recent`` keyframes) and then ``add(kf)``.
 
-Keyframes: anything with ``id`` (int), ``pose`` (``float64 (4, 4)`` world_T_lidar, unused by
-the detectors themselves) and points: ``local_map`` (``float32 (N, 4)`` in the keyframe's
-LiDAR frame, :class:`dlc.slam.keyframes.Keyframe`) or ``points``. :class:`SimpleKeyframe` is
-the minimal implementation used when keyframes are built from ground-truth poses.
+Keyframes are :class:`dlc.keyframes.Keyframe` objects; a detector reads ``id`` and the cloud
+(:meth:`~dlc.keyframes.Keyframe.cloud`: the local map, else the scan, ``(N, 4)`` in the
+keyframe's LiDAR frame); the pose (world_T_lidar) is not used by the detectors themselves.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+from typing import NamedTuple
 
 import numpy as np
 
-from dlc.errors import DataError
+from dlc.keyframes import Keyframe
 
 
 class LoopCandidate(NamedTuple):
@@ -29,39 +27,6 @@ class LoopCandidate(NamedTuple):
     candidate_id: int
     score: float
     yaw: float
-
-
-@runtime_checkable
-class KeyframeLike(Protocol):
-    id: int
-    pose: np.ndarray
-
-
-@dataclass
-class SimpleKeyframe:
-    """Minimal keyframe: ``id``, ``pose`` (world_T_lidar) and ``points`` (sensor frame)."""
-
-    id: int
-    pose: np.ndarray
-    points: np.ndarray
-    time: float = 0.0
-
-
-def keyframe_points(kf: Any) -> np.ndarray:
-    """The keyframe's cloud: ``local_map``, else ``scan``, else ``points`` (``(N, 4)``)."""
-    pts = None
-    for attr in ("local_map", "scan", "points"):
-        pts = getattr(kf, attr, None)
-        if pts is not None:
-            break
-    if pts is None:
-        raise DataError(f"<keyframe {getattr(kf, 'id', '?')}>", "has neither local_map nor points")
-    pts = np.asarray(pts)
-    if pts.ndim != 2 or pts.shape[1] < 3:
-        raise DataError(f"<keyframe {kf.id}>", f"points must be (N, 3+), got {pts.shape}")
-    if pts.shape[1] == 3:
-        pts = np.concatenate([pts, np.zeros((len(pts), 1), pts.dtype)], axis=1)
-    return pts
 
 
 class LoopDetector(ABC):
@@ -93,9 +58,9 @@ class LoopDetector(ABC):
         """Database entries outside the exclusion window (candidates for the next query)."""
         return max(len(self.ids) - self.exclude_recent, 0)
 
-    def add(self, keyframe: Any) -> None:
+    def add(self, keyframe: Keyframe) -> None:
         """Insert a keyframe into the database."""
-        pts = keyframe_points(keyframe)
+        pts = keyframe.cloud()
         if not self._usable(pts):
             self._skipped.add(int(keyframe.id))
             self._add_empty(int(keyframe.id))
@@ -103,11 +68,11 @@ class LoopDetector(ABC):
             self._add(int(keyframe.id), pts)
         self.ids.append(int(keyframe.id))
 
-    def query(self, keyframe: Any, k: int | None = None) -> list[LoopCandidate]:
+    def query(self, keyframe: Keyframe, k: int | None = None) -> list[LoopCandidate]:
         """Best candidates for ``keyframe`` (not added), best first; ``[]`` when no database
         entry is outside the exclusion window or the keyframe has too few points."""
         k = self.top_k if k is None else int(k)
-        pts = keyframe_points(keyframe)
+        pts = keyframe.cloud()
         if self.n_searchable() == 0 or not self._usable(pts):
             return []
         out = self._query(int(keyframe.id), pts, k)

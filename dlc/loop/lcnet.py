@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weights
 from dlc.errors import ConfigError, DataError
 from dlc.loop.base import LoopCandidate, LoopDetector
 from dlc.loop.index import GrowingIndex
@@ -33,22 +34,16 @@ def load_lcnet(path: str | Path) -> tuple[LCNet, RangeProjection, dict]:
     """Model (eval mode), its training projection and the checkpoint dict.
 
     Accepts the shipped weights and training checkpoints (``best.ckpt``, whose state dict is
-    the task's: keys prefixed ``model.``)."""
-    from dlc.train.trainer import apply_state_dict, load_checkpoint
-
+    the task's: see :func:`dlc.checkpoint.network_state`)."""
     ckpt = load_checkpoint(path)
-    if ckpt.get("model_name") not in (None, "lc_net"):
-        raise DataError(path, f"checkpoint is for model {ckpt.get('model_name')!r}, not 'lc_net'")
+    check_model_name(ckpt, "lc_net", path)
     mc = dict(ckpt.get("model_config") or {})
     proj = mc.pop("projection", None)
     if proj is None:
         raise DataError(path, "LC-Net checkpoint has no projection in its model_config")
     fields = LCNetConfig.__dataclass_fields__
     model = LCNet(LCNetConfig(**{k: v for k, v in mc.items() if k in fields}))
-    state = ckpt["model"]
-    if state and all(k.startswith("model.") for k in state):
-        state = {k[len("model.") :]: v for k, v in state.items()}
-    apply_state_dict(model, state, path)
+    load_network_weights(model, ckpt, path)
     model.eval()
     return model, RangeProjection(**proj), ckpt
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from dlc.errors import ConfigError
 from dlc.geometry.se3 import yaw_of
-from dlc.loop.base import LoopCandidate, LoopDetector, keyframe_points
+from dlc.loop.base import LoopCandidate, LoopDetector
 
 #: map id = database position x ID_STRIDE (map_closures skips ids within 3 of the query)
 ID_STRIDE = 4
@@ -65,7 +65,7 @@ class MapClosuresDetector(LoopDetector):
     def add(self, keyframe) -> None:
         kid = int(keyframe.id)
         if kid not in self._pos_of:
-            pts = keyframe_points(keyframe)
+            pts = keyframe.cloud()
             if self._usable(pts):
                 self._insert(kid, pts)
             else:

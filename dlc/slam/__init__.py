@@ -1,6 +1,6 @@
 """SLAM harness: KISS-ICP odometry, keyframes with local maps, the staged pipeline, outputs."""
 
-from dlc.slam.keyframes import Keyframe, KeyframeBuilder
+from dlc.keyframes import Keyframe, KeyframeBuilder
 from dlc.slam.odometry import KissOdometry, OdometryResult, correct_scan
 from dlc.slam.pipeline import Pipeline, RunState, Stage
 

@@ -136,7 +136,7 @@ def run_baseline(
     """
     if method not in STEPPERS:
         raise ConfigError(f"method={method!r}: choose one of {sorted(STEPPERS)}")
-    from dlc.slam.motion import interpolate_pose
+    from dlc.geometry.se3 import interpolate_pose
     from dlc.slam.pipeline import _progress
 
     out_dir = Path(out_dir)

@@ -42,8 +42,8 @@ from dlc.denoise.base import Denoiser, NoDenoiser
 from dlc.errors import ConfigError
 from dlc.geometry.se3 import inverse, make_pose, rotation_angle, rotz, transform_points
 from dlc.geometry.voxel import voxel_downsample
+from dlc.keyframes import Keyframe
 from dlc.slam.backend import Backend, ImuSegment, ISAM2Backend, LoopConstraint
-from dlc.slam.keyframes import Keyframe
 from dlc.slam.pipeline import RunState, Stage
 from dlc.slam.verification import LoopVerifier
 
@@ -384,7 +384,7 @@ class KeyframeSlam(Stage):
         cand_map = self._neighbourhood_map(cand.candidate_id)
         # LoopCandidate.yaw: query_T_candidate ~ rotz(yaw), so candidate_T_query ~ rotz(-yaw).
         result = self.verifier.verify(
-            _cloud(kf), cand_map, initial_guess=make_pose(rotz(-cand.yaw), np.zeros(3))
+            kf.cloud(), cand_map, initial_guess=make_pose(rotz(-cand.yaw), np.zeros(3))
         )
         return self._record(
             kf, cand, accepted=bool(result.accepted), fitness=float(result.fitness),
@@ -434,7 +434,7 @@ class KeyframeSlam(Stage):
         for k in range(centre - self.candidate_neighbors, centre + self.candidate_neighbors + 1):
             if k in self.keyframes:
                 parts.append(
-                    transform_points(base @ self.odometry_pose[k], _cloud(self.keyframes[k]))
+                    transform_points(base @ self.odometry_pose[k], self.keyframes[k].cloud())
                 )
         return np.concatenate(parts) if parts else np.zeros((0, 4), np.float32)
 
@@ -498,7 +498,7 @@ class KeyframeSlam(Stage):
         from dlc.io.ply import write_ply
 
         parts = [
-            transform_points(optimised[k], _cloud(kf))
+            transform_points(optimised[k], kf.cloud())
             for k, kf in self.keyframes.items()
             if k in optimised and kf.local_map is not None and len(kf.local_map)
         ]
@@ -527,8 +527,3 @@ def _build(spec: Any, **optional) -> Any:
     kwargs = {k: v for k, v in optional.items() if k in params and k not in node}
     return instantiate(node, **kwargs)
 
-
-def _cloud(kf: Keyframe) -> np.ndarray:
-    """The keyframe's cloud for registration: its local map, else its scan."""
-    pts = kf.local_map if kf.local_map is not None else kf.scan
-    return np.zeros((0, 4), np.float32) if pts is None else np.asarray(pts)

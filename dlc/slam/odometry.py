@@ -31,10 +31,9 @@ from kiss_icp.config.config import (
 from kiss_icp.kiss_icp import KissICP
 
 from dlc.errors import ConfigError
-from dlc.geometry.se3 import make_pose
+from dlc.geometry.se3 import make_pose, scale_motion, se3_exp, se3_log
 from dlc.io.frame import Frame
 from dlc.slam.imu import GyroIntegrator
-from dlc.slam.motion import scale_motion, se3_exp, se3_log
 
 SCAN_CORRECTIONS = ("none", "kitti_hdl64")
 

@@ -77,7 +77,7 @@ class RunWriter:
         self._tum.flush()
 
     def keyframe(self, keyframe) -> None:
-        """Append one :class:`dlc.slam.keyframes.Keyframe`."""
+        """Append one :class:`dlc.keyframes.Keyframe`."""
         row = " ".join(f"{v:.16e}" for v in keyframe.pose[:3, :].reshape(-1))
         self._keyframes.write(f"{keyframe.id} {keyframe.frame_index} {keyframe.time:.9f} {row}\n")
         self._keyframes.flush()

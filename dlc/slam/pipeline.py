@@ -18,10 +18,9 @@ import numpy as np
 
 from dlc.errors import DataError
 from dlc.eval.odometry import path_length, trajectory_metrics
-from dlc.geometry.se3 import lidar_to_cam
+from dlc.geometry.se3 import interpolate_pose, lidar_to_cam
 from dlc.io.frame import Sequence
-from dlc.slam.keyframes import Keyframe, KeyframeBuilder
-from dlc.slam.motion import interpolate_pose
+from dlc.keyframes import Keyframe, KeyframeBuilder
 from dlc.slam.odometry import KissOdometry, OdometryResult, correct_scan
 from dlc.slam.outputs import RunWriter, print_summary, write_metrics
 

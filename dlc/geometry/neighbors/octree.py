@@ -19,7 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from dlc.errors import ConfigError
-from dlc.geometry.neighbors import DEFAULT_MAX_CANDIDATES, NeighborIndex, _xyz, as_rng
+from dlc.geometry.neighbors.base import DEFAULT_MAX_CANDIDATES, NeighborIndex, _xyz, as_rng
 
 try:
     from dlc import _octree

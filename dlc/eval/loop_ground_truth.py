@@ -9,75 +9,15 @@ the candidate has relative yaw ``+yaw``. A revisit is *opposite-direction* when
 
 from __future__ import annotations
 
-import hashlib
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from dlc.geometry.se3 import inverse, transform_points, yaw_of
+from dlc.geometry.se3 import inverse
+from dlc.loop.overlap import overlap, relative_yaw
 from dlc.loop.range_image import RangeProjection
-
-
-def select_keyframes(
-    poses: np.ndarray, min_distance: float = 1.0, every: int | None = None
-) -> np.ndarray:
-    """Indices of keyframes along a trajectory: every ``every``-th frame, else a new keyframe
-    each time the sensor moved ``min_distance`` metres from the previous keyframe."""
-    n = len(poses)
-    if every is not None and every > 0:
-        return np.arange(0, n, int(every))
-    keep = [0]
-    last = poses[0, :3, 3]
-    for i in range(1, n):
-        if np.linalg.norm(poses[i, :3, 3] - last) >= min_distance:
-            keep.append(i)
-            last = poses[i, :3, 3]
-    return np.asarray(keep, dtype=np.int64)
-
-
-def relative_yaw(pose_query: np.ndarray, pose_cand: np.ndarray) -> np.ndarray:
-    """Yaw (radians, (-pi, pi]) of the candidate in the query frame; broadcasts over poses."""
-    return yaw_of(inverse(pose_query) @ pose_cand)
-
-
-def wrap_angle(a: np.ndarray | float) -> np.ndarray:
-    """Wrap radians to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
-def overlap(
-    query_points: np.ndarray,
-    cand_points: np.ndarray,
-    query_T_cand: np.ndarray,
-    projection: RangeProjection,
-    tolerance: float = 1.0,
-) -> float:
-    """OverlapNet's overlap: project the candidate scan into the query's range image with the
-    relative pose; the fraction of valid query pixels whose ranges agree within ``tolerance``
-    metres (0 when the query image is empty)."""
-    rq = projection.project(query_points)["range"]
-    return overlap_with_range(rq, cand_points, query_T_cand, projection, tolerance)
-
-
-def overlap_with_range(
-    query_range: np.ndarray,
-    cand_points: np.ndarray,
-    query_T_cand: np.ndarray,
-    projection: RangeProjection,
-    tolerance: float = 1.0,
-) -> float:
-    """:func:`overlap` with the query's range image (``(H, W)`` metres, 0 = empty) given."""
-    pts = transform_points(query_T_cand, np.asarray(cand_points)[:, :3])
-    rc = projection.project(pts)["range"]
-    valid_q = query_range > 0
-    n = int(valid_q.sum())
-    if n == 0:
-        return 0.0
-    agree = valid_q & (rc > 0) & (np.abs(query_range - rc) < tolerance)
-    return float(agree.sum()) / n
 
 
 @dataclass
@@ -194,12 +134,6 @@ def overlap_ground_truth(
         positives=positives,
         overlaps=overlaps,
     )
-
-
-def cache_key(**params) -> str:
-    """A short hash of the parameters that define a ground truth (for cache file names)."""
-    blob = json.dumps(params, sort_keys=True, default=str).encode()
-    return hashlib.sha1(blob).hexdigest()[:12]
 
 
 def save_ground_truth(path: str | Path, gt: LoopGroundTruth) -> None:

@@ -1,9 +1,4 @@
-"""Neighbour search behind one narrow interface, with backends chosen by name.
-
-Callers build an index with :func:`build` (``backend="octree"``, the native octree of
-dlc/geometry/octree.py and the default when built, or ``"kdtree"``, scipy; more with
-:func:`register_backend`) and use only the methods of
-:class:`NeighborIndex`:
+"""The neighbour-search interface (:class:`NeighborIndex`) and the sampling shared by backends.
 
 - ``radius(queries, r)``: all neighbours within ``r`` metres (ragged),
 - ``knn(queries, k)``: the ``k`` nearest neighbours (distances, indices),
@@ -16,12 +11,9 @@ Distances are Euclidean in the frame of the indexed points (metres).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial import cKDTree
-
-from dlc.errors import ConfigError
 
 #: Default cap on the candidates considered by the sampling queries (nearest first).
 DEFAULT_MAX_CANDIDATES = 48
@@ -189,89 +181,3 @@ class NeighborIndex:
 
     def _make_subindex(self, points: np.ndarray) -> NeighborIndex:
         return type(self)(points)
-
-
-class KDTreeIndex(NeighborIndex):
-    """scipy ``cKDTree`` backend. ``workers`` threads per query (-1: all cores)."""
-
-    def __init__(self, points: np.ndarray, leafsize: int = 16, workers: int = -1):
-        self.points = _xyz(points, "points")
-        self.workers = workers
-        self.leafsize = leafsize
-        self.tree = cKDTree(
-            self.points, leafsize=leafsize, balanced_tree=False, compact_nodes=False
-        )
-
-    def _make_subindex(self, points: np.ndarray) -> NeighborIndex:
-        return KDTreeIndex(points, self.leafsize, self.workers)
-
-    def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:
-        """Indices (sorted, ``int64``) of all points within ``r`` of each query."""
-        q = _xyz(queries, "queries")
-        lists = self.tree.query_ball_point(q, r, workers=self.workers, return_sorted=True)
-        return [np.asarray(x, dtype=np.int64) for x in lists]
-
-    def radius_count(self, queries: np.ndarray, r: float | np.ndarray) -> np.ndarray:
-        """Number of points within ``r`` (scalar or ``(Q,)``) of each query (vectorised)."""
-        q = _xyz(queries, "queries")
-        rr = np.broadcast_to(np.asarray(r, dtype=np.float64), (len(q),))
-        counts = self.tree.query_ball_point(q, rr, workers=self.workers, return_length=True)
-        return np.asarray(counts, dtype=np.int64)
-
-    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(Q, k)`` distances (ascending) and indices of the ``k`` nearest points.
-
-        ``k`` larger than the cloud repeats the farthest point, so shapes stay dense.
-        """
-        kk = self._knn_count(k)
-        q = _xyz(queries, "queries")
-        d, i = self.tree.query(q, k=kk, workers=self.workers)
-        d = np.asarray(d).reshape(len(q), kk)
-        i = np.asarray(i, dtype=np.int64).reshape(len(q), kk)
-        if kk < k:
-            d = np.concatenate([d, np.repeat(d[:, -1:], k - kk, 1)], 1)
-            i = np.concatenate([i, np.repeat(i[:, -1:], k - kk, 1)], 1)
-        return d, i
-
-    def _bounded_knn(self, queries: np.ndarray, k: int, r: float) -> tuple[np.ndarray, np.ndarray]:
-        d, i = self.tree.query(queries, k=k, distance_upper_bound=r, workers=self.workers)
-        return np.asarray(d).reshape(len(queries), k), np.asarray(i, np.int64).reshape(
-            len(queries), k
-        )
-
-
-BACKENDS: dict[str, Callable[..., NeighborIndex]] = {"kdtree": KDTreeIndex}
-
-
-def register_backend(name: str, factory: Callable[..., NeighborIndex]) -> None:
-    """Make ``factory(points, **kwargs) -> NeighborIndex`` available as ``backend=name``."""
-    BACKENDS[name] = factory
-
-
-def default_backend() -> str:
-    """``"octree"`` when its native module is built (make setup), else ``"kdtree"``."""
-    from dlc.geometry.octree import available
-
-    return "octree" if available() else "kdtree"
-
-
-def build(points: np.ndarray, backend: str | None = None, **kwargs) -> NeighborIndex:
-    """Build a neighbour index over ``(N, >=3)`` points with the named backend (default:
-    :func:`default_backend`, the octree: faster, and exact uniform sampling in the ball)."""
-    if backend is None:
-        backend = default_backend()
-    if backend not in BACKENDS:
-        raise ConfigError(
-            f"unknown neighbour-search backend {backend!r}; available: {sorted(BACKENDS)}"
-        )
-    return BACKENDS[backend](points, **kwargs)
-
-
-def _octree(points: np.ndarray, **kwargs) -> NeighborIndex:
-    """Native octree backend (dlc/geometry/octree.py), imported on first use."""
-    from dlc.geometry.octree import OctreeIndex
-
-    return OctreeIndex(points, **kwargs)
-
-
-register_backend("octree", _octree)

@@ -3,9 +3,7 @@
 Independent of the odometry: keyframes are taken from the ground-truth trajectory (one every
 ``min_distance`` metres, or every ``every``-th frame), each keyframe's cloud is its scan
 (``local_map_frames > 1`` accumulates the previous scans with GT poses into a local map in the
-keyframe frame), optionally cleaned by a denoiser. Keyframes are
-:class:`dlc.slam.keyframes.Keyframe` objects when that module exists, else
-:class:`dlc.loop.base.SimpleKeyframe`.
+keyframe frame), optionally cleaned by a denoiser.
 """
 
 from __future__ import annotations
@@ -16,21 +14,9 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from tqdm import tqdm
 
-from dlc.geometry.se3 import inverse, transform_points
-from dlc.loop.base import LoopDetector, SimpleKeyframe
-from dlc.loop.ground_truth import select_keyframes
-from dlc.loop.metrics import Detections
-
-
-def _make_keyframe(kf_id: int, frame_index: int, time_s: float, pose: np.ndarray, pts):
-    try:
-        from dlc.slam.keyframes import Keyframe
-
-        return Keyframe(
-            id=kf_id, frame_index=frame_index, time=time_s, pose=pose, scan=pts, local_map=pts
-        )
-    except (ImportError, TypeError):
-        return SimpleKeyframe(kf_id, pose, pts, time_s)
+from dlc.eval.loop_metrics import Detections
+from dlc.keyframes import Keyframe, merge_local_map, select_keyframes
+from dlc.loop.base import LoopDetector
 
 
 def keyframes_from_ground_truth(
@@ -50,15 +36,15 @@ def keyframes_from_ground_truth(
     for k, i in enumerate(tqdm(idx, desc=f"keyframes {seq.name}", disable=not progress)):
         i = int(i)
         pts = seq[i].points
-        if local_map_frames > 1:
-            parts = [pts]
-            for j in range(max(0, i - local_map_frames + 1), i):
-                rel = inverse(seq.poses[i]) @ seq.poses[j]
-                parts.append(transform_points(rel, seq[j].points))
-            pts = np.concatenate(parts)
+        earlier = list(range(max(0, i - local_map_frames + 1), i))
+        if earlier:
+            merged, _ = merge_local_map(
+                seq.poses[i], seq.poses[earlier], [seq[j].points for j in earlier]
+            )
+            pts = np.concatenate([pts, merged])
         if denoise is not None:
             pts = denoise(pts)
-        out.append(_make_keyframe(k, i, float(seq.times[i]), seq.poses[i], pts))
+        out.append(Keyframe.of_cloud(k, seq.poses[i], pts, i, float(seq.times[i])))
     return out
 
 

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dlc.loop.ground_truth import LoopGroundTruth, wrap_angle
+from dlc.eval.loop_ground_truth import LoopGroundTruth
+from dlc.loop.overlap import wrap_angle
 
 
 @dataclass
