@@ -246,3 +246,33 @@ def test_real_kitti_pose_file_roundtrip(shared_data, tmp_path):
     np.testing.assert_allclose(
         np.loadtxt(tmp_path / "00.txt"), np.loadtxt(root / "poses/00.txt"), rtol=0, atol=1e-12
     )
+
+
+def test_unpadded_scan_names_are_read_in_natural_order(tmp_path):
+    seq = tmp_path / "sequences" / "00"
+    scans = [np.full((10, 4), i, np.float32) for i in range(12)]
+    for i, scan in enumerate(scans):
+        K.write_scan(seq / "velodyne" / f"{i}.bin", scan)  # 0.bin .. 11.bin, not zero-padded
+    K.write_calib(seq / "calib.txt", KITTI_TR)
+    K.write_times(seq / "times.txt", np.arange(12) * 0.1)
+    with pytest.warns(UserWarning, match="not zero-padded"):
+        s = KittiSequence(tmp_path, "00")
+    assert [p.name for p in s.scan_paths][:3] == ["0.bin", "1.bin", "2.bin"]
+    assert [float(s[i].points[0, 0]) for i in range(12)] == list(range(12))
+
+
+@pytest.mark.parametrize(
+    ("scale", "flip"), [(1.5, False), (1.0, True)], ids=["scaled rotation", "reflection"]
+)
+def test_pose_file_with_a_non_rigid_rotation_names_the_line(tmp_path, scale, flip):
+    poses = random_poses(4)
+    poses[2, :3, :3] *= scale
+    if flip:
+        poses[2, :3, 0] *= -1.0  # det = -1: a reflection
+    path = tmp_path / "poses.txt"
+    # a blank line first: the message must name the file's own line number (4 = third pose)
+    path.write_text("\n" + "".join(" ".join(f"{v:.9e}" for v in p[:3].ravel()) + "\n"
+                                   for p in poses))  # fmt: skip
+    with pytest.raises(DataError, match=r"line 4: the rotation block is not a rotation") as err:
+        K.read_pose_matrix_file(path)
+    assert str(path) in str(err.value)

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from natsort import natsorted
 
 from dlc.errors import DataError
 from dlc.geometry.se3 import cam_to_lidar, lidar_to_cam
@@ -187,7 +188,7 @@ def read_pose_matrix_file(path: str | Path) -> np.ndarray:
     path = Path(path)
     if not path.is_file():
         raise DataError(path, "pose file does not exist")
-    rows = []
+    rows, line_numbers = [], []
     for line_no, line in enumerate(path.read_text().splitlines(), start=1):
         if not line.strip():
             continue
@@ -195,12 +196,37 @@ def read_pose_matrix_file(path: str | Path) -> np.ndarray:
         if numbers.size != 12:
             raise DataError(path, f"line {line_no}: {numbers.size} numbers, a KITTI pose needs 12")
         rows.append(numbers)
+        line_numbers.append(line_no)
     poses = np.tile(np.eye(4), (len(rows), 1, 1))
     if rows:
         poses[:, :3, :] = np.stack(rows).reshape(-1, 3, 4)
     if not np.isfinite(poses).all():
         raise DataError(path, "contains NaN/inf values")
+    check_rigid(path, poses, line_numbers)
     return poses
+
+
+#: largest deviation of a pose file's rotation block from orthonormal (|R^T R - I|, max entry)
+#: and of its determinant from +1; KITTI's ground truth is orthonormal to ~1e-6.
+RIGID_TOLERANCE = 1e-3
+
+
+def check_rigid(path: Path, poses: np.ndarray, line_numbers: list[int] | None = None) -> None:
+    """Raise :class:`DataError` naming the file and line of the first pose ``(T, 4, 4)`` whose
+    rotation block is not a rotation (within :data:`RIGID_TOLERANCE`)."""
+    rot = poses[:, :3, :3]
+    gram = np.abs(np.swapaxes(rot, 1, 2) @ rot - np.eye(3)).max(axis=(1, 2))
+    det = np.linalg.det(rot)
+    bad = np.flatnonzero((gram > RIGID_TOLERANCE) | (np.abs(det - 1.0) > RIGID_TOLERANCE))
+    if len(bad):
+        i = int(bad[0])
+        line = line_numbers[i] if line_numbers else i + 1
+        raise DataError(
+            path,
+            f"line {line}: the rotation block is not a rotation (|R^T R - I| = {gram[i]:.3g},"
+            f" det = {det[i]:.4f}; tolerance {RIGID_TOLERANCE}): poses must be rigid"
+            f" ({int(len(bad))} such line(s))",
+        )
 
 
 def write_pose_matrix_file(path: str | Path, poses: np.ndarray) -> None:
@@ -312,9 +338,10 @@ class KittiSequence(Sequence):
             )
             raise DataError(self.path, f"sequence folder does not exist{hint}")
         self.scan_dir = self.path / "velodyne"
-        self.scan_paths = sorted(self.scan_dir.glob("*.bin"))
+        self.scan_paths = natsorted(self.scan_dir.glob("*.bin"), key=lambda p: p.name)
         if not self.scan_paths:
             raise DataError(self.scan_dir, "no .bin scans found")
+        _warn_unpadded(self.scan_dir, self.scan_paths)
         n = len(self.scan_paths)
 
         times_path = self.path / "times.txt"
@@ -389,3 +416,16 @@ class KittiSequence(Sequence):
     def __repr__(self) -> str:
         gt = "with" if self.poses is not None else "without"
         return f"KittiSequence({self.path}, {len(self)} frames, {gt} poses)"
+
+
+def _warn_unpadded(folder: Path, paths: list[Path]) -> None:
+    """Warn when scan names are not zero-padded: sorted as text they would be out of order
+    (``10.bin`` before ``2.bin``); dlc sorts them naturally."""
+    names = [p.name for p in paths]
+    if names != sorted(names):
+        warnings.warn(
+            f"{folder}: scan names are not zero-padded ({names[0]} .. {names[-1]}); they are"
+            " read in natural order (2.bin before 10.bin), which text order would break in other"
+            " tools: rename them to a fixed width (000000.bin)",
+            stacklevel=3,
+        )
