@@ -1,18 +1,17 @@
-"""Config plumbing for the simulator: load options of the ``configs/`` tree by name and merge a
-suite entry over the base (``make_synthetic.yaml``) config."""
+"""Config plumbing for the simulator: load options of the configs tree
+(:func:`dlc.config_path.config_dir`) by name and merge a suite entry over the base
+(``make_synthetic.yaml``) config."""
 
 from __future__ import annotations
 
 import copy
 import hashlib
 import json
-from pathlib import Path
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from dlc.config_path import config_dir
 from dlc.errors import ConfigError
-
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 def to_dict(cfg) -> dict:
@@ -24,9 +23,9 @@ def to_dict(cfg) -> dict:
 
 def load_option(group: str, name: str) -> dict:
     """``configs/<group>/<name>.yaml`` as a resolved dict."""
-    path = CONFIG_DIR / group / f"{name}.yaml"
+    path = config_dir() / group / f"{name}.yaml"
     if not path.is_file():
-        options = sorted(p.stem for p in (CONFIG_DIR / group).glob("*.yaml"))
+        options = sorted(p.stem for p in path.parent.glob("*.yaml"))
         raise ConfigError(f"{group}={name}: no {path}; options: {', '.join(options)}")
     return to_dict(OmegaConf.load(path))
 
@@ -68,7 +67,7 @@ def base_config(**overrides) -> dict:
     """The ``make_synthetic.yaml`` config without Hydra: its defaults list resolved by name
     (``scene``, ``sensor``, ``noise``), then ``overrides`` (``scene="garden"`` selects an option,
     a dict merges into it, other keys replace top-level values)."""
-    raw = OmegaConf.to_container(OmegaConf.load(CONFIG_DIR / "make_synthetic.yaml"))
+    raw = OmegaConf.to_container(OmegaConf.load(config_dir() / "make_synthetic.yaml"))
     cfg = {}
     for item in raw.pop("defaults", []):
         if isinstance(item, dict):

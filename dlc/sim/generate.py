@@ -30,7 +30,7 @@ from dlc.sim import noise as nz
 from dlc.sim import plots
 from dlc.sim.config import fingerprint, load_option, sequence_config, to_dict
 from dlc.sim.raycast import RayCaster
-from dlc.sim.revisits import CROSSING, OPPOSITE, SAME, find_revisits
+from dlc.sim.revisits import CROSSING, OPPOSITE, SAME, Revisits, find_revisits
 from dlc.sim.scan import simulate_scan
 from dlc.sim.sensors import Sensor
 from dlc.sim.trajectory import Trajectory, make_trajectory
@@ -95,15 +95,8 @@ def _label_fractions(counts: np.ndarray) -> dict:
     return {NAMES[k]: round(float(counts[k]) / total, 5) for k in (CLEAN, GHOST, OUTLIER, MIXED)}
 
 
-def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: bool = False,
-                      progress: bool = True, threads: int = 2) -> dict:  # fmt: skip
-    """Generate one sequence into ``root`` and return its summary (the ``stats`` of meta.yaml).
-
-    ``cfg``: mapping with ``scene`` (scene option incl. ``_target_``), ``sensor``, ``noise``,
-    ``frames``, ``seed``, optional ``route``, ``motion_distortion``, ``imu``, ``gps``. The sequence
-    is written to ``ROOT/.partial/XX`` and moved to ``sequences/XX`` when done; an existing
-    complete sequence with the same config is skipped unless ``overwrite``.
-    """
+def _resolve(cfg) -> dict:
+    """Plain copy of a sequence config with the noise, IMU and GPS defaults filled in."""
     cfg = to_dict(cfg)
     cfg["noise"] = nz.merge_defaults(cfg.get("noise"))
     cfg["imu"] = {**IMU_DEFAULTS, **(cfg.get("imu") or {})}
@@ -111,21 +104,23 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
     cfg.setdefault("motion_distortion", True)
     if str(cfg.get("frames")) != "route" and int(cfg.get("frames") or 0) < 1:
         raise ConfigError(f"frames must be >= 1 or 'route', got {cfg.get('frames')}")
-    root = Path(root)
-    name = sequence_name(sequence)
-    seq_dir = root / "sequences" / name
-    fp = fingerprint(cfg)  # before build_trajectory resolves frames: route
-    if not overwrite and is_complete(seq_dir, fp):
-        meta = yaml.safe_load((seq_dir / "meta.yaml").read_text())
-        return {**meta["stats"], "sequence": name, "skipped": True}
-    t_start = time.perf_counter()
-    tmp = root / ".partial" / name  # outside sequences/, so no reader ever sees it
+    return cfg
+
+
+def _fresh_partial(root: Path, name: str) -> Path:
+    """An empty ``ROOT/.partial/XX`` with the per-frame folders (outside sequences/, so no reader
+    ever sees a sequence being written)."""
+    tmp = root / ".partial" / name
     shutil.rmtree(tmp, ignore_errors=True)
     for sub in ("velodyne", "labels", "clean", "timestamps"):
         (tmp / sub).mkdir(parents=True)
+    return tmp
 
-    world, traj, sensor = build_trajectory(cfg)
-    times = frame_times(cfg, sensor)
+
+def _write_static(tmp: Path, cfg: dict, world: World, traj: Trajectory,
+                  times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Write mesh.ply, calib.txt, times.txt, imu.txt and gps.txt; returns the world_T_lidar
+    poses at ``times`` and the mesh vertices, both in the world frame (first LiDAR pose)."""
     poses_mesh = traj.poses(times)
     world_T_mesh = inverse(poses_mesh[0])  # world frame := first LiDAR pose (KITTI convention)
     poses = world_T_mesh[None] @ poses_mesh
@@ -139,7 +134,14 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
     write_imu(tmp / "imu.txt", imu)
     if cfg["gps"]["enabled"]:
         _write_gps(tmp / "gps.txt", traj, world_T_mesh, cfg["gps"], int(cfg["seed"]))
+    return poses, vertices
 
+
+def _write_frames(tmp: Path, cfg: dict, name: str, world: World, traj: Trajectory,
+                  sensor: Sensor, times: np.ndarray, progress: bool,
+                  threads: int) -> tuple[np.ndarray, list[int]]:  # fmt: skip
+    """Simulate and write every frame (and scan_labels.png of the middle one); returns the
+    noise-label counts (clean, ghost, outlier, mixed) and the points per frame."""
     caster = RayCaster(world.mesh, nthreads=threads)
     counts = np.zeros(4, np.int64)
     n_points = []
@@ -162,56 +164,53 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
                               f"{name} frame {k} ({world.name}, {sensor.name})")  # fmt: skip
         bar.update()
     bar.close()
+    return counts, n_points
 
-    rev = find_revisits(poses, times)
+
+def _stats(poses: np.ndarray, times: np.ndarray, sensor: Sensor, rev: Revisits,
+           counts: np.ndarray, n_points: list[int]) -> dict:  # fmt: skip
+    """The ``stats`` of meta.yaml: sizes, label fractions, path length (m), revisits."""
     path_len = float(np.sum(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)))
-    stats = {
+    kinds = {"same": SAME, "opposite": OPPOSITE, "crossing": CROSSING}
+    return {
         "frames": len(times),
         "points_per_frame": round(float(np.mean(n_points)), 1),
         "label_fractions": _label_fractions(counts),
         "path_length_m": round(path_len, 1),
         "duration_s": round(float(times[-1] + sensor.period), 2),
-        "revisit_frames": {
-            "same": rev.frames(SAME),
-            "opposite": rev.frames(OPPOSITE),
-            "crossing": rev.frames(CROSSING),
-        },  # fmt: skip
-        "revisit_events": {
-            "same": rev.events(SAME),
-            "opposite": rev.events(OPPOSITE),
-            "crossing": rev.events(CROSSING),
-        },  # fmt: skip
+        "revisit_frames": {key: rev.frames(kind) for key, kind in kinds.items()},
+        "revisit_events": {key: rev.events(kind) for key, kind in kinds.items()},
     }
-    plots.overview(
-        tmp / "overview.png",
-        vertices,
-        world.mesh.triangles,
-        world.mesh.materials,
-        poses,
-        rev,
-        f"{name}: {world.name}, {sensor.name}, seed {cfg['seed']}",
-    )
-    meta = {
+
+
+#: meta.yaml ``conventions``: how to read the files of a sequence.
+CONVENTIONS = {
+    "points": "sensor frame at the frame time (scan start); per-point timestamps in "
+    "timestamps/ are seconds after it",
+    "clean": "row i < len(velodyne) is the noise-free first-surface return of the same ray "
+    "as velodyne row i; later rows are rays that hit but were dropped",
+    "labels": "bits 0-15 noise label (0 clean, 1 ghost, 2 outlier, 3 mixed), bits 16-23 "
+    "material of the first surface, bits 24-31 effect (dlc.sim.noise.EFFECTS)",
+    "poses": "poses/XX.txt via dlc.io.kitti.write_poses with Tr of calib.txt; world = "
+    "first LiDAR pose; mesh.ply in the same world frame",
+}
+
+
+def _meta(cfg: dict, name: str, world: World, traj: Trajectory, sensor: Sensor, fp: str,
+          stats: dict) -> dict:  # fmt: skip
+    """meta.yaml of a complete sequence (key order is the file's)."""
+    return {
         "complete": True,
         "generator": "dlc.sim",
         "sequence": name,
         "scene": world.name,
         "sensor": sensor.name,
         "seed": int(cfg["seed"]),
-        "frames": len(times),
+        "frames": stats["frames"],
         "route": [list(map(int, n)) for n in traj.route],
         "motion_distortion": bool(cfg["motion_distortion"]),
         "points_motion_compensated": True,
-        "conventions": {
-            "points": "sensor frame at the frame time (scan start); per-point timestamps in "
-            "timestamps/ are seconds after it",
-            "clean": "row i < len(velodyne) is the noise-free first-surface return of the same ray "
-            "as velodyne row i; later rows are rays that hit but were dropped",
-            "labels": "bits 0-15 noise label (0 clean, 1 ghost, 2 outlier, 3 mixed), bits 16-23 "
-            "material of the first surface, bits 24-31 effect (dlc.sim.noise.EFFECTS)",
-            "poses": "poses/XX.txt via dlc.io.kitti.write_poses with Tr of calib.txt; world = "
-            "first LiDAR pose; mesh.ply in the same world frame",
-        },
+        "conventions": CONVENTIONS,
         "materials": {"0": "diffuse", "1": "glass", "2": "foliage", "3": "ground"},
         "scene_config": cfg["scene"],
         "sensor_config": cfg["sensor"],
@@ -221,6 +220,11 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
         "fingerprint": fp,
         "stats": stats,
     }
+
+
+def _publish(tmp: Path, root: Path, seq_dir: Path, name: str, poses: np.ndarray,
+             meta: dict) -> None:  # fmt: skip
+    """Write meta.yaml (last) and poses/XX.txt, then move the sequence into place."""
     (tmp / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
     (root / "poses").mkdir(parents=True, exist_ok=True)
     write_poses(root / "poses" / f"{name}.txt", poses, TR)
@@ -230,6 +234,37 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
     os.replace(tmp, seq_dir)
     if not any(tmp.parent.iterdir()):
         tmp.parent.rmdir()
+
+
+def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: bool = False,
+                      progress: bool = True, threads: int = 2) -> dict:  # fmt: skip
+    """Generate one sequence into ``root`` and return its summary (the ``stats`` of meta.yaml).
+
+    ``cfg``: mapping with ``scene`` (scene option incl. ``_target_``), ``sensor``, ``noise``,
+    ``frames``, ``seed``, optional ``route``, ``motion_distortion``, ``imu``, ``gps``. The sequence
+    is written to ``ROOT/.partial/XX`` and moved to ``sequences/XX`` when done; an existing
+    complete sequence with the same config is skipped unless ``overwrite``.
+    """
+    cfg = _resolve(cfg)
+    root = Path(root)
+    name = sequence_name(sequence)
+    seq_dir = root / "sequences" / name
+    fp = fingerprint(cfg)  # before build_trajectory resolves frames: route
+    if not overwrite and is_complete(seq_dir, fp):
+        meta = yaml.safe_load((seq_dir / "meta.yaml").read_text())
+        return {**meta["stats"], "sequence": name, "skipped": True}
+    t_start = time.perf_counter()
+    tmp = _fresh_partial(root, name)
+    world, traj, sensor = build_trajectory(cfg)
+    times = frame_times(cfg, sensor)
+    poses, vertices = _write_static(tmp, cfg, world, traj, times)
+    counts, n_points = _write_frames(tmp, cfg, name, world, traj, sensor, times, progress, threads)
+    rev = find_revisits(poses, times)
+    stats = _stats(poses, times, sensor, rev, counts, n_points)
+    title = f"{name}: {world.name}, {sensor.name}, seed {cfg['seed']}"
+    plots.overview(tmp / "overview.png", vertices, world.mesh.triangles, world.mesh.materials,
+                   poses, rev, title)  # fmt: skip
+    _publish(tmp, root, seq_dir, name, poses, _meta(cfg, name, world, traj, sensor, fp, stats))
     return {**stats, "sequence": name, "scene": world.name, "sensor": sensor.name,
             "seconds": round(time.perf_counter() - t_start, 1), "skipped": False}  # fmt: skip
 

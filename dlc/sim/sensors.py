@@ -57,6 +57,8 @@ class Sensor:
         self.period = 1.0 / self.rate_hz
         self.min_range = float(cfg["min_range_m"])
         self.max_range = float(cfg["max_range_m"])
+        self.range_sigma = float(cfg["range_sigma_m"])  # m, 1-sigma range noise
+        self.intensity_sigma = float(cfg["intensity_sigma"])  # 1-sigma, intensity in [0, 1]
         up, down = np.deg2rad(float(cfg["fov_up_deg"])), np.deg2rad(float(cfg["fov_down_deg"]))
         if self.type == "spinning":
             self.elevations = np.linspace(up, down, self.rows)
