@@ -8,6 +8,7 @@ import numpy as np
 
 from dlc.sim import materials as mat
 from dlc.sim.mesh import Mesh, MeshBuilder
+from dlc.sim.worlds.layout import rect_sides, segment_frame
 
 
 @dataclass
@@ -58,6 +59,18 @@ class World:
     drive: dict = field(default_factory=dict)
 
 
+def grid_world(
+    seed: int, salt: int, blocks_x: int, blocks_y: int, block_size_m, street_width_m: float
+) -> tuple[np.random.Generator, MeshBuilder, StreetGrid]:
+    """The start every world shares: its generator (seeded by ``(seed, salt)``), a mesh builder
+    drawing from it with the ground plane already laid, and the random street grid."""
+    rng = np.random.default_rng([seed, salt])
+    b = MeshBuilder(rng)
+    grid = make_grid(rng, blocks_x, blocks_y, block_size_m, street_width_m)
+    ground(b, grid.extent())
+    return rng, b, grid
+
+
 def make_grid(rng: np.random.Generator, blocks_x: int, blocks_y: int, block_size_m,
               street_width_m: float) -> StreetGrid:  # fmt: skip
     """Street grid with ``blocks_x * blocks_y`` drivable blocks of random size, centred at 0."""
@@ -88,13 +101,12 @@ def facade(b: MeshBuilder, a, c, height: float, glass: str, rng: np.random.Gener
     ~3.5 m, diffuse frame), ``"curtain"`` (glass from 0.3 m to the top, diffuse frame).
     ``pillar_every`` > 0 splits a curtain wall by diffuse mullions every that many metres.
     """
-    a, c = np.asarray(a, float), np.asarray(c, float)
-    length = float(np.linalg.norm(c - a))
+    a, u, length, _ = segment_frame(a, c)
+    c = np.asarray(c, float)
     albedo = b.BASE_ALBEDO[mat.DIFFUSE] * rng.uniform(0.6, 1.4)
     if glass == "none" or length < 3.0:
         b.wall(a, c, 0.0, height, mat.DIFFUSE, albedo)
         return
-    u = (c - a) / length
     if glass == "shop":
         top = min(height - 0.5, rng.uniform(2.8, 3.8))
         m = rng.uniform(0.4, 1.5)
@@ -123,9 +135,7 @@ def building(b: MeshBuilder, x0: float, y0: float, x1: float, y1: float, height:
     """Axis-aligned building shell with a roof. ``glass_sides`` maps ``"s" | "e" | "n" | "w"`` to a
     :func:`facade` glass kind. Behind glass there is an interior (floor slabs and a few boxes) so
     that rays transmitted through the glass hit something."""
-    corners = {"s": ((x0, y0), (x1, y0)), "e": ((x1, y0), (x1, y1)),
-               "n": ((x1, y1), (x0, y1)), "w": ((x0, y1), (x0, y0))}  # fmt: skip
-    for side, (a, c) in corners.items():
+    for side, (a, c) in rect_sides(x0, y0, x1, y1).items():
         facade(b, a, c, height, glass_sides.get(side, "none"), rng, pillar_every)
     b.quad((x0, y0, height), (x1, y0, height), (x1, y1, height), (x0, y1, height), mat.DIFFUSE)
     kinds = set(glass_sides.values()) - {"none"}
