@@ -1,14 +1,16 @@
 """D-Net model, D-Net denoiser wrapper, classical filters and their bad-input behaviour."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
 
+from dlc.checkpoint import atomic_save
 from dlc.denoise import DROR, ROR, SOR, NoDenoiser
 from dlc.denoise.dnet import DNetDenoiser
 from dlc.errors import DataError
 from dlc.models import DenoiseNet, DenoiseNetConfig
-from dlc.train.trainer import atomic_save
 
 SMALL = dict(widths=[8, 16, 32], lstm_hidden=16, head=[16])
 
@@ -102,19 +104,50 @@ def test_bad_inputs_every_denoiser(make, ckpt):
         den(np.zeros((5, 2)))
 
 
-def test_dnet_removes_flagged_points_and_moves_kept(ckpt, monkeypatch):
-    den = DNetDenoiser(ckpt, threshold=0.0)
+def hand_set_dnet(r0: float) -> DenoiseNet:
+    """A D-Net whose head ignores the learned features: logit = range - ``r0`` (metres),
+    displacement = (max_disp / 2, 0, 0), normal = +z."""
+    torch.manual_seed(0)
+    net = DenoiseNet({**SMALL, "head": []}).eval()
+    last = net.head[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
+        last.weight[6, net.cfg.lstm_hidden] = net.cfg.range_scale  # the head sees range / scale
+        last.bias[6] = -r0
+        last.bias[0] = math.atanh(0.5)  # tanh(.) * max_disp = max_disp / 2
+        last.bias[5] = 1.0
+    return net
+
+
+def test_dnet_removes_points_by_logit_and_moves_the_kept(tmp_path):
+    r0, threshold = 6.0, 0.5
+    net = hand_set_dnet(r0)
+    state = {f"model.{k}": v for k, v in net.state_dict().items()}  # a training task's layout
+    path = tmp_path / "hand.pt"
+    atomic_save({"model_name": "DenoiseNet", "model_config": net.config_dict(), "model": state},
+                path)  # fmt: skip
     pts = street(300)
+    dist = np.linalg.norm(pts[:, :3], axis=1)
+    off_boundary = np.abs(dist - r0 - threshold) > 1e-3
+    pts, dist = pts[off_boundary], dist[off_boundary]
+    want = dist <= r0 + threshold  # logit <= threshold is kept
+    assert 0.2 < want.mean() < 0.8
+    shift = np.array([net.cfg.max_disp / 2, 0.0, 0.0])
+    den = DNetDenoiser(path, threshold=threshold)
     res = den(pts)
-    out = den.model.predict(pts)
-    np.testing.assert_array_equal(res.kept, out["logit"] <= 0)
-    np.testing.assert_allclose(res.points[:, :3], out["points"][res.kept], atol=1e-5)
-    np.testing.assert_array_equal(res.points[:, 3], pts[res.kept, 3])  # intensity passes
+    np.testing.assert_array_equal(res.kept, want)
+    np.testing.assert_allclose(res.points[:, :3], pts[want, :3] + shift, atol=1e-6)
+    np.testing.assert_array_equal(res.points[:, 3], pts[want, 3])  # intensity passes
+    np.testing.assert_allclose(res.score, dist - r0, atol=1e-4)
     origin = np.array([100.0, -50.0, 3.0])
     shifted = pts.copy()
     shifted[:, :3] += origin
     res2 = den(shifted, origin=origin)  # same cloud in another frame, sensor given
-    np.testing.assert_array_equal(res2.kept, res.kept)
+    np.testing.assert_array_equal(res2.kept, want)
+    np.testing.assert_allclose(res2.points[:, :3], shifted[want, :3] + shift, atol=1e-4)
+    still = DNetDenoiser(path, threshold=threshold, move=False)(pts)
+    np.testing.assert_array_equal(still.points, pts[want])
 
 
 def test_large_cloud_in_chunks(ckpt):
