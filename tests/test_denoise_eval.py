@@ -56,8 +56,8 @@ def test_summary_and_table():
 def test_eval_script_end_to_end(tmp_path):
     import torch
 
+    from dlc.checkpoint import atomic_save
     from dlc.models import DenoiseNet
-    from dlc.train.trainer import atomic_save
 
     root = tmp_path / "syn"
     write_tiny_sequence(root, "00", frames=6)

@@ -2,6 +2,7 @@
 detector's retrieval and its clear errors."""
 
 import math
+from functools import partial
 
 import numpy as np
 import pytest
@@ -11,9 +12,9 @@ from dlc.errors import DataError
 from dlc.keyframes import Keyframe
 from dlc.loop.lcnet import LCNetDetector
 from dlc.loop.range_image import RangeProjection
-from dlc.loop.train_task import LoopNetTask
 from dlc.losses.loop import loop_loss, yaw_error_deg, yaw_loss
 from dlc.models.lc_net import LCNet, LCNetConfig, soft_argmax_yaw
+from dlc.train.loopnet_task import LoopNetTask
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -88,7 +89,8 @@ def test_a_few_training_steps_lower_the_loss():
     torch.manual_seed(0)
     proj = RangeProjection(rows=8, cols=60)
     tiny = {**SMALL, "rows": 8, "cols": 60, "widths": [8, 16]}
-    task = LoopNetTask(LCNetConfig(**tiny), {"w_ce": 1.0, "w_reg": 1.0}, proj)
+    loss = partial(loop_loss, w_ce=1.0, w_reg=1.0, sigma_bins=1.0)  # configs/train/loopnet/loss
+    task = LoopNetTask(LCNetConfig(**tiny), loss, proj)
     opt = torch.optim.Adam(task.parameters(), lr=3e-3)
     batch = _toy_batch()
     losses = []
@@ -133,7 +135,7 @@ def test_detector_retrieval_exclusion_and_errors(tmp_path):
     assert all(c.candidate_id in (0, 1, 2, 3, 4) for c in out)  # 5 and 99 are too recent
     assert 1 in [c.candidate_id for c in out]  # the same cloud: descriptor distance 0
     # A checkpoint for another range-image size is refused clearly.
-    from dlc.train.trainer import atomic_save
+    from dlc.checkpoint import atomic_save
 
     ckpt = {"model": LCNet(cfg).state_dict(), "model_name": "lc_net",
             "model_config": {**cfg.to_dict(), "projection": proj.to_dict()}}  # fmt: skip

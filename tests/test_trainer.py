@@ -3,15 +3,18 @@ import os
 import subprocess
 import sys
 import textwrap
+from functools import partial
 from pathlib import Path
 
 import pytest
 import torch
 from torch import nn
+from torch.optim.lr_scheduler import ConstantLR, ExponentialLR, StepLR
 from torch.utils.data import Dataset
 
+from dlc.checkpoint import load_checkpoint, load_model_weights
 from dlc.errors import ConfigError, DataError
-from dlc.train import Task, Trainer, load_checkpoint, load_model_weights
+from dlc.train import Task, Trainer
 
 
 class Noisy(Dataset):
@@ -66,10 +69,8 @@ def cfg(**kw):
     base = dict(
         epochs=4,
         batch_size=5,
-        lr=1e-2,
-        scheduler="step",
-        step_size=1,
-        gamma=0.5,
+        optimizer=partial(torch.optim.Adam, lr=1e-2),
+        scheduler=partial(StepLR, step_size=1, gamma=0.5),
         grad_clip=1.0,
         progress=False,
         seed=7,
@@ -99,12 +100,13 @@ def test_resume_is_bit_identical(tmp_path):
 
 
 def test_checkpoints_weights_only_and_contents(tmp_path):
-    _, summary = train(tmp_path, epochs=2, scheduler="exponential", gamma=0.9)
+    _, summary = train(tmp_path, epochs=2, scheduler=partial(ExponentialLR, gamma=0.9))
     for name in ("last.ckpt", "best.ckpt"):
         ck = torch.load(tmp_path / name, weights_only=True)
         assert {"model", "optimizer", "scheduler", "epoch", "rng", "config"} <= set(ck)
     ck = load_checkpoint(tmp_path / "last.ckpt")
     assert ck["epoch"] == 2 and ck["model_config"] == {"width": 8}
+    assert ck["scheduler"]["_last_lr"] == pytest.approx([1e-2 * 0.9**2])  # stepped per epoch
     assert summary["best"] == pytest.approx(
         min(json.loads(x)["val/mse"] for x in (tmp_path / "metrics.jsonl").read_text().splitlines())
     )
@@ -113,7 +115,8 @@ def test_checkpoints_weights_only_and_contents(tmp_path):
 
 
 def test_bf16_and_mismatch_errors(tmp_path):
-    _, s = train(tmp_path, epochs=1, precision="bf16", scheduler="none")
+    _, s = train(tmp_path, epochs=1, precision="bf16", scheduler=partial(ConstantLR, factor=1.0,
+                 total_iters=0))  # fmt: skip
     assert s["epochs"] == 1
     with pytest.raises(DataError, match="model 'toy', not 'other'"):
         load_model_weights(Toy(), tmp_path / "last.ckpt", model_name="other")
@@ -127,14 +130,13 @@ def test_bf16_and_mismatch_errors(tmp_path):
         load_checkpoint(bad)
     with pytest.raises(ConfigError, match="unknown trainer setting"):
         Trainer({"epochz": 1}, Toy(), Noisy())
-    with pytest.raises(ConfigError, match="scheduler"):
-        Trainer({"scheduler": "cosine"}, Toy(), Noisy())
+    with pytest.raises(ConfigError, match="precision"):
+        Trainer({"precision": "fp16"}, Toy(), Noisy())
 
 
 DDP_SCRIPT = textwrap.dedent(
     """
-    import sys, torch, torch.distributed as dist
-    sys.path.insert(0, {tests!r})
+    import torch
     from test_trainer import Toy, Noisy, cfg
     from dlc.train import Trainer
     torch.manual_seed(123)
@@ -149,8 +151,9 @@ DDP_SCRIPT = textwrap.dedent(
 @pytest.mark.slow
 def test_ddp_two_cpu_processes(tmp_path):
     script = tmp_path / "ddp_run.py"
-    script.write_text(DDP_SCRIPT.format(tests=str(Path(__file__).parent), out=str(tmp_path)))
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    script.write_text(DDP_SCRIPT.format(out=str(tmp_path)))
+    path = os.pathsep.join(filter(None, [str(Path(__file__).parent), os.environ.get("PYTHONPATH")]))
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": path}  # the script imports Toy
     proc = subprocess.run(
         [
             sys.executable,

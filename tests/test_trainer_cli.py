@@ -1,4 +1,5 @@
-"""train.py end to end on a tiny generated dataset: single run, resume, loss-ablation multirun."""
+"""train.py end to end on a tiny generated dataset (single run, resume, loss-ablation multirun,
+export), and what the training configs compose to."""
 
 import json
 import os
@@ -8,9 +9,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+from test_denoise_data import write_tiny_sequence
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_denoise_data import write_tiny_sequence  # noqa: E402
+from dlc.config_path import config_dir
+from dlc.train import TrainerConfig
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -40,18 +44,25 @@ def test_train_and_resume(tiny, tmp_path):
     run(["denoise", f"out_dir={out}", "trainer.epochs=1"], tiny, tmp_path)
     ck = torch.load(out / "last.ckpt", weights_only=True)
     assert ck["epoch"] == 1 and ck["model_name"] == "DenoiseNet"
-    assert ck["config"]["loss"]["weights"]["geo"] > 0 and ck["config"]["task"] == "denoise"
+    assert ck["config"]["loss"]["weights"]["geo"] > 0
+    assert ck["config"]["task"]["_target_"] == "dlc.train.denoise_task.make_denoise_task"
     assert (out / ".hydra" / "config.yaml").is_file()
     run(["denoise", f"out_dir={out}", "resume=true"], tiny, tmp_path)  # 2 epochs (smoke)
     hist = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
     assert [h["epoch"] for h in hist] == [1, 2]
     assert torch.load(out / "last.ckpt", weights_only=True)["epoch"] == 2
-    # export the shipped-checkpoint format and run it through the Denoiser interface
-    from dlc.denoise.dnet import DNetDenoiser, export_dnet
+    # export the shipped-checkpoint format (the CLI) and run it through the Denoiser interface
+    from dlc.denoise.dnet import DNetDenoiser
 
-    export_dnet(out / "best.ckpt", tmp_path / "dnet.pt")
+    p = subprocess.run([sys.executable, "-m", "dlc.train.export", str(out / "best.ckpt"),
+                        str(tmp_path / "dnet.pt")], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "OMP_NUM_THREADS": "1"}, cwd=tmp_path)  # fmt: skip
+    assert p.returncode == 0, p.stderr[-3000:]
     small = torch.load(tmp_path / "dnet.pt", weights_only=True)
     assert not any(k.startswith("model.") for k in small["model"])
+    cal = small["calibration"]
+    assert cal["split"] == "val" and small["threshold"] == cal["threshold"]
+    assert 0 <= cal["precision"] <= 1 and cal["f1"] > 0
     res = DNetDenoiser(tmp_path / "dnet.pt")(torch.rand(50, 4).numpy())
     assert res.kept.shape == (50,)
 
@@ -67,7 +78,8 @@ def test_loss_ablation_multirun(tiny, tmp_path):
     assert ck["config"]["loss"]["weights"]["geo"] == 0.0
     assert "train/geo" not in ck["metrics"] and "train/outlier" in ck["metrics"]
     # without the outlier term the logit means nothing: the export removes no point
-    from dlc.denoise.dnet import DNetDenoiser, export_dnet
+    from dlc.denoise.dnet import DNetDenoiser
+    from dlc.train.export import export_dnet
 
     no_out = out / next(r for r in runs if "no_outlier" in r) / "last.ckpt"
     assert export_dnet(no_out, tmp_path / "no_outlier.pt")["threshold"] == float("inf")
@@ -78,3 +90,102 @@ def test_unknown_task_message():
     p = subprocess.run([sys.executable, str(REPO / "train.py"), "nope"], capture_output=True,
                        text=True, timeout=60)  # fmt: skip
     assert p.returncode != 0 and "unknown task 'nope'" in p.stderr and "denoise" in p.stderr
+
+
+def test_config_dir_is_the_checkout_configs():
+    assert config_dir() == REPO / "configs"
+    assert (config_dir() / "train" / "denoise" / "train.yaml").is_file()
+
+
+def composed(task: str, overrides: list[str]):
+    root = config_dir()
+    with initialize_config_dir(str(root / "train" / task), version_base="1.3"):
+        return compose("train", [*overrides, f"hydra.searchpath=[file://{root}]"])
+
+
+def schedule(cfg) -> tuple[float, list[float]]:
+    """(lr, lr after each of 3 epochs) of the composed trainer's optimizer and scheduler."""
+    tc = TrainerConfig.from_any(cfg.trainer)
+    opt = tc.optimizer([torch.nn.Parameter(torch.zeros(1))])
+    sched = tc.scheduler(opt)
+    lrs = []
+    for _ in range(3):
+        opt.step()
+        sched.step()
+        lrs.append(opt.param_groups[0]["lr"])
+    return tc.epochs, lrs
+
+
+def test_training_configs_compose_to_the_documented_schedules():
+    epochs, lrs = schedule(composed("denoise", []))  # experiment=cpu: 1e-3 x0.3 every 8 epochs
+    assert epochs == 20 and lrs == pytest.approx([1e-3] * 3)
+    epochs, lrs = schedule(composed("denoise", ["experiment=paper"]))
+    assert epochs == 180 and lrs == pytest.approx([1e-4] * 3)
+    _, lrs = schedule(composed("denoise", ["experiment=paper", "trainer.scheduler.step_size=2"]))
+    assert lrs == pytest.approx([1e-4, 1e-5, 1e-5])
+    epochs, lrs = schedule(composed("loopnet", []))  # 1e-3 x0.85 per epoch, 12 epochs
+    assert epochs == 12 and lrs == pytest.approx([1e-3 * 0.85**k for k in (1, 2, 3)])
+    cfg = composed("loopnet", ["experiment=paper"])  # the paper's schedule wins over the profile
+    epochs, lrs = schedule(cfg)
+    assert epochs == 280 and lrs == pytest.approx([5e-4 * 0.98**k for k in (1, 2, 3)])
+    assert cfg.data.epoch_size == 8192 and cfg.trainer.batch_size == 32
+    # another scheduler: the profile's gamma is the exponential one's, so drop it
+    _, lrs = schedule(
+        composed("loopnet", ["trainer/scheduler=constant", "~trainer.scheduler.gamma"])
+    )
+    assert lrs == pytest.approx([1e-3] * 3)
+
+
+def test_training_configs_instantiate_their_nodes():
+    from dlc.losses.denoise import DenoiseLoss
+    from dlc.models.denoise_net import DenoiseNetConfig
+    from dlc.models.lc_net import LCNetConfig
+    from dlc.train.denoise_data import ParisMaps, SyntheticMaps
+    from dlc.train.loopnet_task import LoopData
+
+    cfg = composed("denoise", ["loss=no_geo", "trainer=ddp", "resume=true"])
+    assert isinstance(instantiate(cfg.model, _convert_="all"), DenoiseNetConfig)
+    loss = instantiate(cfg.loss, _convert_="all")
+    assert isinstance(loss, DenoiseLoss) and loss.weights["geo"] == 0.0
+    assert loss.weights["outlier"] == 1.0  # the other terms as in loss=full
+    assert isinstance(instantiate(cfg.data, _convert_="all"), SyntheticMaps)
+    tc = TrainerConfig.from_any(cfg.trainer)
+    assert tc.resume is True and tc.num_workers == 2
+    paris = instantiate(composed("denoise", ["data=paris"]).data, _convert_="all")
+    assert isinstance(paris, ParisMaps) and paris.patch["n_query"] == 384
+    cfg = composed("loopnet", ["model=point"])
+    model = instantiate(cfg.model, _convert_="all")
+    assert isinstance(model, LCNetConfig) and model.encoder == "point" and model.knn == 12
+    assert isinstance(instantiate(cfg.data, _convert_="all"), LoopData)
+
+
+@pytest.mark.slow
+def test_loopnet_train_export_and_load(tiny, tmp_path):
+    from dlc.loop.lcnet import load_lcnet
+
+    out = tmp_path / "loop"
+    args = [f"data.root={tiny}", "data.train_sequences=[10]", "data.val_sequences=[19]",
+            f"data.cache_dir={tmp_path / 'cache'}", "data.min_distance=0.4",
+            "data.search_radius=5", "data.revisit_gap_s=0", "data.epoch_size=16",
+            "data.val_size=8", "data.gt_rows=16", "data.gt_cols=90", "trainer.batch_size=4",
+            "trainer.epochs=3", "trainer.progress=false", "model.widths=[8,16]", "model.rows=8",
+            "model.cols=60", "model.descriptor_dim=16", f"out_dir={out}"]  # fmt: skip
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    p = subprocess.run([sys.executable, str(REPO / "train.py"), "loopnet", *args], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300, env=env)  # fmt: skip
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    hist = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
+    assert hist[-1]["train/loss"] < hist[0]["train/loss"]
+    assert [h["lr"] for h in hist] == pytest.approx([1e-3 * 0.85**k for k in range(3)])
+    p = subprocess.run([sys.executable, "-m", "dlc.train.export", str(out / "last.ckpt"),
+                        str(tmp_path / "lc.pt")], capture_output=True, text=True, timeout=120,
+                       env=env, cwd=tmp_path)  # fmt: skip
+    assert p.returncode == 0, p.stderr[-3000:]
+    x = torch.rand(2, 4, 8, 60)
+    outs = []
+    for path in (out / "last.ckpt", tmp_path / "lc.pt"):  # training and exported layouts
+        model, proj, _ = load_lcnet(path)
+        assert proj.rows == 8 and proj.cols == 60
+        with torch.no_grad():
+            outs.append(model(x, torch.roll(x, 6, -1))["overlap_logit"])
+    assert torch.equal(outs[0], outs[1])

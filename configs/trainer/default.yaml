@@ -1,14 +1,13 @@
 # dlc.train.TrainerConfig: one generic trainer for every network.
+defaults:
+  - optimizer: adam      # configs/trainer/optimizer: a _partial_ torch.optim factory
+  - scheduler: step      # configs/trainer/scheduler: step | exponential | constant (per epoch)
+  - _self_
+
 epochs: 10
 batch_size: 4
 val_batch_size: null
 num_workers: 0
-lr: 1.0e-3
-weight_decay: 0.0
-betas: [0.9, 0.999]
-scheduler: step          # step | exponential | none (stepped once per epoch)
-step_size: 60            # epochs between lr x gamma (step)
-gamma: 0.1               # lr factor per step_size epochs (step) or per epoch (exponential)
 grad_clip: 1.0           # max global gradient norm, 0 = off
 precision: fp32          # fp32 | bf16 (autocast)
 seed: 0
@@ -18,7 +17,7 @@ log_every: 10
 monitor: null            # default: the task's monitored validation metric
 monitor_mode: null
 progress: true
-resume: false           # train.py maps the top-level resume=true here
+resume: ${resume}        # the training config's top-level resume=true|false
 threads: null
 device: auto             # auto | cpu | cuda
 tensorboard: true

@@ -1,21 +1,13 @@
-"""Training: one generic :class:`Trainer` for every network, driven by a :class:`Task`."""
+"""Training: one generic :class:`Trainer` for every network, driven by a :class:`Task`.
 
-from dlc.train.trainer import (
-    Task,
-    TaskSetup,
-    Trainer,
-    TrainerConfig,
-    export_weights,
-    load_checkpoint,
-    load_model_weights,
-)
+Modules: ``task`` (the Task contract), ``config`` (TrainerConfig), ``trainer`` (the loop),
+``rng`` (seeding, RNG state), ``run`` (``train(cfg)``, behind ``train.py``), one task per
+network (``denoise_task`` + ``denoise_data``, ``loopnet_task``) and ``export`` (inference
+checkpoints, D-Net threshold calibration). Checkpoint I/O lives in :mod:`dlc.checkpoint`.
+"""
 
-__all__ = [
-    "Task",
-    "TaskSetup",
-    "Trainer",
-    "TrainerConfig",
-    "export_weights",
-    "load_checkpoint",
-    "load_model_weights",
-]
+from dlc.train.config import TrainerConfig
+from dlc.train.task import Task, TaskSetup
+from dlc.train.trainer import Trainer
+
+__all__ = ["Task", "TaskSetup", "Trainer", "TrainerConfig"]

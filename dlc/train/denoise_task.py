@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from dlc.errors import ConfigError
 from dlc.losses.denoise import DenoiseLoss
 from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
-from dlc.train.trainer import Task, TaskSetup
+from dlc.train.denoise_data import DenoiseData
+from dlc.train.task import Task, TaskSetup
 
 
 def flatten_views(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -102,48 +102,12 @@ class DenoiseTask(Task):
         writer.add_image("val/patch", img, step, dataformats="HWC")
 
 
-def _maps(data_cfg, split: str) -> list:
-    from dlc.data.denoise_dataset import paris_maps, synthetic_maps
-
-    src = data_cfg.source
-    if src == "synthetic":
-        seqs = data_cfg[f"{split}_sequences"]
-        return synthetic_maps(data_cfg.root, [str(s) for s in seqs], data_cfg.window,
-                              data_cfg.stride, data_cfg.voxel_m,
-                              data_cfg.get(f"max_maps_per_sequence_{split}"),
-                              data_cfg.sigma_floor,
-                              data_cfg.get("keyframe_distance_m"))  # fmt: skip
-    if src == "paris":
-        files = data_cfg[f"{split}_files"]
-        out = []
-        for f in files:
-            out += paris_maps(f, data_cfg.tile_size_m, data_cfg.sensor_height_m,
-                              dict(data_cfg.noise) if data_cfg.get("noise") else None,
-                              data_cfg.voxel_m, data_cfg.get("max_tiles"),
-                              sigma_floor=data_cfg.sigma_floor)  # fmt: skip
-        return out
-    raise ConfigError(f"data.source must be synthetic|paris, got {src!r}")
-
-
-def make_denoise_task(cfg) -> TaskSetup:
-    """Factory used by ``train.py denoise``: builds model, loss and train/val datasets."""
-    from omegaconf import OmegaConf
-
-    from dlc.data.denoise_dataset import DenoisePatches, patch_config
-
-    mcfg = DenoiseNetConfig.from_any(OmegaConf.to_container(cfg.model, resolve=True))
-    torch.manual_seed(int(cfg.trainer.seed))
-    model = DenoiseNet(mcfg)
-    lcfg = OmegaConf.to_container(cfg.loss, resolve=True)
-    lcfg.pop("name", None)
-    loss = DenoiseLoss(**lcfg)
-    d = cfg.data
-    pcfg = patch_config(OmegaConf.to_container(d.patch, resolve=True))
-    train = DenoisePatches(_maps(d, "train"), mcfg, pcfg, d.patches_per_map, d.cache_dir,
-                           seed=int(cfg.trainer.seed))  # fmt: skip
-    val = DenoisePatches(_maps(d, "val"), mcfg, pcfg, d.val_patches_per_map, d.cache_dir,
-                         seed=12345, fixed=True)  # fmt: skip
-    if d.get("prepare", True):
-        train.prepare()
-        val.prepare()
-    return TaskSetup(DenoiseTask(model, loss), train, val)
+def make_denoise_task(
+    model: DenoiseNetConfig, loss: DenoiseLoss, data: DenoiseData, seed: int
+) -> TaskSetup:
+    """The task builder of ``configs/train/denoise/train.yaml``: D-Net (initialised under
+    ``torch.manual_seed(seed)``), its loss, and the training / validation patches."""
+    torch.manual_seed(int(seed))
+    net = DenoiseNet(model)
+    train, val = data.datasets(model, seed=int(seed))
+    return TaskSetup(DenoiseTask(net, loss), train, val)

@@ -1,18 +1,9 @@
 """One generic trainer for every network in dlc (D-Net, LC-Net).
 
-A network is trained through a :class:`Task`: an ``nn.Module`` with
-
-- ``training_step(batch) -> dict[str, Tensor]``: ``"loss"`` (the scalar to minimise) plus
-  every loss term, logged as ``train/<name>``;
-- ``validation_step(batch) -> dict[str, float]``: metrics, averaged over the validation set
-  and logged as ``val/<name>``; the one named by ``monitor`` picks ``best.ckpt``;
-- optionally ``log_images(writer, step)`` (e.g. a rendered point cloud) and ``on_epoch_start``.
-
-``forward(batch)`` defaults to ``training_step`` so DDP sees a plain forward.
-
-:class:`Trainer` does Adam, StepLR / exponential schedules, gradient clipping, optional bf16
-autocast, validation every epoch, TensorBoard, atomic ``last.ckpt`` / ``best.ckpt`` (model,
-optimizer, scheduler, epoch, RNG state, resolved config; loadable with
+A network is trained through a :class:`~dlc.train.task.Task`. :class:`Trainer` builds the
+optimizer and the per-epoch lr scheduler from the config's factories, does gradient clipping,
+optional bf16 autocast, validation every epoch, TensorBoard, atomic ``last.ckpt`` /
+``best.ckpt`` (model, optimizer, scheduler, epoch, RNG state, resolved config; loadable with
 ``torch.load(weights_only=True)``), bit-identical ``resume``, seeding, a progress bar and DDP
 when started by ``torchrun`` (gloo on CPU, NCCL on GPU).
 """
@@ -22,270 +13,20 @@ from __future__ import annotations
 import json
 import math
 import os
-import random
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 import torch.distributed as dist
-from torch import nn
 from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
-from dlc.errors import ConfigError, DataError
-
-CKPT_FORMAT = "dlc-ckpt-1"
-
-
-class Task(nn.Module):
-    """Base class of a trainable task (see the module docstring)."""
-
-    #: metric (a key of ``validation_step``'s dict) that selects ``best.ckpt``
-    monitor: str = "loss"
-    #: ``"min"`` or ``"max"``
-    monitor_mode: str = "min"
-    #: name stored in checkpoints so that weights of another model are refused
-    model_name: str = "model"
-
-    def training_step(self, batch: Any) -> dict[str, torch.Tensor]:  # pragma: no cover
-        raise NotImplementedError
-
-    def validation_step(self, batch: Any) -> dict[str, float]:  # pragma: no cover
-        raise NotImplementedError
-
-    def forward(self, batch: Any) -> dict[str, torch.Tensor]:
-        return self.training_step(batch)
-
-    def model_config(self) -> dict:
-        """Plain-dict hyper-parameters of the model (stored in checkpoints)."""
-        return {}
-
-
-@dataclass
-class TaskSetup:
-    """What a task factory (``train.py``'s ``TASKS``) returns for the trainer."""
-
-    task: Task
-    train_set: Dataset
-    val_set: Dataset | None = None
-    collate_fn: Callable | None = None
-
-
-@dataclass
-class TrainerConfig:
-    """Trainer settings (``configs/trainer/*.yaml``)."""
-
-    epochs: int = 10
-    batch_size: int = 4
-    val_batch_size: int | None = None
-    num_workers: int = 0
-    lr: float = 1e-3
-    weight_decay: float = 0.0
-    betas: tuple[float, float] = (0.9, 0.999)
-    scheduler: str = "step"  # step | exponential | none
-    step_size: int = 60  # epochs (step)
-    gamma: float = 0.1  # factor per step_size epochs (step) or per epoch (exponential)
-    grad_clip: float = 0.0  # max global grad norm, 0 = off
-    precision: str = "fp32"  # fp32 | bf16 (autocast)
-    seed: int = 0
-    max_steps_per_epoch: int | None = None
-    max_val_steps: int | None = None
-    log_every: int = 10
-    monitor: str | None = None  # default: the task's
-    monitor_mode: str | None = None
-    progress: bool = True
-    resume: bool = False
-    threads: int | None = None  # torch.set_num_threads when set
-    device: str = "auto"  # auto | cpu | cuda
-    tensorboard: bool = True
-
-    @classmethod
-    def from_any(cls, cfg: Any) -> TrainerConfig:
-        if isinstance(cfg, cls):
-            return cfg
-        if cfg is None:
-            return cls()
-        try:
-            from omegaconf import DictConfig, OmegaConf
-
-            if isinstance(cfg, DictConfig):
-                cfg = OmegaConf.to_container(cfg, resolve=True)
-        except ImportError:  # pragma: no cover
-            pass
-        data = dict(cfg)
-        unknown = set(data) - set(cls.__dataclass_fields__)
-        if unknown:
-            raise ConfigError(
-                f"unknown trainer setting(s) {sorted(unknown)}; known: "
-                f"{sorted(cls.__dataclass_fields__)}"
-            )
-        if "betas" in data:
-            data["betas"] = tuple(data["betas"])
-        out = cls(**data)
-        if out.scheduler not in ("step", "exponential", "none"):
-            raise ConfigError(
-                f"trainer.scheduler must be step|exponential|none, got {out.scheduler!r}"
-            )
-        if out.precision not in ("fp32", "bf16"):
-            raise ConfigError(f"trainer.precision must be fp32|bf16, got {out.precision!r}")
-        return out
-
-
-# ----------------------------------------------------------------------------- utilities
-
-
-def seed_everything(seed: int) -> None:
-    """Seed Python, NumPy and torch (all devices)."""
-    random.seed(seed)
-    np.random.seed(seed % 2**32)  # noqa: NPY002 - global state is what users touch
-    torch.manual_seed(seed)
-
-
-def rng_state() -> dict:
-    """RNG states of Python, NumPy and torch as tensors/ints (``weights_only``-safe)."""
-    np_state = np.random.get_state()  # noqa: NPY002
-    py_state = random.getstate()
-    state = {
-        "torch": torch.get_rng_state(),
-        "numpy_keys": torch.from_numpy(np_state[1].astype(np.int64)),
-        "numpy_pos": int(np_state[2]),
-        "numpy_has_gauss": int(np_state[3]),
-        "numpy_cached_gauss": float(np_state[4]),
-        "python": torch.tensor(py_state[1], dtype=torch.int64),
-        "python_version": int(py_state[0]),
-    }
-    if torch.cuda.is_available():
-        state["cuda"] = torch.cuda.get_rng_state_all()
-    return state
-
-
-def set_rng_state(state: Mapping) -> None:
-    """Inverse of :func:`rng_state`."""
-    torch.set_rng_state(state["torch"])
-    np.random.set_state(  # noqa: NPY002
-        (
-            "MT19937",
-            state["numpy_keys"].numpy().astype(np.uint32),
-            int(state["numpy_pos"]),
-            int(state["numpy_has_gauss"]),
-            float(state["numpy_cached_gauss"]),
-        )
-    )
-    random.setstate((int(state["python_version"]), tuple(state["python"].tolist()), None))
-    if "cuda" in state and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda"])
-
-
-def atomic_save(obj: Any, path: str | Path) -> None:
-    """``torch.save`` to a temporary file in the same folder, then ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def plain(obj: Any) -> Any:
-    """A config as plain dicts/lists/str/numbers (OmegaConf resolved) for checkpoints."""
-    try:
-        from omegaconf import DictConfig, ListConfig, OmegaConf
-
-        if isinstance(obj, DictConfig | ListConfig):
-            return OmegaConf.to_container(obj, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
-    if isinstance(obj, Mapping):
-        return {str(k): plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [plain(v) for v in obj]
-    if obj is None or isinstance(obj, bool | int | float | str):
-        return obj
-    return str(obj)
-
-
-def load_checkpoint(path: str | Path) -> dict:
-    """Load a dlc checkpoint with ``weights_only=True``; clear error when it is not one."""
-    path = Path(path)
-    if not path.is_file():
-        raise DataError(path, "checkpoint file does not exist")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - re-raised with the path
-        raise DataError(path, f"not a loadable torch checkpoint ({exc})") from exc
-    if not isinstance(ckpt, dict) or "model" not in ckpt:
-        raise DataError(path, "not a dlc checkpoint (no 'model' state dict)")
-    return ckpt
-
-
-def load_model_weights(
-    model: nn.Module,
-    path: str | Path,
-    model_name: str | None = None,
-    model_config: Mapping | None = None,
-) -> dict:
-    """Load ``path``'s weights into ``model``, refusing other models or configs clearly.
-
-    Checks, in order: the stored ``model_name``, the stored ``model_config`` against
-    ``model_config`` (every differing key is named), then missing / unexpected keys and shape
-    mismatches. Returns the checkpoint dict.
-    """
-    ckpt = load_checkpoint(path)
-    stored = ckpt.get("model_name")
-    if model_name is not None and stored is not None and stored != model_name:
-        raise DataError(path, f"checkpoint is for model {stored!r}, not {model_name!r}")
-    if model_config is not None and ckpt.get("model_config") is not None:
-        a, b = dict(ckpt["model_config"]), plain(dict(model_config))
-        diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
-        if diff:
-            detail = ", ".join(f"{k}: checkpoint={a.get(k)!r} vs config={b.get(k)!r}" for k in diff)
-            raise DataError(path, f"checkpoint model config differs: {detail}")
-    apply_state_dict(model, ckpt["model"], path)
-    return ckpt
-
-
-def apply_state_dict(model: nn.Module, state: Mapping, path: str | Path) -> None:
-    """``model.load_state_dict(state)`` with an error naming missing / unexpected keys and
-    shape mismatches (``path`` is the checkpoint the state came from)."""
-    own = model.state_dict()
-    missing = sorted(set(own) - set(state))
-    unexpected = sorted(set(state) - set(own))
-    shapes = sorted(
-        f"{k}: checkpoint {tuple(state[k].shape)} vs model {tuple(own[k].shape)}"
-        for k in set(own) & set(state)
-        if tuple(state[k].shape) != tuple(own[k].shape)
-    )
-    if missing or unexpected or shapes:
-        parts = []
-        if missing:
-            parts.append(f"missing keys {missing[:5]}")
-        if unexpected:
-            parts.append(f"unexpected keys {unexpected[:5]}")
-        if shapes:
-            parts.append(f"shape mismatch {shapes[:5]}")
-        raise DataError(path, "checkpoint does not fit the model: " + "; ".join(parts))
-    model.load_state_dict(dict(state))
-
-
-def export_weights(
-    ckpt_path: str | Path, out_path: str | Path, extra: Mapping | None = None
-) -> None:
-    """Write a small inference-only checkpoint (model weights, name, config) from a training one."""
-    ckpt = load_checkpoint(ckpt_path)
-    small = {
-        "format": CKPT_FORMAT,
-        "model_name": ckpt.get("model_name"),
-        "model_config": ckpt.get("model_config"),
-        "model": {k: v.detach().clone().float() for k, v in ckpt["model"].items()},
-        "epoch": ckpt.get("epoch"),
-        "metrics": ckpt.get("metrics", {}),
-        "config": ckpt.get("config"),
-    }
-    if extra:
-        small.update(plain(dict(extra)))
-    atomic_save(small, out_path)
+from dlc.checkpoint import CKPT_FORMAT, atomic_save, load_model_weights, plain
+from dlc.errors import ConfigError
+from dlc.train.config import TrainerConfig
+from dlc.train.rng import rng_state, seed_everything, set_rng_state
+from dlc.train.task import Task
 
 
 def _ddp_env() -> tuple[int, int, int]:
@@ -303,9 +44,6 @@ def _to_device(batch: Any, device: torch.device) -> Any:
     if isinstance(batch, list | tuple):
         return type(batch)(_to_device(v, device) for v in batch)
     return batch
-
-
-# ----------------------------------------------------------------------------- trainer
 
 
 class Trainer:
@@ -376,19 +114,8 @@ class Trainer:
         else:
             self.model = self.task
         params = [p for p in self.task.parameters() if p.requires_grad]
-        self.optimizer = torch.optim.Adam(
-            params, lr=self.cfg.lr, betas=self.cfg.betas, weight_decay=self.cfg.weight_decay
-        )
-        if self.cfg.scheduler == "step":
-            self.scheduler = torch.optim.lr_scheduler.StepLR(
-                self.optimizer, step_size=self.cfg.step_size, gamma=self.cfg.gamma
-            )
-        elif self.cfg.scheduler == "exponential":
-            self.scheduler = torch.optim.lr_scheduler.ExponentialLR(
-                self.optimizer, gamma=self.cfg.gamma
-            )
-        else:
-            self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda _: 1.0)
+        self.optimizer = self.cfg.optimizer(params)
+        self.scheduler = self.cfg.scheduler(self.optimizer)
         self.writer = None
         if self.is_main:
             self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -469,6 +196,26 @@ class Trainer:
         if hasattr(self.task, "on_epoch_start"):
             self.task.on_epoch_start(epoch)
 
+    def _train_step(self, step: int, batch: Any) -> dict[str, float]:
+        """One optimizer step; returns the logged terms (plus ``grad_norm`` when clipping)."""
+        batch = _to_device(batch, self.device)
+        with self._autocast():
+            out = self.model(batch)
+        loss = out["loss"]
+        if not torch.isfinite(loss):
+            raise FloatingPointError(
+                f"non-finite loss {loss.item()} at epoch {self.epoch + 1} step {step}: "
+                + ", ".join(f"{k}={float(v):.4g}" for k, v in out.items())
+            )
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.cfg.grad_clip and self.cfg.grad_clip > 0:
+            gnorm = torch.nn.utils.clip_grad_norm_(self.task.parameters(), self.cfg.grad_clip)
+            out = {**out, "grad_norm": gnorm}
+        self.optimizer.step()
+        self.global_step += 1
+        return {k: float(v.detach()) for k, v in out.items()}
+
     def train_epoch(self, loader: DataLoader) -> dict[str, float]:
         from tqdm.auto import tqdm
 
@@ -487,23 +234,7 @@ class Trainer:
         for step, batch in enumerate(loader):
             if step >= total:
                 break
-            batch = _to_device(batch, self.device)
-            with self._autocast():
-                out = self.model(batch)
-            loss = out["loss"]
-            if not torch.isfinite(loss):
-                raise FloatingPointError(
-                    f"non-finite loss {loss.item()} at epoch {self.epoch + 1} step {step}: "
-                    + ", ".join(f"{k}={float(v):.4g}" for k, v in out.items())
-                )
-            self.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            if self.cfg.grad_clip and self.cfg.grad_clip > 0:
-                gnorm = torch.nn.utils.clip_grad_norm_(self.task.parameters(), self.cfg.grad_clip)
-                out = {**out, "grad_norm": gnorm}
-            self.optimizer.step()
-            self.global_step += 1
-            vals = {k: float(v.detach()) for k, v in out.items()}
+            vals = self._train_step(step, batch)
             for k, v in vals.items():
                 sums[k] = sums.get(k, 0.0) + v
             n += 1
@@ -541,6 +272,35 @@ class Trainer:
     def _improved(self, value: float) -> bool:
         return value < self.best if self.monitor_mode == "min" else value > self.best
 
+    def _monitored(self, train_stats: Mapping, val_stats: Mapping) -> float:
+        monitored = val_stats.get(self.monitor, train_stats.get(self.monitor))
+        if monitored is None:
+            raise ConfigError(
+                f"monitored metric {self.monitor!r} is neither a validation metric "
+                f"{sorted(val_stats)} nor a training term {sorted(train_stats)}"
+            )
+        return monitored
+
+    def _record_epoch(self, lr: float, t0: float, metrics: dict, val_stats: dict, improved: bool):
+        """Rank 0: append to ``metrics.jsonl``, log to TensorBoard, write the checkpoints."""
+        record = {"epoch": self.epoch, "lr": lr, "time_s": time.time() - t0, **metrics}
+        self.history.append(record)
+        with open(self.out_dir / "metrics.jsonl", "a") as f:
+            f.write(json.dumps(record) + "\n")
+        if self.writer is not None:
+            for k, v in val_stats.items():
+                self.writer.add_scalar(f"val/{k}", v, self.epoch)
+            self.writer.add_scalar("epoch_lr", lr, self.epoch)
+            if hasattr(self.task, "log_images"):
+                self.task.log_images(self.writer, self.epoch)
+            self.writer.flush()
+        ckpt = self.checkpoint(metrics)
+        atomic_save(ckpt, self.out_dir / "last.ckpt")
+        if improved:
+            atomic_save(ckpt, self.out_dir / "best.ckpt")
+        shown = ", ".join(f"{k}={v:.4g}" for k, v in metrics.items())
+        print(f"epoch {self.epoch}/{self.cfg.epochs} lr={lr:.3g} {shown}", flush=True)
+
     def fit(self) -> dict:
         """Train for ``cfg.epochs`` epochs (continuing from ``last.ckpt`` with ``resume``).
 
@@ -563,33 +323,12 @@ class Trainer:
             self.epoch += 1
             metrics = {**{f"train/{k}": v for k, v in train_stats.items()}}
             metrics.update({f"val/{k}": v for k, v in val_stats.items()})
-            monitored = val_stats.get(self.monitor, train_stats.get(self.monitor))
-            if monitored is None:
-                raise ConfigError(
-                    f"monitored metric {self.monitor!r} is neither a validation metric "
-                    f"{sorted(val_stats)} nor a training term {sorted(train_stats)}"
-                )
+            monitored = self._monitored(train_stats, val_stats)
             improved = self._improved(monitored)
             if improved:
                 self.best = float(monitored)
             if self.is_main:
-                record = {"epoch": self.epoch, "lr": lr, "time_s": time.time() - t0, **metrics}
-                self.history.append(record)
-                with open(self.out_dir / "metrics.jsonl", "a") as f:
-                    f.write(json.dumps(record) + "\n")
-                if self.writer is not None:
-                    for k, v in val_stats.items():
-                        self.writer.add_scalar(f"val/{k}", v, self.epoch)
-                    self.writer.add_scalar("epoch_lr", lr, self.epoch)
-                    if hasattr(self.task, "log_images"):
-                        self.task.log_images(self.writer, self.epoch)
-                    self.writer.flush()
-                ckpt = self.checkpoint(metrics)
-                atomic_save(ckpt, self.out_dir / "last.ckpt")
-                if improved:
-                    atomic_save(ckpt, self.out_dir / "best.ckpt")
-                shown = ", ".join(f"{k}={v:.4g}" for k, v in metrics.items())
-                print(f"epoch {self.epoch}/{self.cfg.epochs} lr={lr:.3g} {shown}", flush=True)
+                self._record_epoch(lr, t0, metrics, val_stats, improved)
         if self.writer is not None:
             self.writer.close()
         summary = {

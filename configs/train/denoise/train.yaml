@@ -3,13 +3,20 @@
 defaults:
   - model: dnet
   - loss: full
-  - data: synthetic
+  - data: synthetic        # synthetic | paris
   - trainer: default
   - geometry/neighbors@geometry.neighbors: octree
-  - experiment: cpu
   - _self_
+  - experiment: cpu        # cpu | paper | ablation | smoke: override the groups above
 
-task: denoise
+# The task builder: make_denoise_task(model, loss, data, seed) -> dlc.train.TaskSetup, with
+# the model, loss and data nodes instantiated from their _target_.
+task:
+  _target_: dlc.train.denoise_task.make_denoise_task
+  model: ${model}
+  loss: ${loss}
+  data: ${data}
+  seed: ${trainer.seed}
 resume: false
 out_dir: outputs/train/denoise/${now:%Y-%m-%d}/${now:%H-%M-%S}
 

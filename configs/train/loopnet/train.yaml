@@ -7,19 +7,28 @@ defaults:
   - data: synthetic
   - trainer: default      # shared configs/trainer
   - sensor: hdl64         # shared configs/sensor: the range-image projection
-  - experiment: null
   - _self_
+  - experiment: null      # paper: overrides the profile below
+  - override trainer/scheduler: exponential
 
+# The task builder: make_loopnet_task(model, loss, data, sensor, seed) -> dlc.train.TaskSetup,
+# with the model, loss and data nodes instantiated from their _target_.
+task:
+  _target_: dlc.train.loopnet_task.make_loopnet_task
+  model: ${model}
+  loss: ${loss}
+  data: ${data}
+  sensor: ${sensor}
+  seed: ${trainer.seed}
 out_dir: outputs/train/loopnet/${now:%Y-%m-%d_%H-%M-%S}
-resume: null
+resume: false
 
 trainer:
   epochs: 12               # x data.epoch_size 2048 pairs: ~770 steps, ~20 min on the shared 2 cores
   batch_size: 32
   val_batch_size: 128
-  lr: 1.0e-3
-  scheduler: exponential
-  gamma: 0.85              # per epoch
+  optimizer: {lr: 1.0e-3}
+  scheduler: {gamma: 0.85} # per epoch
   grad_clip: 5.0
   threads: 1               # one thread is ~3x faster than two on a loaded 2-core machine
   log_every: 10

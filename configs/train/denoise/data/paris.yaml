@@ -1,8 +1,8 @@
 # Paris-rue-Madame (the paper's training set): tiles with injected noise (dlc.data.augment).
 defaults:
-  - synthetic
+  - patches
   - _self_
-source: paris
+_target_: dlc.train.denoise_data.ParisMaps
 train_files: ["${oc.env:PARIS_ROOT,datasets/paris}/GT_Madame1_2.ply"]
 val_files: ["${oc.env:PARIS_ROOT,datasets/paris}/GT_Madame1_3.ply"]
 tile_size_m: 20.0

@@ -1,4 +1,5 @@
 # dlc.losses.DenoiseLoss: L_den = geo L_Geo + rep L_R + normal L_N + outlier BCE.
+_target_: dlc.losses.denoise.DenoiseLoss
 weights: {geo: 5.0, rep: 0.01, normal: 0.1, outlier: 1.0}   # geo ~ metres: scaled up
 rep_k: 4
 rep_lambda: 400.0          # 1/m^2: exp(-lambda d^2) ~ 0.37 at 5 cm

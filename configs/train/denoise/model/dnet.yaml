@@ -1,4 +1,5 @@
 # dlc.models.DenoiseNetConfig (DESIGN.md method step 2). Radii in metres.
+_target_: dlc.models.denoise_net.DenoiseNetConfig
 k_small: 16
 k_large: 16
 r_small: 0.3

@@ -1,5 +1,6 @@
 # LC-Net with the point-convolution encoder (after the paper's FG-Conv) on the downsampled
 # keyframe cloud; same pair head and losses as encoder=range.
+_target_: dlc.models.lc_net.LCNetConfig
 encoder: point
 rows: 16
 cols: 180

@@ -1,4 +1,5 @@
 # LC-Net with the range-image encoder (CPU default). dlc.models.lc_net.LCNetConfig.
+_target_: dlc.models.lc_net.LCNetConfig
 encoder: range
 rows: 16                  # network range image; vertical FOV from the sensor config
 cols: 180                 # <= half the azimuth samples of the sensors it sees (sim: 320)

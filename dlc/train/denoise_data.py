@@ -1,0 +1,119 @@
+"""D-Net training data: where the local maps come from (``configs/train/denoise/data/*.yaml``,
+one ``_target_`` per source) and the patch datasets cut from them."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+from dlc.data.denoise_dataset import DenoisePatches, paris_maps, patch_config, synthetic_maps
+from dlc.errors import ConfigError
+from dlc.models.denoise_net import DenoiseNetConfig
+
+SPLITS = ("train", "val")
+#: validation patches are the same every epoch, drawn with this seed
+VAL_SEED = 12345
+
+
+@dataclass
+class DenoiseData(ABC):
+    """Patch settings shared by every map source (``data/patches.yaml``).
+
+    Args:
+        voxel_m: local-map voxel size, metres.
+        sigma_floor: curvature weight of flat regions in L_Geo.
+        patches_per_map, val_patches_per_map: samples per map and epoch.
+        cache_dir: where preprocessed local maps are stored.
+        prepare: build every cached map before training.
+        patch: :class:`dlc.data.denoise_dataset.PatchConfig` fields.
+    """
+
+    voxel_m: float
+    sigma_floor: float
+    patches_per_map: int
+    val_patches_per_map: int
+    cache_dir: str
+    prepare: bool
+    patch: dict
+
+    @abstractmethod
+    def maps(self, split: str) -> list:
+        """``(key, build_fn)`` local maps of ``split`` (``train`` or ``val``)."""
+
+    def datasets(self, model_cfg: DenoiseNetConfig, seed: int) -> tuple[DenoisePatches, ...]:
+        """Training patches (seeded by ``seed``) and fixed validation patches, prepared
+        (cached) when ``prepare``."""
+        pcfg = patch_config(self.patch)
+        train = DenoisePatches(self.maps("train"), model_cfg, pcfg, self.patches_per_map,
+                               self.cache_dir, seed=seed)  # fmt: skip
+        val = DenoisePatches(self.maps("val"), model_cfg, pcfg, self.val_patches_per_map,
+                             self.cache_dir, seed=VAL_SEED, fixed=True)  # fmt: skip
+        if self.prepare:
+            train.prepare()
+            val.prepare()
+        return train, val
+
+
+def _check_split(split: str) -> None:
+    if split not in SPLITS:
+        raise ConfigError(f"data split must be one of {SPLITS}, got {split!r}")
+
+
+@dataclass
+class SyntheticMaps(DenoiseData):
+    """Keyframe local maps of dlc's synthetic sequences (KITTI layout with labels/ and clean/).
+
+    Args:
+        root: dataset folder (``sequences/``, ``poses/``).
+        train_sequences, val_sequences: sequence names.
+        keyframe_distance_m: the pipeline's keyframe rule (the scans since the last keyframe);
+            None: a fixed ``window`` of scans ending at each frame.
+        stride: every ``stride``-th local map.
+        max_maps_per_sequence_train, max_maps_per_sequence_val: caps (None: all).
+    """
+
+    root: str
+    train_sequences: list
+    val_sequences: list
+    keyframe_distance_m: float | None
+    window: int | None
+    stride: int
+    max_maps_per_sequence_train: int | None
+    max_maps_per_sequence_val: int | None
+
+    def maps(self, split: str) -> list:
+        _check_split(split)
+        seqs = [str(s) for s in getattr(self, f"{split}_sequences")]
+        return synthetic_maps(self.root, seqs, self.window, self.stride, self.voxel_m,
+                              getattr(self, f"max_maps_per_sequence_{split}"), self.sigma_floor,
+                              self.keyframe_distance_m)  # fmt: skip
+
+
+@dataclass
+class ParisMaps(DenoiseData):
+    """Paris-rue-Madame tiles with injected noise (the paper's training set).
+
+    Args:
+        train_files, val_files: ``.ply`` files.
+        tile_size_m: tile edge, metres.
+        sensor_height_m: virtual sensor height above the tile's median height, metres.
+        max_tiles: cap per file (None: all).
+        noise: :func:`dlc.data.augment.inject_noise` settings (None: its defaults).
+    """
+
+    train_files: list
+    val_files: list
+    tile_size_m: float
+    sensor_height_m: float
+    max_tiles: int | None
+    noise: dict | None
+
+    def maps(self, split: str) -> list:
+        _check_split(split)
+        out = []
+        for f in getattr(self, f"{split}_files"):
+            out += paris_maps(f, self.tile_size_m, self.sensor_height_m,
+                              dict(self.noise) if self.noise else None,
+                              self.voxel_m, self.max_tiles,
+                              sigma_floor=self.sigma_floor)  # fmt: skip
+        return out

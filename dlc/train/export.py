@@ -1,0 +1,112 @@
+"""Inference checkpoints from training ones: ``python -m dlc.train.export TRAIN_CKPT OUT.pt``.
+
+D-Net (``model_name: DenoiseNet``) also gets its outlier threshold calibrated on the run's
+validation patches (:func:`export_dnet`); any other network is exported as is
+(:func:`dlc.checkpoint.export_weights`).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+
+import torch
+
+from dlc.checkpoint import (
+    apply_state_dict,
+    atomic_save,
+    export_weights,
+    inference_checkpoint,
+    load_checkpoint,
+)
+from dlc.data.denoise_dataset import DenoisePatches, patch_config
+from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
+from dlc.pr import max_f1_threshold
+from dlc.train.denoise_task import DenoiseTask
+
+#: calibration patches are drawn with this seed (not the training or validation one)
+CALIBRATION_SEED = 54321
+
+
+def calibrate_threshold(model: DenoiseNet, dataset, max_samples: int | None = None) -> dict:
+    """Outlier-logit threshold with the best F1 on ``dataset`` (denoising patches, e.g. the
+    validation split). Returns ``{"threshold", "f1", "precision", "recall"}``."""
+    from torch.utils.data import default_collate
+
+    task = DenoiseTask(model, None).eval()
+    logits, labels = [], []
+    n = len(dataset) if max_samples is None else min(max_samples, len(dataset))
+    with torch.no_grad():
+        for i in range(n):
+            out, b = task.run(default_collate([dataset[i]]))
+            logits.append(out["logit"].flatten())
+            labels.append(b["noise"].flatten() > 0.5)
+    return max_f1_threshold(torch.cat(logits).numpy(), torch.cat(labels).numpy())
+
+
+def calibration_patches(config: Mapping, per_map: int = 8, split: str = "val") -> DenoisePatches:
+    """Patches of the ``split`` maps of a ``train.py denoise`` run (its resolved ``config``)
+    with uniformly random centres: the class balance of whole local maps, not the
+    noise-enriched one of training."""
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.create(dict(config))
+    data = instantiate(cfg.data, _convert_="all")
+    mcfg = instantiate(cfg.model, _convert_="all")
+    pcfg = patch_config(data.patch)
+    pcfg.noise_centre_prob = 0.0
+    return DenoisePatches(data.maps(split), mcfg, pcfg, per_map, data.cache_dir,
+                          seed=CALIBRATION_SEED, fixed=True)  # fmt: skip
+
+
+def export_dnet(
+    train_ckpt: str | Path,
+    out_path: str | Path,
+    extra: dict | None = None,
+    calibrate: bool = True,
+    calibration_split: str = "val",
+    per_map: int = 8,
+) -> dict:
+    """Write a small inference checkpoint (fp32 weights of the network only, its config, the
+    run's config and metrics) from a ``train.py denoise`` checkpoint. With ``calibrate`` the
+    outlier threshold is set to the max-F1 one on :func:`calibration_patches` of the run's
+    ``calibration_split`` maps (validation by default; never test data). Returns what was
+    saved."""
+    ckpt = load_checkpoint(train_ckpt)
+    small = inference_checkpoint({**ckpt, "model_name": "DenoiseNet"}, extra)
+    model = DenoiseNet(DenoiseNetConfig.from_any(ckpt["model_config"]))
+    apply_state_dict(model, small["model"], train_ckpt)
+    loss_cfg = (ckpt.get("config") or {}).get("loss")
+    if loss_cfg is not None and loss_cfg["weights"]["outlier"] == 0.0:
+        # trained without the outlier term (loss=no_outlier, the paper's D-Net): its logit
+        # means nothing, so nothing is removed and points are only moved
+        small["threshold"] = float("inf")
+        small["calibration"] = {"threshold": float("inf"), "reason": "outlier loss weight 0"}
+    elif calibrate and ckpt.get("config"):
+        ds = calibration_patches(ckpt["config"], per_map, calibration_split)
+        small["calibration"] = {**calibrate_threshold(model.eval(), ds), "split": calibration_split,
+                                "samples": len(ds)}  # fmt: skip
+        small["threshold"] = small["calibration"]["threshold"]
+    atomic_save(small, out_path)
+    return small
+
+
+def main(argv: list[str]) -> None:
+    """``TRAIN_CKPT OUT.pt [--no-calibrate]``."""
+    args = [a for a in argv if not a.startswith("--")]
+    if len(args) != 2:
+        sys.exit("usage: python -m dlc.train.export TRAIN_CKPT OUT.pt [--no-calibrate]")
+    src, dst = args
+    if load_checkpoint(src).get("model_name") == "DenoiseNet":
+        saved = export_dnet(src, dst, calibrate="--no-calibrate" not in argv)
+    else:
+        saved = export_weights(src, dst)
+    size = Path(dst).stat().st_size / 1e6
+    print(f"wrote {dst} ({size:.2f} MB, {saved['model_name']}, epoch {saved['epoch']}, "
+          f"calibration {saved.get('calibration')})")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,42 @@
+"""The training entry point behind ``train.py``: compose -> build the task -> fit."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from dlc.train.config import TrainerConfig
+from dlc.train.trainer import Trainer
+
+
+def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
+    """Train the task of a composed ``configs/train/<task>/train.yaml``.
+
+    ``cfg.task`` names the task builder (``_target_``) and its arguments (the instantiated
+    ``model``, ``loss``, ``data`` nodes, ...); ``cfg.trainer`` holds the trainer settings with
+    ``_partial_`` optimizer and scheduler nodes. The run goes to ``out_dir`` (default: the Hydra
+    run directory). Returns the trainer's summary.
+    """
+    from hydra.utils import instantiate
+
+    if out_dir is None:
+        from hydra.core.hydra_config import HydraConfig
+
+        out_dir = HydraConfig.get().runtime.output_dir
+    setup = instantiate(cfg.task, _convert_="all")
+    trainer = Trainer(
+        TrainerConfig.from_any(cfg.trainer),
+        setup.task,
+        setup.train_set,
+        setup.val_set,
+        out_dir=Path(out_dir),
+        collate_fn=setup.collate_fn,
+        config=OmegaConf.to_container(cfg, resolve=True),
+    )
+    summary = trainer.fit()
+    if trainer.is_main:
+        report = {"task": setup.task.model_name, "out_dir": str(out_dir), **summary}
+        print(json.dumps(report, indent=2))
+    return summary
