@@ -16,6 +16,7 @@ from slam_fixtures import FRAMES, copy_sequence, scan_path, tiny_synthetic, writ
 
 from dlc.errors import DataError
 from dlc.eval.odometry import ate_rmse
+from dlc.eval.trajectory_files import evaluate_files
 from dlc.geometry.se3 import make_pose, rotation_angle
 from dlc.io import GenericFolderSequence, KittiSequence
 from dlc.io.frame import FirstFrames
@@ -117,9 +118,7 @@ def test_run_slam_end_to_end(root, tmp_path):
     assert kf.shape[1] == 15 and kf[0, 1] == 0 and len(kf) == metrics["keyframes"] > 2
 
     # scripts/eval_odometry.py scores the written file against the GT file with the same numbers
-    scored = load_script("eval_odometry").evaluate_files(
-        out / "poses_kitti.txt", root / "poses" / "00.txt"
-    )
+    scored = evaluate_files(out / "poses_kitti.txt", root / "poses" / "00.txt")
     assert scored["ate_rmse_m"] == pytest.approx(metrics["ate_rmse_m"], rel=1e-9)
     assert scored["rpe_trans_m"] == pytest.approx(metrics["rpe_trans_m"], rel=1e-9)
 
