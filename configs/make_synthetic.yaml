@@ -10,7 +10,7 @@ defaults:
 frames: 200               # sweeps at sensor.rate_hz (10 Hz)
 seed: 0
 sequence: "90"
-root: datasets/synthetic
+root: ${oc.select:suite.root,datasets/synthetic}   # default: the suite's root
 overwrite: false          # regenerate sequences that are already complete
 only: null                # with a suite: list of sequence names to generate
 route: null               # street-grid nodes [[i, j], ...]; null = seeded random walk

@@ -12,7 +12,6 @@ The ratio full / bare is the overhead of the noise models and the writer.
 from __future__ import annotations
 
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,15 +22,14 @@ from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from dlc.io.kitti import write_labels, write_point_timestamps, write_scan  # noqa: E402
-from dlc.sim import build_world, load_option  # noqa: E402
-from dlc.sim import noise as nz  # noqa: E402
-from dlc.sim.raycast import RayCaster  # noqa: E402
-from dlc.sim.scan import simulate_scan  # noqa: E402
-from dlc.sim.sensors import Sensor  # noqa: E402
-from dlc.sim.trajectory import make_trajectory  # noqa: E402
+from dlc.config_path import config_dir
+from dlc.io.kitti import write_labels, write_point_timestamps, write_scan
+from dlc.sim import build_world, load_option
+from dlc.sim import noise as nz
+from dlc.sim.raycast import RayCaster
+from dlc.sim.scan import simulate_scan
+from dlc.sim.sensors import Sensor
+from dlc.sim.trajectory import make_trajectory
 
 
 def bench_sensor(world, sensor: Sensor, noise: dict, frames: int, seed: int, threads: int,
@@ -63,7 +61,7 @@ def bench_sensor(world, sensor: Sensor, noise: dict, frames: int, seed: int, thr
     return result
 
 
-@hydra.main(config_path="../configs", config_name="bench_sim", version_base="1.3")
+@hydra.main(config_path=str(config_dir()), config_name="bench_sim", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", str(cfg.threads))
     scene = OmegaConf.to_container(cfg.scene, resolve=True)

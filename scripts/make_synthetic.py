@@ -11,7 +11,6 @@ revisits within 5 m and more than 30 s apart, split by direction).
 from __future__ import annotations
 
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -21,9 +20,8 @@ from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from dlc.sim import generate_sequence, generate_suite  # noqa: E402
+from dlc.config_path import config_dir
+from dlc.sim import generate_sequence, generate_suite
 
 
 def summary_table(rows: list[dict], title: str) -> Table:
@@ -59,20 +57,18 @@ def summary_table(rows: list[dict], title: str) -> Table:
     return table
 
 
-@hydra.main(config_path="../configs", config_name="make_synthetic", version_base="1.3")
+@hydra.main(config_path=str(config_dir()), config_name="make_synthetic", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", str(cfg.threads))
     base = OmegaConf.to_container(cfg, resolve=True)
     t0 = time.perf_counter()
+    root = Path(to_absolute_path(cfg.root))  # root= on the command line, else the suite's
     if cfg.get("suite"):
         suite = base.pop("suite")
-        root_cli = next((a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("root=")), None)
-        root = Path(to_absolute_path(root_cli or suite.get("root") or cfg.root))
         rows = generate_suite(suite, base, root, overwrite=cfg.overwrite, progress=cfg.progress,
                               threads=cfg.threads, only=cfg.only)  # fmt: skip
         title = f"suite={suite.get('name', '?')} -> {root}"
     else:
-        root = Path(to_absolute_path(cfg.root))
         rows = [generate_sequence(base, root, cfg.sequence, overwrite=cfg.overwrite,
                                   progress=cfg.progress, threads=cfg.threads)]  # fmt: skip
         title = f"sequence {rows[0]['sequence']} -> {root}"

@@ -50,7 +50,8 @@ Conventions:
   frame)``: the same config gives byte-identical files (PNGs included).
 
 Python API: :func:`generate_sequence`, :func:`generate_suite`, :func:`base_config`,
-:func:`build_trajectory` (world + trajectory without ray casting).
+:func:`build_trajectory` (world + trajectory without ray casting), :func:`local_map` (sweeps
+merged into one cloud, e.g. for benchmarks).
 """
 
 from dlc.sim.config import base_config, load_option, sequence_config
@@ -62,6 +63,7 @@ from dlc.sim.generate import (
     generate_suite,
     is_complete,
 )  # fmt: skip
+from dlc.sim.local_maps import local_map
 from dlc.sim.revisits import find_revisits
 
 __all__ = [
@@ -74,5 +76,6 @@ __all__ = [
     "generate_suite",
     "is_complete",
     "load_option",
+    "local_map",
     "sequence_config",
 ]

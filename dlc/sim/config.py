@@ -74,8 +74,8 @@ def base_config(**overrides) -> dict:
             for group, option in item.items():
                 if option is not None and group in ("scene", "sensor", "noise"):
                     cfg[group] = load_option(group, option)
-    raw.pop("hydra", None)
-    raw.pop("out_dir", None)
+    for key in ("hydra", "out_dir", "root"):  # where the script writes, not what it generates
+        raw.pop(key, None)
     cfg.update(raw)
     for key, value in overrides.items():
         if key in ("scene", "sensor", "noise") and isinstance(value, str):

@@ -31,7 +31,7 @@ from dlc.sim import plots
 from dlc.sim.config import fingerprint, load_option, sequence_config, to_dict
 from dlc.sim.raycast import RayCaster
 from dlc.sim.revisits import CROSSING, OPPOSITE, SAME, Revisits, find_revisits
-from dlc.sim.scan import simulate_scan
+from dlc.sim.scan import Scan, simulate_scan
 from dlc.sim.sensors import Sensor
 from dlc.sim.trajectory import Trajectory, make_trajectory
 from dlc.sim.worlds.base import World
@@ -95,7 +95,7 @@ def _label_fractions(counts: np.ndarray) -> dict:
     return {NAMES[k]: round(float(counts[k]) / total, 5) for k in (CLEAN, GHOST, OUTLIER, MIXED)}
 
 
-def _resolve(cfg) -> dict:
+def resolve_config(cfg) -> dict:
     """Plain copy of a sequence config with the noise, IMU and GPS defaults filled in."""
     cfg = to_dict(cfg)
     cfg["noise"] = nz.merge_defaults(cfg.get("noise"))
@@ -137,6 +137,15 @@ def _write_static(tmp: Path, cfg: dict, world: World, traj: Trajectory,
     return poses, vertices
 
 
+def simulate_frame(caster: RayCaster, traj: Trajectory, sensor: Sensor, cfg: dict, k: int,
+                   t: float) -> Scan:  # fmt: skip
+    """Frame ``k`` (sweep start ``t``, s) of a resolved sequence config, with its own generator
+    ``(seed, 7, k)``: the scan that velodyne/NNNNNN.bin of the sequence holds."""
+    rng = np.random.default_rng([int(cfg["seed"]), 7, k])
+    return simulate_scan(caster, traj, sensor, cfg["noise"], t, rng,
+                         distortion=bool(cfg["motion_distortion"]))  # fmt: skip
+
+
 def _write_frames(tmp: Path, cfg: dict, name: str, world: World, traj: Trajectory,
                   sensor: Sensor, times: np.ndarray, progress: bool,
                   threads: int) -> tuple[np.ndarray, list[int]]:  # fmt: skip
@@ -149,9 +158,7 @@ def _write_frames(tmp: Path, cfg: dict, name: str, world: World, traj: Trajector
     bar = tqdm(total=len(times), desc=f"{name} {world.name}/{sensor.name}", unit="frame",
                disable=not progress, leave=False)  # fmt: skip
     for k, t in enumerate(times):
-        rng = np.random.default_rng([int(cfg["seed"]), 7, k])
-        scan = simulate_scan(caster, traj, sensor, cfg["noise"], float(t), rng,
-                             distortion=bool(cfg["motion_distortion"]))  # fmt: skip
+        scan = simulate_frame(caster, traj, sensor, cfg, k, float(t))
         stem = f"{k:06d}"
         write_scan(tmp / "velodyne" / f"{stem}.bin", scan.points)
         write_labels(tmp / "labels" / f"{stem}.label", scan.labels)
@@ -245,7 +252,7 @@ def generate_sequence(cfg, root: str | Path, sequence: str | int, overwrite: boo
     is written to ``ROOT/.partial/XX`` and moved to ``sequences/XX`` when done; an existing
     complete sequence with the same config is skipped unless ``overwrite``.
     """
-    cfg = _resolve(cfg)
+    cfg = resolve_config(cfg)
     root = Path(root)
     name = sequence_name(sequence)
     seq_dir = root / "sequences" / name
