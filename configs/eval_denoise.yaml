@@ -1,10 +1,10 @@
-# python scripts/eval_denoise.py dataset=synthetic denoiser=dnet,sor,ror,dror,none
+# python scripts/eval_denoise.py dataset=synthetic denoisers=[dnet,sor,ror,dror,none]
 # Local maps (window scans in the keyframe frame, GT poses) of the test sequences.
 defaults:
   - dataset: synthetic
   - _self_
 
-methods: [dnet, sor, ror, dror, none]    # options of configs/denoiser; on the CLI: denoiser=a,b,c
+denoisers: [dnet, sor, ror, dror, none]  # options of configs/denoiser, composed by Hydra
 dnet_checkpoint: checkpoints/denoise_net.pt
 dnet_variants: null        # more D-Net rows: {label: checkpoint}, e.g. the loss ablations
 sequences: ["00", "02", "05", "08", "60", "70"]

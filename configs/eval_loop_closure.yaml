@@ -1,5 +1,5 @@
 # python scripts/eval_loop_closure.py dataset=kitti dataset.root=ROOT sequences=[00,02,05,08] \
-#     loop=lcnet,scancontext,mapclosures denoiser=none,dnet
+#     loops=[lcnet,scancontext,mapclosures] denoisers=[none,dnet]
 # python scripts/eval_loop_closure.py dataset=synthetic        (our suite: 00/02/05/08/60/70)
 defaults:
   - dataset: synthetic
@@ -11,9 +11,10 @@ val_sequence: auto         # operating threshold = F1max threshold here (auto: 1
 val_root: auto             # where val_sequence lives; auto: simulator data -> synthetic_val_root,
                            # else dataset.root (KITTI: 06); or a path
 synthetic_val_root: datasets/synthetic_loop   # LC-Net's training-side sequences (10-19)
-# On the command line `loop=a,b` / `denoiser=a,b` set these lists (the script rewrites them).
+# Method lists: each entry is an option of the config group, composed by Hydra
+# (dlc.eval.script_config.compose_option); on the command line loops=[a,b] denoisers=[a,b].
 loops: [lcnet, scancontext, mapclosures]   # options of configs/loop
-denoisers: [none]          # options of configs/denoiser, e.g. none,dnet (sor: plumbing)
+denoisers: [none]          # options of configs/denoiser, e.g. [none,dnet] (none: clouds as read)
 lcnet_checkpoint: null     # LC-Net weights (null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt)
 loop_overrides: {}         # per detector, e.g. +loop_overrides.scancontext.num_candidates=25
 exclude_recent: 50         # keyframes right before a query that are never candidates

@@ -59,8 +59,8 @@ tables:
 # Table IV comes from the LC-Net evaluation: an existing run directory of
 # scripts/eval_loop_closure.py (with table.md / results.json), or null to run it here.
 loop_eval_dir: null
-loop_eval_overrides: [dataset=synthetic, "sequences=[00,02,05,08]", "loop=lcnet,scancontext",
-                      "denoiser=none,dnet"]
+loop_eval_overrides: [dataset=synthetic, "sequences=[00,02,05,08]", "loops=[lcnet,scancontext]",
+                      "denoisers=[none,dnet]"]
 revisit:              # Table II ground truth (keyframes), as in the loop-closure evaluation
   max_distance_m: 4.0
   min_time_gap_s: 30.0

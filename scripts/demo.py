@@ -1,109 +1,20 @@
-"""``make demo``: the main job on the embedded synthetic default, end to end.
-
-1. generate ``suite=demo`` (one short sequence per scene) unless it is already there;
-2. run the full system (Denoise-Net + LC-Net + GTSAM), its ablations and the baselines
-   (KISS-ICP, KISS-SLAM) on it with the shipped checkpoints, and print Tables I-IV
-   (``scripts/make_tables.py``; the SLAM runs of the D-Net loss ablations are skipped to keep
-   the time budget);
-3. evaluate the denoisers, and the loss-ablation checkpoints that are present, on its local
-   maps (``scripts/eval_denoise.py``: table, before/after PNGs).
-
-Finished runs are reused, so a second ``make demo`` only prints. Ends with where every
-output went.
-"""
+"""``make demo``: the main job on the embedded synthetic default, end to end (generate the demo
+suite, Tables I-IV, the denoising evaluation); see :mod:`dlc.eval.demo`."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig, OmegaConf
-from rich.console import Console
+from omegaconf import DictConfig
 
-from dlc.errors import ConfigError
-
-REPO = Path(__file__).resolve().parents[1]
-console = Console()
+from dlc.config_path import config_dir
+from dlc.eval.demo import run
 
 
-def step(title: str, args: list[str]) -> float:
-    console.rule(title)
-    t0 = time.perf_counter()
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, *args], cwd=REPO, env=env)
-    if proc.returncode != 0:
-        raise SystemExit(f"demo step failed: {' '.join(args)} (exit {proc.returncode})")
-    return time.perf_counter() - t0
-
-
-TABLE_CONFIGS = set(OmegaConf.load(REPO / "configs" / "make_tables.yaml").configs)
-
-
-@hydra.main(config_path="../configs", config_name="demo", version_base="1.3")
+@hydra.main(config_path=str(config_dir()), config_name="demo", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    from dlc.sim import base_config, generate_suite
-
-    t_start = time.perf_counter()
-    missing = [c for c in cfg.checkpoints if not (REPO / c).is_file()]
-    if missing:
-        raise ConfigError(f"shipped checkpoints missing: {missing} (see checkpoints/README.md)")
-    out = Path(cfg.out_dir)
-    sequences = [str(s) for s in cfg.sequences]
-    seq_list = "[" + ",".join(sequences) + "]"
-    console.rule("1/3 synthetic demo suite")
-    t0 = time.perf_counter()
-    generate_suite("demo", base_config(), root=cfg.dataset_root, threads=int(cfg.threads))
-    times = {"generate": time.perf_counter() - t0}
-
-    overrides = [
-        f"dataset_root={cfg.dataset_root}",
-        f"sequences={seq_list}",
-        f"runs_dir={(out / 'runs').resolve()}",
-        f"out_dir={(out / 'tables').resolve()}",
-        f"loop_eval_overrides=['dataset=synthetic','sequences={seq_list}',"
-        "'loop=lcnet,scancontext','denoiser=none']",
-        f"skip=[{','.join(k for k in cfg.ablations if k in TABLE_CONFIGS)}]",
-    ]
-    present = {k: v for k, v in cfg.ablations.items() if (REPO / v).is_file()}
-    variants = ",".join(f"{k}:'{v}'" for k, v in present.items())
-    times["tables"] = step(
-        "2/3 full system, baselines, Tables I-IV", ["scripts/make_tables.py", *overrides]
-    )
-    times["denoise"] = step(
-        "3/3 denoising evaluation",
-        [
-            "scripts/eval_denoise.py",
-            f"dataset.root={cfg.dataset_root}",
-            f"sequences={seq_list}",
-            "denoiser=dnet,sor,ror,dror,none",
-            f"out_dir={(out / 'denoise').resolve()}",
-            "progress=false",
-            "maps_per_sequence=2",
-            f"dnet_variants={{{variants}}}",
-        ],
-    )
-    console.rule("outputs")
-    console.print(
-        f"data:            {cfg.dataset_root}/sequences/{{{','.join(sequences)}}} "
-        "(overview.png, scan_labels.png per sequence)"
-    )
-    console.print(
-        f"runs:            {out / 'runs'}/<sequence>/<config>/ (trajectory.png, "
-        "loops.csv, map.ply, metrics.json)"
-    )
-    console.print(f"tables:          {out / 'tables' / 'tables.md'} (+ cells.json)")
-    console.print(f"loop closure:    {out / 'runs' / 'loop_closure'} (table.md, PR curves)")
-    console.print(f"denoising:       {out / 'denoise'} (table, before/after PNGs)")
-    total = time.perf_counter() - t_start
-    console.print(
-        "time: "
-        + ", ".join(f"{k} {v:.0f} s" for k, v in times.items())
-        + f"; total {total / 60:.1f} min"
-    )
+    run(cfg, scripts=Path(__file__).resolve().parent)
 
 
 if __name__ == "__main__":

@@ -4,240 +4,25 @@
     python scripts/make_tables.py run=none format=latex # only read finished runs
     python scripts/make_tables.py sequences=[80,81,82] runs_dir=outputs/demo/tables
 
-Each configuration of ``configs/make_tables.yaml`` runs once per sequence into
-``runs_dir/<sequence>/<config>/`` (``scripts/run_slam.py`` or ``scripts/run_baseline.py``);
-Table IV comes from ``scripts/eval_loop_closure.py``. Writes ``tables.md`` (or ``tables.tex``)
-and ``cells.json`` (every cell -> the run directory it came from) into ``out_dir``.
+See :mod:`dlc.eval.paper_tables` and ``configs/make_tables.yaml``.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import hydra
-from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
-from rich.console import Console
 
-from dlc.errors import ConfigError, DlcError
-from dlc.eval.odometry import errors_by_length, kitti_segment_errors
-from dlc.eval.slam_loops import loop_closure_counts
-from dlc.eval.tables import Table, fmt_number
-from dlc.io import KittiSequence
-from dlc.io.kitti import read_poses
-
-REPO = Path(__file__).resolve().parents[1]
-console = Console()
+from dlc.config_path import config_dir
+from dlc.eval.paper_tables import make_tables
+from dlc.eval.script_config import exit_on_error
 
 
-def seq_name(s) -> str:
-    """Hydra reads ``00`` as 0: back to KITTI's two digits."""
-    return str(s).zfill(2) if str(s).isdigit() else str(s)
-
-
-def run_dir(cfg: DictConfig, sequence: str, config: str) -> Path:
-    return Path(cfg.runs_dir) / sequence / config
-
-
-def finished(path: Path) -> bool:
-    metrics = path / "metrics.json"
-    return metrics.is_file() and json.loads(metrics.read_text()).get("status") == "ok"
-
-
-def run_configuration(cfg: DictConfig, sequence: str, name: str) -> tuple[Path, str | None]:
-    """Run configuration ``name`` on ``sequence`` unless finished; returns (dir, problem)."""
-    spec = cfg.configs[name]
-    out = run_dir(cfg, sequence, name)
-    if finished(out) and cfg.run != "all":
-        return out, None
-    if cfg.run == "none":
-        return out, "not run (run=none)"
-    if name in (cfg.get("skip") or []):
-        return out, f"skipped (skip={name}); run scripts/make_tables.py without it"
-    required = spec.get("requires")
-    if required and not (REPO / required).is_file() and not Path(required).is_file():
-        return out, f"needs {required}"
-    script = {"run_slam": "run_slam.py", "run_baseline": "run_baseline.py"}.get(spec.script)
-    if script is None:
-        raise ConfigError(f"configs.{name}.script={spec.script!r}: use run_slam or run_baseline")
-    args = [
-        sys.executable,
-        str(REPO / "scripts" / script),
-        "dataset=synthetic",
-        f"dataset.root={Path(cfg.dataset_root).resolve()}",
-        f"dataset.sequence='{sequence}'",
-        f"out_dir={out.resolve()}",
-        *spec.overrides,
-        *cfg.common_overrides,
-    ]
-    if spec.script == "run_slam":
-        args.append(f"sensor={cfg.sensor}")
-    console.print(f"[bold]run[/] {name} on {sequence} -> {out}")
-    t0 = time.perf_counter()
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run(args, cwd=REPO, env=env, capture_output=True, text=True)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "stdout.log").write_text(proc.stdout + proc.stderr)
-    if proc.returncode != 0:
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["?"]
-        return out, f"failed ({tail[0][:120]}); see {out / 'stdout.log'}"
-    console.print(f"    done in {time.perf_counter() - t0:.0f} s")
-    return out, None
-
-
-def segment_error_cm(path: Path, sequence: KittiSequence, length_m: float = 200.0):
-    """Mean translational error of ``length_m`` segments in cm (the paper's "cm per 200 m")."""
-    est = read_poses(path / "poses_kitti.txt", sequence.tr)
-    if sequence.poses is None or len(est) != len(sequence.poses):
-        return None
-    by_length = errors_by_length(kitti_segment_errors(est, sequence.poses, lengths=(length_m,)))
-    if length_m not in by_length:
-        return None
-    return by_length[length_m][0] / 100.0 * length_m * 100.0  # % of 200 m -> cm
-
-
-def table_one(cfg, sequences, results, seqs) -> Table:
-    table = Table(
-        "Table I: localisation error and time per frame",
-        ["method", "sequence", "ms/frame", "ATE [cm]", "t_err [%]", "cm per 200 m"],
-    )
-    for label, name in cfg.tables.I.items():
-        for s in sequences:
-            path, problem, metrics = results[(s, name)]
-            if problem:
-                table.add_row([label, s, "n/a", "n/a", "n/a", "n/a"])
-                table.notes.append(f"{label} on {s}: {problem}")
-                continue
-            cells = [
-                label,
-                s,
-                fmt_number(metrics.get("ms_per_frame_median"), 1),
-                fmt_number(metrics.get("ate_rmse_m"), 1, 100.0),
-                fmt_number(metrics.get("t_err_pct"), 2),
-                fmt_number(segment_error_cm(path, seqs[s]), 1),
-            ]
-            table.add_row(cells, dict.fromkeys(table.header[2:], str(path)))
-    return table
-
-
-def table_two(cfg, sequences, results, seqs) -> Table:
-    header = ["method"] + [
-        f"{kind} {s}" for s in sequences for kind in ("success", "failure", "false")
-    ]
-    table = Table("Table II: loop closure success / failure (accepted false loops apart)", header)
-    rv = cfg.revisit
-    for label, name in cfg.tables.II.items():
-        cells, sources = [label], {}
-        for s in sequences:
-            path, problem, _ = results[(s, name)]
-            if problem:
-                cells += ["n/a"] * 3
-                table.notes.append(f"{label} on {s}: {problem}")
-                continue
-            seq = seqs[s]
-            counts = loop_closure_counts(
-                path, seq.poses, seq.times, rv.max_distance_m, rv.min_time_gap_s, rv.tolerance_m
-            )
-            cells += [str(counts["success"]), str(counts["failure"]), str(counts["false"])]
-            sources.update({f"{k} {s}": str(path) for k in ("success", "failure", "false")})
-        table.add_row(cells, sources)
-    table.notes.append(
-        "success/failure: ground-truth revisits (keyframes within "
-        f"{rv.max_distance_m} m of one more than {rv.min_time_gap_s} s older) "
-        "linked / not linked by an accepted loop; false: accepted loops between "
-        f"keyframes more than {rv.tolerance_m} m apart"
-    )
-    return table
-
-
-def table_three(cfg, sequences, results) -> Table:
-    header = ["denoiser"] + [f"{m} {s}" for s in sequences for m in ("ATE [cm]", "t_err [%]")]
-    table = Table("Table III: localisation error by denoiser and Denoise-Net loss", header)
-    for label, name in cfg.tables.III.items():
-        cells, sources = [label], {}
-        for s in sequences:
-            path, problem, metrics = results[(s, name)]
-            if problem:
-                cells += ["n/a", "n/a"]
-                table.notes.append(f"{label} on {s}: {problem}")
-                continue
-            cells += [
-                fmt_number(metrics.get("ate_rmse_m"), 1, 100.0),
-                fmt_number(metrics.get("t_err_pct"), 2),
-            ]
-            sources.update({f"{m} {s}": str(path) for m in ("ATE [cm]", "t_err [%]")})
-        table.add_row(cells, sources)
-    return table
-
-
-def table_four(cfg) -> tuple[str, str | None]:
-    """Table IV text from an LC-Net evaluation run (running it when ``loop_eval_dir`` is null)."""
-    if cfg.loop_eval_dir:
-        path = Path(cfg.loop_eval_dir)
-    else:
-        path = Path(cfg.runs_dir) / "loop_closure"
-        if not (path / "table.md").is_file() and cfg.run != "none":
-            args = [
-                sys.executable,
-                str(REPO / "scripts" / "eval_loop_closure.py"),
-                f"dataset.root={Path(cfg.dataset_root).resolve()}",
-                f"out_dir={path.resolve()}",
-                "progress=false",
-                *cfg.loop_eval_overrides,
-            ]
-            console.print(f"[bold]run[/] loop-closure evaluation -> {path}")
-            proc = subprocess.run(args, cwd=REPO, capture_output=True, text=True)
-            path.mkdir(parents=True, exist_ok=True)
-            (path / "stdout.log").write_text(proc.stdout + proc.stderr)
-    if not (path / "table.md").is_file():
-        return f"### Table IV: loop precision / recall\n\nn/a (no evaluation in {path})\n", None
-    text = (path / "table.md").read_text()
-    return "### Table IV: loop precision / recall (LC-Net evaluation)\n\n" + text, str(path)
-
-
-@hydra.main(config_path="../configs", config_name="make_tables", version_base="1.3")
+@hydra.main(config_path=str(config_dir()), config_name="make_tables", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    out_dir = Path(HydraConfig.get().runtime.output_dir)
-    if cfg.run not in ("missing", "all", "none"):
-        raise ConfigError(f"run={cfg.run!r}: use missing, all or none")
-    try:
-        sequences = [seq_name(s) for s in cfg.sequences]
-        seqs = {s: KittiSequence(cfg.dataset_root, s) for s in sequences}
-        needed = sorted({n for t in ("I", "II", "III") for n in cfg.tables[t].values()})
-        for name in needed:
-            if name not in cfg.configs:
-                raise ConfigError(f"tables refer to configuration {name!r}, not in configs")
-        results = {}
-        for s in sequences:
-            for name in needed:
-                path, problem = run_configuration(cfg, s, name)
-                metrics = {} if problem else json.loads((path / "metrics.json").read_text())
-                if not problem and metrics.get("status") != "ok":
-                    problem = f"run status {metrics.get('status')}"
-                results[(s, name)] = (path, problem, metrics)
-        tables = [
-            table_one(cfg, sequences, results, seqs),
-            table_two(cfg, sequences, results, seqs),
-            table_three(cfg, sequences, results),
-        ]
-        four, four_source = table_four(cfg)
-    except DlcError as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(1)
-    body = "\n".join(t.render(cfg.format) for t in tables)
-    body += "\n" + (four if cfg.format == "markdown" else f"% Table IV: see {four_source}\n")
-    suffix = "md" if cfg.format == "markdown" else "tex"
-    (out_dir / f"tables.{suffix}").write_text(body)
-    cells = {t.title: {f"{r} | {c}": src for (r, c), src in t.sources.items()} for t in tables}
-    cells["Table IV"] = four_source
-    (out_dir / "cells.json").write_text(json.dumps(cells, indent=1))
-    print(body)
-    console.print(f"tables: {out_dir / f'tables.{suffix}'}; cell sources: {out_dir / 'cells.json'}")
+    with exit_on_error():
+        make_tables(cfg, scripts=Path(__file__).resolve().parent)
 
 
 if __name__ == "__main__":

@@ -187,9 +187,15 @@ def test_paris_tiles_with_noise(tmp_path):
                     np.zeros(6000, np.int32), np.zeros(6000, np.int32))  # fmt: skip
     maps = paris_maps(path, tile_size_m=20.0)
     assert len(maps) == 2
-    ds = DenoisePatches(maps, MCFG, PCFG, cache_dir=tmp_path / "cache")
-    s = ds[1]
-    assert s["noise"].sum() >= 0 and s["xyz"].shape == (2, 192, 3)
+    # Patches centred on a noise point: that point is its own nearest neighbour, so the first
+    # query of both views is noise; the two views share their targets.
+    on_noise = PatchConfig(n_query=64, n_context=192, n_gt=96, noise_centre_prob=1.0)
+    ds = DenoisePatches(maps, MCFG, on_noise, cache_dir=tmp_path / "cache")
+    for i in range(len(ds)):
+        s = ds[i]
+        assert s["xyz"].shape == (2, 192, 3)
+        assert s["noise"][:, 0].tolist() == [1.0, 1.0]
+        assert torch.equal(s["noise"][0], s["noise"][1])
     lm = ds.cache.get(*maps[0])[0]
     assert abs(np.median(lm.clean[:, 2]) + 2.0) < 0.1  # virtual sensor 2 m above the street
     assert (lm.labels != CLEAN).any()

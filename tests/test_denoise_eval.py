@@ -8,11 +8,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_denoise_data import write_tiny_sequence
 
-from dlc.eval.denoise import MeshDistance, chamfer, markdown_table, prf, removal_counts, summarize
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_denoise_data import write_tiny_sequence  # noqa: E402
+from dlc.eval.denoise_metrics import (
+    MeshDistance,
+    chamfer,
+    prf,
+    removal_counts,
+    summarize,
+    summary_table,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -45,7 +50,7 @@ def test_summary_and_table():
     recs = [{**rec, "seconds": 0.001}] * 2  # 1e-4 s per point -> 1000 ms per 10k
     s = summarize(recs)
     assert s["precision"] == 1.0 and s["recall"] == 0.5 and s["ms_per_10k"] == pytest.approx(1000.0)
-    md = markdown_table({"sor": s})
+    md = summary_table({"sor": s})
     assert (
         md.startswith("| method |")
         and "| sor | 1.000 | 0.500 | 0.667 | 10.00 | 2.00 | 80.0 | 1000.0 |" in md
@@ -68,7 +73,7 @@ def test_eval_script_end_to_end(tmp_path):
                  "model": m.state_dict()}, ck)  # fmt: skip
     out = tmp_path / "eval"
     cmd = [sys.executable, str(REPO / "scripts" / "eval_denoise.py"), f"dataset.root={root}",
-           "denoiser=dnet,sor,dror,none", f"dnet_checkpoint={ck}", "sequences=[00]",
+           "denoisers=[dnet,sor,dror,none]", f"dnet_checkpoint={ck}", "sequences=[00]",
            "maps_per_sequence=1", f"out_dir={out}", "progress=false"]  # fmt: skip
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
                        env={**os.environ, "OMP_NUM_THREADS": "1"})  # fmt: skip

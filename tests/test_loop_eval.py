@@ -1,5 +1,6 @@
-"""Loop-closure evaluation: metrics on a hand-made case, and scripts/eval_loop_closure.py end
-to end on a tiny generated sequence with known loops, checked against a hand count."""
+"""Loop-closure evaluation: metrics on a hand-made case, the average precision against brute
+force, and scripts/eval_loop_closure.py end to end on a tiny generated sequence with known
+loops, checked against a hand count."""
 
 import csv
 import json
@@ -11,9 +12,10 @@ import numpy as np
 import pytest
 
 from dlc.eval.loop_ground_truth import LoopGroundTruth
-from dlc.eval.loop_metrics import Detections, sequence_metrics
+from dlc.eval.loop_metrics import Detections, pr_curve, sequence_metrics
 from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points
 from dlc.io.kitti import write_calib, write_poses, write_scan, write_times
+from dlc.pr import area_under, max_f1
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,6 +43,37 @@ def test_metrics_match_a_hand_count():
     assert m["recall_at_100_precision"] == 0.0
     # Best F1 at threshold 0.6: TP 2, FP 2 -> P 0.5, R 0.5, F1 0.5.
     assert m["f1_max"] == pytest.approx(0.5) and m["f1_max_threshold"] == pytest.approx(0.6)
+    # Ranked F T F T: precision 1/2 at the first loop found, 2/4 at the second; 4 loops.
+    assert m["auc"] == pytest.approx((1 / 2 + 2 / 4) / 4)
+
+
+def test_average_precision_against_brute_force():
+    """Without tied scores the step-wise area under the PR curve is, by brute force, the sum
+    over the correct detections of the precision among the scores >= theirs, over the loops
+    (queries with a loop that the detector ranked nowhere count as missed)."""
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        n = int(rng.integers(5, 60))
+        score = rng.normal(size=n)
+        score[rng.random(n) < 0.2] = -np.inf  # no candidate
+        has_loop = rng.random(n) < 0.6
+        correct = has_loop & (rng.random(n) < 0.7)
+        curve = pr_curve(score, correct, has_loop)
+        valid = np.isfinite(score)
+        brute = sum(
+            np.mean(correct[valid & (score >= score[i])]) for i in np.flatnonzero(correct & valid)
+        ) / max(has_loop.sum(), 1)
+        assert area_under(curve) == pytest.approx(brute)
+        # the F1max threshold is that of the best F1 over thresholds tried one by one
+        f1s = {}
+        for t in score[valid]:
+            tp = (valid & correct & (score >= t)).sum()
+            pred = (valid & (score >= t)).sum()
+            p, r = tp / pred, tp / max(has_loop.sum(), 1)
+            f1s[t] = 2 * p * r / (p + r) if p + r else 0.0
+        best = max(f1s.values())
+        f1, thr = max_f1(curve)
+        assert f1 == pytest.approx(best) and f1s[thr] == pytest.approx(best)
 
 
 # ---------------------------------------------------------------- tiny generated sequence
@@ -119,7 +152,7 @@ def test_eval_script_end_to_end_against_a_hand_count(tmp_path):
     cmd = [
         sys.executable, str(ROOT / "scripts" / "eval_loop_closure.py"),
         f"dataset.root={tmp_path}", "sequences=[00]", "val_sequence=19",
-        "loop=scancontext", "denoiser=none", "keyframes.min_distance=0.5", "exclude_recent=5",
+        "loops=[scancontext]", "denoisers=[none]", "keyframes.min_distance=0.5", "exclude_recent=5",
         "sensor=vlp16", "progress=false", f"out_dir={out}", "cache_dir=null",
     ]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
@@ -152,3 +185,10 @@ def test_eval_script_end_to_end_against_a_hand_count(tmp_path):
     assert m["by_direction"]["opposite"]["loops"] > 0 and m["by_direction"]["same"]["loops"] > 0
     assert m["by_direction"]["opposite"]["recall_at_1"] > 0.4
     assert m["yaw_error_deg"] < 10
+
+
+def test_old_method_list_form_is_refused_with_the_new_one():
+    cmd = [sys.executable, str(ROOT / "scripts" / "eval_loop_closure.py"),
+           "loop=lcnet,scancontext", "denoisers=[none]"]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert res.returncode != 0 and "loops=[lcnet,scancontext]" in res.stderr

@@ -3,17 +3,18 @@
 Independent of the odometry: keyframes are taken from the ground-truth trajectory (one every
 ``min_distance`` metres, or every ``every``-th frame), each keyframe's cloud is its scan
 (``local_map_frames > 1`` accumulates the previous scans with GT poses into a local map in the
-keyframe frame), optionally cleaned by a denoiser.
+keyframe frame), optionally cleaned by a denoiser (its ``DenoiseResult.points``).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from tqdm import tqdm
 
+from dlc.denoise.base import Denoiser
 from dlc.eval.loop_metrics import Detections
 from dlc.keyframes import Keyframe, merge_local_map, select_keyframes
 from dlc.loop.base import LoopDetector
@@ -25,7 +26,7 @@ def keyframes_from_ground_truth(
     every: int | None = None,
     max_keyframes: int | None = None,
     local_map_frames: int = 1,
-    denoise: Callable[[np.ndarray], np.ndarray] | None = None,
+    denoiser: Denoiser | None = None,
     progress: bool = True,
 ) -> list:
     """Keyframes of a sequence with GT poses (``seq.poses``, world_T_lidar)."""
@@ -42,8 +43,8 @@ def keyframes_from_ground_truth(
                 seq.poses[i], seq.poses[earlier], [seq[j].points for j in earlier]
             )
             pts = np.concatenate([pts, merged])
-        if denoise is not None:
-            pts = denoise(pts)
+        if denoiser is not None:
+            pts = denoiser(pts).points.astype(np.float32)
         out.append(Keyframe.of_cloud(k, seq.poses[i], pts, i, float(seq.times[i])))
     return out
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dlc import pr
 from dlc.eval.loop_ground_truth import LoopGroundTruth
 from dlc.loop.overlap import wrap_angle
 
@@ -39,24 +40,11 @@ def judge(det: Detections, gt: LoopGroundTruth) -> tuple[np.ndarray, np.ndarray]
     return correct, gt.has_loop
 
 
-def pr_curve(
-    score: np.ndarray, correct: np.ndarray, has_loop: np.ndarray, valid: np.ndarray | None = None
-) -> dict[str, np.ndarray]:
-    """Precision and recall at every distinct score threshold (descending)."""
-    valid = np.isfinite(score) if valid is None else valid
-    n_loops = int(has_loop.sum())
-    s = score[valid]
-    c = correct[valid]
-    order = np.argsort(-s, kind="stable")
-    s, c = s[order], c[order]
-    tp = np.cumsum(c)
-    fp = np.cumsum(~c)
-    # Keep the last index of each group of equal scores (a threshold takes all of them).
-    last = np.r_[np.flatnonzero(np.diff(s) != 0), len(s) - 1] if len(s) else np.zeros(0, int)
-    tp, fp, thr = tp[last], fp[last], s[last]
-    precision = tp / np.maximum(tp + fp, 1)
-    recall = tp / max(n_loops, 1)
-    return {"threshold": thr, "precision": precision, "recall": recall}
+def pr_curve(score: np.ndarray, correct: np.ndarray, has_loop: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`dlc.pr.pr_curve` of the queries with a candidate (finite score), recall over
+    every query that has a ground-truth loop."""
+    valid = np.isfinite(score)
+    return pr.pr_curve(score[valid], correct[valid], int(has_loop.sum()))
 
 
 def at_threshold(
@@ -72,22 +60,6 @@ def at_threshold(
     return precision, recall, tp, fp
 
 
-def f1_max(curve: dict[str, np.ndarray]) -> tuple[float, float]:
-    """(F1max, its threshold); (0, inf) when the curve is empty."""
-    p, r = curve["precision"], curve["recall"]
-    if len(p) == 0:
-        return 0.0, float("inf")
-    f1 = np.where(p + r > 0, 2 * p * r / np.maximum(p + r, 1e-12), 0.0)
-    i = int(np.argmax(f1))
-    return float(f1[i]), float(curve["threshold"][i])
-
-
-def average_precision(curve: dict[str, np.ndarray]) -> float:
-    """Area under the PR curve (step-wise: sum of precision x recall increments)."""
-    r = np.r_[0.0, curve["recall"]]
-    return float(np.sum(np.diff(r) * curve["precision"]))
-
-
 def sequence_metrics(
     det: Detections, gt: LoopGroundTruth, threshold: float | None
 ) -> dict[str, float | int | dict]:
@@ -95,14 +67,14 @@ def sequence_metrics(
     (on a validation sequence), None to leave the operating point out."""
     correct, has_loop = judge(det, gt)
     curve = pr_curve(det.score, correct, has_loop)
-    f1, f1_thr = f1_max(curve)
+    f1, f1_thr = pr.max_f1(curve)
     full = curve["precision"] >= 1.0 - 1e-12
     out: dict[str, float | int | dict] = {
         "queries": len(det.cand),
         "loops": int(has_loop.sum()),
         "f1_max": f1,
         "f1_max_threshold": f1_thr,
-        "auc": average_precision(curve),
+        "auc": pr.area_under(curve),
         "recall_at_1": float((correct & has_loop).sum() / max(has_loop.sum(), 1)),
         "recall_at_100_precision": float(curve["recall"][full].max()) if full.any() else 0.0,
         "query_time_ms": float(np.mean(det.time_ms)) if len(det.time_ms) else 0.0,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from dlc.markdown import markdown_table
+
 
 @dataclass
 class Table:
@@ -30,14 +32,10 @@ class Table:
 
 
 def to_markdown(table: Table) -> str:
-    lines = [
-        f"### {table.title}",
-        "",
-        "| " + " | ".join(table.header) + " |",
-        "|" + "|".join("---" if i == 0 else "---:" for i in range(len(table.header))) + "|",
-    ]
-    lines += ["| " + " | ".join(row) + " |" for row in table.rows]
-    lines += [""] + [f"- {note}" for note in table.notes]
+    """``### title``, the table (first column left-aligned, the rest right), its notes."""
+    align = "l" + "r" * (len(table.header) - 1)
+    lines = [f"### {table.title}", "", markdown_table(table.header, table.rows, align)]
+    lines += [f"- {note}" for note in table.notes]
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -12,7 +12,8 @@ keyframe's LiDAR frame); the pose (world_T_lidar) is not used by the detectors t
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from collections.abc import Mapping
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -37,11 +38,24 @@ class LoopDetector(ABC):
         min_points: keyframes with fewer returns get no descriptor (never candidates, queries
             return ``[]``).
         top_k: how many candidates ``query`` returns at most.
+        sensor: the recording's sensor config (``configs/sensor``). Every detector takes it:
+            the ``loop=`` configs are factories (``_partial_``) called with ``sensor=``;
+            detectors that do not project with it ignore it.
     """
 
     name = "base"
+    #: the detector projects clouds with the sensor's geometry: builders pass ``sensor=``
+    #: (the ``configs/sensor`` mapping) to its constructor
+    uses_sensor = False
 
-    def __init__(self, exclude_recent: int = 50, min_points: int = 100, top_k: int = 1):
+    def __init__(
+        self,
+        exclude_recent: int = 50,
+        min_points: int = 100,
+        top_k: int = 1,
+        sensor: Mapping[str, Any] | None = None,
+    ):
+        self.sensor = sensor
         self.exclude_recent = int(exclude_recent)
         self.min_points = int(min_points)
         self.top_k = int(top_k)

@@ -52,6 +52,7 @@ class LCNetDetector(LoopDetector):
     """See the module docstring."""
 
     name = "lcnet"
+    uses_sensor = True
 
     def __init__(
         self,

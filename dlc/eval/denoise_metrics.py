@@ -8,6 +8,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from dlc.geometry.neighbors import build
+from dlc.markdown import markdown_table
 
 
 def removal_counts(kept: np.ndarray, noise: np.ndarray) -> dict[str, int]:
@@ -76,15 +77,22 @@ def summarize(records: Sequence[Mapping]) -> dict:
     return out
 
 
-def markdown_table(summary: Mapping[str, Mapping]) -> str:
-    """One row per method: precision, recall, F1, Chamfer (cm), point-to-mesh (cm), ms/10k."""
-    head = ("| method | precision | recall | F1 | Chamfer to clean [cm] | point-to-mesh [cm] "
-            "| kept [%] | ms / 10k pts |\n|---|---|---|---|---|---|---|---|")  # fmt: skip
-    rows = [head]
-    for name, s in summary.items():
-        rows.append(
-            f"| {name} | {s['precision']:.3f} | {s['recall']:.3f} | {s['f1']:.3f} "
-            f"| {100 * s['chamfer']:.2f} | {100 * s['mesh_dist']:.2f} | {100 * s['kept_frac']:.1f} "
-            f"| {s['ms_per_10k']:.1f} |"
-        )
-    return "\n".join(rows) + "\n"
+def summary_table(summary: Mapping[str, Mapping]) -> str:
+    """One row per method: precision, recall, F1, Chamfer (cm), point-to-mesh (cm), kept
+    fraction (%), ms per 10 k points."""
+    header = ["method", "precision", "recall", "F1", "Chamfer to clean [cm]",
+              "point-to-mesh [cm]", "kept [%]", "ms / 10k pts"]  # fmt: skip
+    rows = [
+        [
+            name,
+            f"{s['precision']:.3f}",
+            f"{s['recall']:.3f}",
+            f"{s['f1']:.3f}",
+            f"{100 * s['chamfer']:.2f}",
+            f"{100 * s['mesh_dist']:.2f}",
+            f"{100 * s['kept_frac']:.1f}",
+            f"{s['ms_per_10k']:.1f}",
+        ]  # fmt: skip
+        for name, s in summary.items()
+    ]
+    return markdown_table(header, rows)

@@ -1,0 +1,267 @@
+"""Loop-closure precision/recall, KITTI style, for every detector x denoiser
+(``scripts/eval_loop_closure.py``, ``configs/eval_loop_closure.yaml``).
+
+Keyframes come from the ground-truth poses (:func:`dlc.eval.loop_detection.
+keyframes_from_ground_truth`), optionally cleaned by a denoiser. The operating threshold of
+each (detector, denoiser) is the F1max threshold on ``val_sequence`` (a training-side
+sequence, never a test one). :func:`evaluate` writes ``results.json``, ``table.md``,
+``detections/<method>_<seq>.csv`` and ``pr_<seq>.png`` (see :mod:`dlc.eval.loop_report`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from hydra.utils import get_class, instantiate, to_absolute_path
+from omegaconf import DictConfig, OmegaConf
+
+from dlc import pr
+from dlc.cache import cache_key
+from dlc.denoise.base import Denoiser
+from dlc.errors import ConfigError
+from dlc.eval.loop_detection import keyframes_from_ground_truth, run_detector
+from dlc.eval.loop_ground_truth import (
+    LoopGroundTruth,
+    cached_ground_truth,
+    distance_ground_truth,
+    overlap_ground_truth,
+)
+from dlc.eval.loop_metrics import judge, pr_curve, sequence_metrics
+from dlc.eval.loop_report import loop_tables, plot_pr, write_detections
+from dlc.eval.script_config import compose_option, sequence_name
+from dlc.io import KittiSequence
+from dlc.loop.base import LoopDetector
+from dlc.loop.range_image import gt_projection_for, sequence_sensor
+
+#: ``sequences=auto``: those of these that exist under the dataset root
+DEFAULT_SEQUENCES = ("00", "02", "05", "08", "60", "70")
+
+
+@dataclass
+class Split:
+    """Where the test sequences and the threshold (validation) sequence live."""
+
+    root: Path
+    sequences: list[str]
+    val_root: Path
+    val_sequence: str | None
+
+
+def resolve_sequences(cfg: DictConfig, root: Path) -> list[str]:
+    """``cfg.sequences`` as names; ``auto``: the :data:`DEFAULT_SEQUENCES` under ``root``."""
+    if cfg.sequences == "auto":
+        found = [s for s in DEFAULT_SEQUENCES if (root / "sequences" / s).is_dir()]
+        if not found:
+            raise ConfigError(
+                f"{root}/sequences has none of {list(DEFAULT_SEQUENCES)}; set sequences="
+            )
+        return found
+    return [sequence_name(s) for s in cfg.sequences]
+
+
+def pick_val_root(cfg: DictConfig, root: Path) -> Path:
+    """``val_root=auto``: simulator data (meta.yaml) -> the LC-Net training-side root
+    ``synthetic_val_root`` when it exists; otherwise the dataset root (e.g. KITTI 06)."""
+    v = cfg.val_root
+    if v not in (None, "auto"):
+        return Path(to_absolute_path(str(v)))
+    if v == "auto":
+        sim = any((root / "sequences").glob("*/meta.yaml"))
+        alt = Path(to_absolute_path(str(cfg.synthetic_val_root or "")))
+        if sim and (alt / "sequences").is_dir():
+            return alt
+    return root
+
+
+def pick_val_sequence(cfg: DictConfig, root: Path, test_root: Path) -> str | None:
+    """The threshold sequence under ``root``; ``auto``: 19, else 06; ``none``: no threshold."""
+    v = cfg.val_sequence
+    if v in (None, "none", "null"):
+        return None
+    if v == "auto":
+        for cand in ("19", "06"):
+            if (root / "sequences" / cand).is_dir():
+                return cand
+        raise ConfigError(
+            f"val_sequence=auto: neither {root}/sequences/19 nor /06; set val_sequence=XX "
+            "(a training-side sequence with loops) or val_sequence=none"
+        )
+    v = sequence_name(v)
+    if root == test_root and v in resolve_sequences(cfg, test_root):
+        raise ConfigError(f"val_sequence={v} is a test sequence; choose a training-side one")
+    return v
+
+
+def resolve_split(cfg: DictConfig) -> Split:
+    root = Path(to_absolute_path(str(cfg.dataset.root)))
+    val_root = pick_val_root(cfg, root)
+    return Split(root, resolve_sequences(cfg, root), val_root,
+                 pick_val_sequence(cfg, val_root, root))  # fmt: skip
+
+
+def build_denoiser(name: str) -> Denoiser | None:
+    """The ``configs/denoiser`` option ``name``; None for ``none`` (clouds as read)."""
+    return None if name == "none" else instantiate(compose_option("denoiser", name))
+
+
+def build_detector(name: str, cfg: DictConfig, sensor: dict) -> LoopDetector:
+    """The ``configs/loop`` option ``name`` with ``loop_overrides.<name>``, the script's
+    ``exclude_recent`` and, for ``lcnet``, ``lcnet_checkpoint``; detectors that project with
+    the sensor (:attr:`~dlc.loop.base.LoopDetector.uses_sensor`) get ``sensor``."""
+    node = compose_option("loop", name, (cfg.loop_overrides or {}).get(name))
+    if cfg.exclude_recent is not None and "exclude_recent" in node:
+        node.exclude_recent = cfg.exclude_recent
+    if name == "lcnet" and cfg.lcnet_checkpoint:
+        node.checkpoint = str(cfg.lcnet_checkpoint)
+    if node.get("checkpoint"):
+        node.checkpoint = to_absolute_path(str(node.checkpoint))
+    kwargs = {"sensor": sensor} if get_class(node._target_).uses_sensor else {}
+    return instantiate(node, **kwargs)
+
+
+def sensor_for(cfg: DictConfig, seq: KittiSequence) -> dict:
+    """The sensor config: the sequence's meta.yaml sensor (simulator) if asked, else sensor=."""
+    sensor = OmegaConf.to_container(cfg.sensor, resolve=True)
+    return sequence_sensor(seq, sensor) if cfg.sensor_from_meta else sensor
+
+
+def ground_truth(
+    cfg: DictConfig, root: Path, seq: KittiSequence, keyframes: list, sensor: dict
+) -> LoopGroundTruth:
+    """Loop ground truth of ``keyframes`` by ``gt.criterion`` (distance | overlap), cached
+    under ``cache_dir`` (null: not cached)."""
+    gcfg, kcfg = cfg.gt, cfg.keyframes
+    ids = np.array([k.frame_index for k in keyframes])
+    poses = np.stack([k.pose for k in keyframes])
+    times = np.array([k.time for k in keyframes])
+    params = dict(root=str(root), seq=seq.name, ids=ids.tolist(), crit=gcfg.criterion,
+                  d=gcfg.max_distance, gap=gcfg.min_time_gap, thr=gcfg.overlap_threshold,
+                  lmf=kcfg.local_map_frames)  # fmt: skip
+    cache_dir = Path(to_absolute_path(cfg.cache_dir)) if cfg.cache_dir else None
+    path = cache_dir / f"loopgt_{seq.name}_{cache_key(**params)}.npz" if cache_dir else None
+
+    def build() -> LoopGroundTruth:
+        gt = distance_ground_truth(ids, poses, times, gcfg.max_distance, gcfg.min_time_gap)
+        if gcfg.criterion == "overlap":
+            proj = gt_projection_for(seq, sensor, gcfg.rows, gcfg.cols,
+                                     np.asarray(keyframes[0].local_map))  # fmt: skip
+            gt = overlap_ground_truth(
+                gt, lambda i: np.asarray(keyframes[i].local_map), proj,
+                threshold=gcfg.overlap_threshold, search_radius=gcfg.search_radius,
+            )  # fmt: skip
+        elif gcfg.criterion != "distance":
+            raise ConfigError(f"gt.criterion must be distance|overlap, got {gcfg.criterion}")
+        return gt
+
+    return cached_ground_truth(path, build)
+
+
+def method_label(loop: str, denoiser: str) -> str:
+    """Row label of a (detector, denoiser) pair: ``lcnet``, ``lcnet+dnet``."""
+    return loop if denoiser == "none" else f"{loop}+{denoiser}"
+
+
+class _Run:
+    """One evaluation: results and PR curves filled per denoiser, written as they come."""
+
+    def __init__(self, cfg: DictConfig, split: Split, out_dir: Path):
+        from rich.console import Console
+
+        self.cfg, self.split, self.out_dir = cfg, split, out_dir
+        self.loops = [str(x) for x in cfg.loops]
+        self.console = Console()
+        self.results: dict[str, dict] = {}
+        self.curves: dict[str, dict[str, dict]] = {s: {} for s in split.sequences}
+
+    def denoiser_pass(self, dn: str) -> None:
+        """Every detector on the validation then the test sequences, keyframes cleaned by
+        denoiser ``dn`` (built once, on the first sequence)."""
+        cfg, split = self.cfg, self.split
+        denoiser = None
+        per_method: dict[str, dict] = {m: {} for m in self.loops}
+        thresholds: dict[str, float | None] = dict.fromkeys(self.loops)
+        for s in ([split.val_sequence] if split.val_sequence else []) + split.sequences:
+            is_val = s == split.val_sequence
+            seq = KittiSequence(split.val_root if is_val else split.root, s)
+            if seq.poses is None:
+                raise ConfigError(f"{seq.path}: loop-closure evaluation needs ground-truth poses")
+            sensor = sensor_for(cfg, seq)
+            if denoiser is None and dn != "none":
+                denoiser = build_denoiser(dn)
+            kcfg = cfg.keyframes
+            kfs = keyframes_from_ground_truth(
+                seq, min_distance=kcfg.min_distance, every=kcfg.every,
+                max_keyframes=kcfg.max_keyframes, local_map_frames=kcfg.local_map_frames,
+                denoiser=denoiser, progress=cfg.progress,
+            )  # fmt: skip
+            gt = ground_truth(cfg, split.root, seq, kfs, sensor)
+            for m in self.loops:
+                det = run_detector(build_detector(m, cfg, sensor), kfs, cfg.progress, f"{m} {s}")
+                correct, has_loop = judge(det, gt)
+                if is_val:
+                    _, thr = pr.max_f1(pr_curve(det.score, correct, has_loop))
+                    thresholds[m] = thr if math.isfinite(thr) else None
+                    per_method[m][f"val:{s}"] = sequence_metrics(det, gt, thresholds[m])
+                    continue
+                label = method_label(m, dn)
+                write_detections(self.out_dir / "detections" / f"{label}_{s}.csv", det, kfs,
+                                 correct, has_loop)  # fmt: skip
+                threshold = thresholds[m] if split.val_sequence else None
+                per_method[m][s] = metrics = sequence_metrics(det, gt, threshold)
+                self.curves[s][label] = {
+                    k: v.tolist() for k, v in pr_curve(det.score, correct, has_loop).items()
+                }
+                self._report(label, s, metrics)
+                # Write as we go: a crash loses nothing already computed.
+                partial = {**self.results, label: per_method[m]}
+                self.write_results({"results": partial, "partial": True})
+        for m in self.loops:
+            self.results[method_label(m, dn)] = per_method[m]
+
+    def _report(self, label: str, s: str, metrics: dict) -> None:
+        self.console.print(
+            f"[bold]{label:>22}[/] seq {s}: loops {metrics['loops']:4d}  "
+            f"P {metrics.get('precision', float('nan')):.3f}  "
+            f"R {metrics.get('recall', float('nan')):.3f}  F1max {metrics['f1_max']:.3f}  "
+            f"R@1 {metrics['recall_at_1']:.3f}  {metrics['query_time_ms']:.1f} ms/query"
+        )
+
+    def write_results(self, content: dict) -> None:
+        (self.out_dir / "results.json").write_text(json.dumps(content, indent=1, default=float))
+
+
+def evaluate(cfg: DictConfig) -> dict:
+    """Run the evaluation of ``configs/eval_loop_closure.yaml`` into ``cfg.out_dir``; returns
+    the summary written to ``results.json``."""
+    out_dir = Path(cfg.out_dir).absolute()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    split = resolve_split(cfg)
+    run = _Run(cfg, split, out_dir)
+    t_start = time.perf_counter()
+    for dn in (str(x) for x in cfg.denoisers):
+        run.denoiser_pass(dn)
+    for s in split.sequences:
+        if run.curves[s]:
+            plot_pr(out_dir / f"pr_{s}.png", run.curves[s], s)
+    summary = {
+        "dataset_root": str(split.root),
+        "sequences": split.sequences,
+        "val_sequence": split.val_sequence,
+        "val_root": str(split.val_root),
+        "ground_truth": OmegaConf.to_container(cfg.gt, resolve=True),
+        "keyframes": OmegaConf.to_container(cfg.keyframes, resolve=True),
+        "results": run.results,
+        "curves": run.curves,
+        "time_s": time.perf_counter() - t_start,
+    }
+    run.write_results(summary)
+    table = loop_tables(run.results, split.sequences)
+    (out_dir / "table.md").write_text(table)
+    run.console.print(table)
+    run.console.print(f"results -> {out_dir} ({summary['time_s']:.0f} s)")
+    return summary
