@@ -45,13 +45,8 @@ from dlc.markdown import markdown_table
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "kitti00_first16"
 TASKS = ("build", "a", "a_search", "b", "c")
-TASK_NAMES = {
-    "build": "build",
-    "a": "(a) two-scale sampling",
-    "a_search": "(a) search part only",
-    "b": "(b) kNN",
-    "c": "(c) radius",
-}
+TASK_NAMES = {"build": "build", "a": "(a) two-scale sampling", "a_search": "(a) search part only",
+              "b": "(b) kNN", "c": "(c) radius"}  # fmt: skip
 SPEEDUPS = {
     "a_vs_fastest": "(a) vs fastest",
     "a_vs_fastest_search_only": "(a) vs fastest search-only",
@@ -406,6 +401,7 @@ def preamble(cfg: DictConfig, load: tuple[float, float, float]) -> str:
 
 @hydra.main(config_path=str(config_dir()), config_name="bench_neighbors", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    maps = map_sources(cfg)
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = str(cfg.threads)  # torch and Open3D load below, with these pools
     import torch
@@ -414,7 +410,6 @@ def main(cfg: DictConfig) -> None:
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     console = Console(soft_wrap=True)
-    maps = map_sources(cfg)
     report = {
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "load_before": os.getloadavg(),

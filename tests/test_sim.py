@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dlc.config_path import config_dir
 from dlc.geometry.se3 import transform_points, yaw_of
 from dlc.io import KittiSequence
 from dlc.io.kitti import read_calib, read_imu, read_poses
@@ -22,13 +23,19 @@ from dlc.sim import (
     find_revisits,
     generate_sequence,
     load_option,
+    local_map,
     sequence_config,
 )  # fmt: skip
 from dlc.sim import materials as mat
 from dlc.sim import noise as nz
 from dlc.sim.generate import frame_times
-from dlc.sim.revisits import OPPOSITE, SAME
+from dlc.sim.mesh import MeshBuilder
+from dlc.sim.raycast import RayCaster
+from dlc.sim.revisits import CROSSING, OPPOSITE, SAME
+from dlc.sim.scan import simulate_scan
 from dlc.sim.sensors import Sensor
+from dlc.sim.worlds.base import StreetGrid
+from dlc.sim.worlds.layout import OUTWARD, rect_sides, segment_frame
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -129,20 +136,29 @@ def test_clean_and_noisy_agree_where_label_is_clean(urban_moving):
     assert all(v > 0 for v in seen.values()), seen
 
 
+def _mesh_distance(vertices: np.ndarray, triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Unsigned distance (m) of ``points`` (N, 3) to a triangle mesh (Open3D, independent of the
+    simulator's ray caster)."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(vertices.astype(np.float32)),
+                        o3d.core.Tensor(triangles.astype(np.uint32)))  # fmt: skip
+    return scene.compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
+
+
 def test_clean_points_lie_on_the_mesh_through_the_written_poses(urban_moving):
     """Frame convention: clean points (motion-distorted, in the frame of the pose at the frame
     time) mapped by poses/XX.txt land on mesh.ply, which is written in the same world frame."""
-    import open3d as o3d
-
     v, t, _ = read_mesh(urban_moving.path / "mesh.ply")
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(t.astype(np.uint32)))
-    for k in (0, len(urban_moving) - 1):
+    last = len(urban_moving) - 1
+    for k in (0, last):
         frame = urban_moving[k]
         world = transform_points(urban_moving.poses[k], frame.clean[:, :3].astype(np.float64))
-        d = scene.compute_distance(o3d.core.Tensor(world.astype(np.float32))).numpy()
-        assert np.percentile(d, 99.9) < 5e-3
-        # without the per-ray poses (i.e. ignoring the sweep's motion) points would be off
+        assert np.percentile(_mesh_distance(v, t, world), 99.9) < 5e-3
+    # the check can fail: through the next frame's pose (0.1 s, about 1 m later) they miss
+    wrong = transform_points(urban_moving.poses[1], urban_moving[0].clean[:, :3].astype(np.float64))
+    assert np.percentile(_mesh_distance(v, t, wrong), 99.9) > 0.1
     speed = np.linalg.norm(urban_moving.poses[-1][:3, 3]) / urban_moving.times[-1]
     assert speed > 1.0  # the vehicle moves, so distortion is exercised
 
@@ -169,8 +185,12 @@ def test_trajectory_respects_vehicle_limits_and_imu_matches_poses():
     cfg = sequence_config(base_config(), load_option("suite", "demo")["sequences"]["80"])
     world, traj, _ = build_trajectory(cfg)
     drive = world.drive
-    assert traj.speed.max() < drive["speed_mps"] * (1 + drive["speed_jitter"]) + 0.05
     imu = traj.imu(100.0, np.random.default_rng(0), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    # speed by finite differences of the poses (not the trajectory's own speed profile)
+    xyz = traj.poses(imu[:, 0])[:, :3, 3]
+    speed = np.linalg.norm(np.diff(xyz, axis=0), axis=1) / 0.01
+    assert speed.max() < drive["speed_mps"] * (1 + drive["speed_jitter"]) + 0.05
+    assert speed.mean() > 0.5 * drive["speed_mps"]  # it does drive
     assert np.all(np.diff(imu[:, 0]) == pytest.approx(0.01))
     assert np.abs(imu[:, 3]).max() < np.deg2rad(drive["max_yaw_rate_dps"]) * 1.1
     assert np.abs(imu[:, 1:3]).max() < 0.1  # small roll/pitch rates
@@ -195,10 +215,22 @@ def test_sensor_patterns():
     assert np.abs(az).max() <= 35.2 + 1e-6 and np.abs(el).max() <= 38.6 + 1e-6
     assert np.abs(az).max() > 30 and np.abs(el).max() > 33  # fills the field of view
     assert not np.allclose(a.directions, b.directions)  # non-repetitive
-    for cfg in (load_option("sensor", n) for n in ("hdl64", "vlp16", "livox_avia")):
-        for key in ("name", "type", "rows", "beams", "fov_up_deg", "fov_down_deg", "columns",
-                    "min_range_m", "max_range_m", "rate_hz"):  # fmt: skip
-            assert key in cfg
+    # VLP-16 datasheet: 16 beams from -15 to +15 degrees, 2 degrees apart
+    vlp = Sensor(load_option("sensor", "vlp16"))
+    assert np.rad2deg(vlp.elevations) == pytest.approx(np.arange(15.0, -15.1, -2.0))
+
+
+def test_spinning_sweep_starts_behind_and_turns_clockwise():
+    """Without jitter, step 0 fires at azimuth 180 deg and each step turns 360/columns deg
+    clockwise (seen from above); beams of a step share its firing time."""
+    sensor = Sensor({**load_option("sensor", "vlp16"), "columns": 8, "azimuth_jitter": False})
+    sweep = sensor.sweep(0.0, None)
+    az = np.rad2deg(np.arctan2(sweep.directions[:, 1], sweep.directions[:, 0]))
+    step_az = az.reshape(8, 16)[:, 0]
+    assert np.abs(step_az[0]) == pytest.approx(180.0)
+    assert step_az[1:] == pytest.approx([135.0, 90.0, 45.0, 0.0, -45.0, -90.0, -135.0], abs=1e-9)
+    assert sweep.times.reshape(8, 16) == pytest.approx(np.repeat(np.arange(8)[:, None] * 0.1 / 8,
+                                                                 16, axis=1))  # fmt: skip
 
 
 def test_cli_override_end_to_end(tmp_path):
@@ -223,3 +255,163 @@ def test_cli_override_end_to_end(tmp_path):
     assert 1.0 / np.median(np.diff(imu[:, 0])) >= 100.0 - 1e-6
     for name in ("mesh.ply", "overview.png", "scan_labels.png", "gps.txt"):
         assert (seq.path / name).is_file()
+
+
+# --------------------------------------------------------------------------------------
+# hand-computed geometry: a stub trajectory and planar walls, so every expectation is a formula
+
+
+class _Straight:
+    """Stub trajectory: world_T_lidar without rotation, at x = speed * t (m)."""
+
+    def __init__(self, speed: float):
+        self.speed = speed
+
+    def poses(self, times) -> np.ndarray:
+        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        out = np.tile(np.eye(4), (len(times), 1, 1))
+        out[:, 0, 3] = self.speed * times
+        return out
+
+
+#: 4 beams within +-10 deg, 90 steps of 4 deg (none at +-90 deg), no noise, no range limit issue
+_SENSOR = {"name": "t", "type": "spinning", "rows": 4, "fov_up_deg": 10.0, "fov_down_deg": -10.0,
+           "columns": 90, "min_range_m": 0.5, "max_range_m": 1000.0, "rate_hz": 10.0,
+           "azimuth_jitter": False, "range_sigma_m": 0.0, "intensity_sigma": 0.0}  # fmt: skip
+
+
+def _walls(*walls: tuple[float, int]) -> RayCaster:
+    """Ray caster over huge walls ``x = const`` (material per wall)."""
+    b = MeshBuilder(np.random.default_rng(0))
+    for x, material in walls:
+        b.wall((x, -1e4), (x, 1e4), -1e4, 1e4, material)
+    return RayCaster(b.build(), nthreads=1)
+
+
+def test_scan_of_a_wall_while_driving_towards_it():
+    """Wall at x = 10 m, sensor driving +x at 10 m/s: every ray with a forward component hits it;
+    in the scan frame (the pose at the frame time) the wall is at 10 - 10 * frame_time, each ray
+    leaves from 10 * timestamp along x, and y follows from the shortened range."""
+    caster = _walls((10.0, mat.GLASS))
+    sensor = Sensor(_SENSOR)
+    for frame_time in (0.0, 0.5):
+        scan = simulate_scan(caster, _Straight(10.0), sensor, nz.merge_defaults({}), frame_time,
+                             np.random.default_rng(0), bare=True)  # fmt: skip
+        assert len(scan.points) == 4 * 45  # azimuths 88, 84, ..., -88 deg: 45 steps x 4 beams
+        wall_x = 10.0 - 10.0 * frame_time
+        assert scan.points[:, 0] == pytest.approx(wall_x, abs=1e-3)
+        assert scan.origins[:, 0] == pytest.approx(10.0 * scan.timestamps, abs=1e-9)
+        d = scan.points[:, :3] - scan.origins
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        y_expected = d[:, 1] / d[:, 0] * (wall_x - 10.0 * scan.timestamps)
+        assert scan.points[:, 1] == pytest.approx(y_expected, abs=1e-3)
+        assert np.all(scan.labels >> 16 == mat.GLASS) and np.all(noise_label(scan.labels) == CLEAN)
+
+
+def test_mirror_ghost_lies_at_the_total_path_length():
+    """Glass at x = 5 m (always reflecting), a wall at x = -5 m: a forward ray travels 5/dx to the
+    glass and 10/dx back to the wall, so its ghost lies on the original ray at x = 15 m, while
+    backward rays see the wall at x = -5 m; clean/ holds the glass point for each ghost."""
+    caster = _walls((5.0, mat.GLASS), (-5.0, mat.DIFFUSE))
+    noise = nz.merge_defaults({"glass": {"reflect_normal": 1.0, "reflect_grazing": 1.0},
+                               "mixed": {"prob": 0.0}, "outlier": {"prob": 0.0},
+                               "dropout": {"prob": 0.0, "low_intensity_prob": 0.0}})  # fmt: skip
+    scan = simulate_scan(caster, _Straight(0.0), Sensor(_SENSOR), noise, 0.0,
+                         np.random.default_rng(0))  # fmt: skip
+    assert len(scan.points) == 4 * 90  # every ray returns
+    lab, effect = noise_label(scan.labels), scan.labels >> 24
+    fwd = scan.clean[: len(scan.points), 0] > 0
+    assert np.all(lab[fwd] == GHOST) and np.all(effect[fwd] == nz.REFLECT)
+    assert scan.points[fwd, 0] == pytest.approx(15.0, abs=5e-3)  # 2 mm offsets off the surfaces
+    assert scan.clean[: len(scan.points)][fwd, 0] == pytest.approx(5.0, abs=1e-4)
+    assert np.all(lab[~fwd] == CLEAN) and scan.points[~fwd, 0] == pytest.approx(-5.0, abs=1e-4)
+
+
+def test_noise_helpers_by_hand():
+    d = np.array([[1.0, -1.0, 0.0]]) / np.sqrt(2)
+    assert nz.reflect(d, np.array([[0.0, 1.0, 0.0]])) == pytest.approx(
+        np.array([[1.0, 1.0, 0.0]]) / np.sqrt(2)
+    )
+    glass = {"reflect_normal": 0.1, "reflect_grazing": 0.7}
+    assert nz.glass_reflect_prob(np.array([1.0, -1.0, 0.0, 0.5]), glass) == pytest.approx(
+        [0.1, 0.1, 0.7, 0.4]
+    )
+    # depth edges: 10 | 20 is an edge (both ways); 100 | 110 is not (10 m < 15 % of 100 m);
+    # a neighbour without a hit (inf) is no partner
+    r = np.array([10.0, 10.0, 20.0, 20.0, np.inf, 100.0, 110.0])
+    nbrs = np.array([[4, 1], [0, 2], [1, 3], [2, 4], [3, 5], [4, 6], [5, 5]])
+    partner = nz.depth_edge_partner(r, nbrs, threshold=1.0, relative=0.15)
+    assert partner.tolist() == [-1, 2, 1, -1, -1, -1, -1]
+
+
+def _planar_poses(xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    out = np.tile(np.eye(4), (len(xy), 1, 1))
+    out[:, 0, 0] = out[:, 1, 1] = np.cos(yaw)
+    out[:, 1, 0], out[:, 0, 1] = np.sin(yaw), -np.sin(yaw)
+    out[:, :2, 3] = xy
+    return out
+
+
+def test_revisits_of_hand_made_routes():
+    """1 m/s, one frame a second, revisits within 5 m of a frame more than 30 s older."""
+    t = np.arange(201.0)
+    # out along +x for 100 s and back: on the way back, position x = 200 - t meets the outbound
+    # frame at time x, which is older by 200 - 2x > 30 s for x < 85 m
+    x = np.where(t <= 100, t, 200 - t)
+    rev = find_revisits(_planar_poses(np.c_[x, 0 * x], np.where(t <= 100, 0.0, np.pi)), t)
+    assert np.all(rev.kind[:105] == 0) and np.all(rev.kind[120:] == OPPOSITE)
+    assert rev.match[150] == 50 and rev.events(OPPOSITE) == 1 and rev.frames(SAME) == 0
+    # two laps of a circle (100 s each): the second lap revisits the first in the same direction
+    a = 2 * np.pi * t / 100
+    rev = find_revisits(_planar_poses(20 * np.c_[np.cos(a), np.sin(a)], a + np.pi / 2), t)
+    assert np.all(rev.kind[:90] == 0) and np.all(rev.kind[100:] == SAME)
+    assert rev.match[150] == 50 and rev.frames(OPPOSITE) == 0
+    # east 100 m, north 50, west 50, south 100: the south leg crosses the start at (50, 0)
+    t = np.arange(301.0)
+    legs = [t <= 100, t <= 150, t <= 200]
+    x = np.select(legs, [t, 100 + 0 * t, 250 - t], 50 + 0 * t)
+    y = np.select(legs, [0 * t, t - 100, 50 + 0 * t], 250 - t)
+    yaw = np.select(legs, [0 * t, 0 * t + np.pi / 2, 0 * t + np.pi], 0 * t - np.pi / 2)
+    rev = find_revisits(_planar_poses(np.c_[x, y], yaw), t)
+    assert rev.kind[250] == CROSSING and rev.match[250] == 50
+    assert rev.events(CROSSING) == 1 and rev.frames(SAME) == rev.frames(OPPOSITE) == 0
+
+
+def test_street_grid_blocks_and_block_sides_by_hand():
+    grid = StreetGrid(np.array([0.0, 10.0]), np.array([0.0, 20.0]), width=2.0)
+    blocks = grid.block_bounds()  # streets at x = 0, 10 and y = 0, 20, plus one ring outside
+    assert len(blocks) == 9 and [b[:4] for b in blocks if b[4]] == [(1.0, 1.0, 9.0, 19.0)]
+    assert grid.extent() == (-9.0, -19.0, 19.0, 39.0)
+    a, u, length, left = segment_frame((1.0, 2.0), (4.0, 6.0))
+    assert length == 5.0 and u == pytest.approx([0.6, 0.8]) and left == pytest.approx([-0.8, 0.6])
+    centre = np.array([5.0, 10.0])
+    for side, (a, c) in rect_sides(1.0, 1.0, 9.0, 19.0).items():
+        a, u, length, left = segment_frame(a, c)
+        assert np.dot(centre - (a + u * length / 2), left) > 0  # counter-clockwise: inside left
+        assert left == pytest.approx(-np.asarray(OUTWARD[side], float))
+
+
+def test_make_synthetic_root_is_the_command_line_one_else_the_suite_one():
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(str(config_dir()), version_base="1.3"):
+        assert compose("make_synthetic").root == "datasets/synthetic"
+        assert compose("make_synthetic", ["suite=tiny"]).root == "datasets/synthetic_tiny"
+        assert compose("make_synthetic", ["suite=tiny", "root=/x"]).root == "/x"
+
+
+def test_local_map_lies_on_the_mesh_in_the_last_sweep_frame():
+    """Two clean sweeps (the minimum) merged into the frame of the second: mapped through its
+    pose, every point lands on the scene mesh; sweep 0's points are in there too."""
+    cfg = tiny_cfg("urban", columns=128)
+    cfg["noise"] = {"enabled": False}
+    cloud = local_map(cfg, 600, max_frames=10, threads=1)
+    assert cloud.shape == (600, 3) and cloud.dtype == np.float64
+    world, traj, sensor = build_trajectory({**cfg, "frames": 10})
+    pose = traj.poses(np.array([1.0 / sensor.rate_hz]))[0]
+    d = _mesh_distance(world.mesh.vertices, world.mesh.triangles, transform_points(pose, cloud))
+    assert np.percentile(d, 99.9) < 5e-3
+    # through the first sweep's pose instead, the ~1 m of motion shows
+    d0 = _mesh_distance(world.mesh.vertices, world.mesh.triangles,
+                        transform_points(traj.poses(np.array([0.0]))[0], cloud))  # fmt: skip
+    assert np.percentile(d0, 99.9) > 0.1
