@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,7 @@ class DenoiseResult:
     seconds: float = 0.0
 
 
-class Denoiser:
+class Denoiser(ABC):
     """Base class. Subclasses implement :meth:`filter` on finite ``(N, C>=3)`` points in a
     frame with the sensor at the origin, returning ``(kept mask, moved xyz or None,
     score or None)``. :meth:`__call__` handles empty clouds, NaN/inf rows (never kept),
@@ -32,10 +33,10 @@ class Denoiser:
 
     name = "base"
 
+    @abstractmethod
     def filter(
         self, points: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:  # pragma: no cover
-        raise NotImplementedError
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]: ...
 
     def __call__(self, points: np.ndarray, origin: np.ndarray | None = None) -> DenoiseResult:
         pts = np.asarray(points)
@@ -59,10 +60,6 @@ class Denoiser:
                 score = np.full(n, np.inf, np.float32)
                 score[finite] = s
         return DenoiseResult(out[kept], kept, score, time.perf_counter() - t0)
-
-    def denoise(self, points: np.ndarray, origin: np.ndarray | None = None) -> DenoiseResult:
-        """Same as calling the denoiser."""
-        return self(points, origin)
 
 
 class NoDenoiser(Denoiser):
