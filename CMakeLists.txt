@@ -31,3 +31,7 @@ if(DLC_NATIVE_ARCH AND NOT MSVC)
   target_compile_options(_octree PRIVATE -march=native)
 endif()
 install(TARGETS _octree LIBRARY DESTINATION dlc)
+
+# The Hydra config tree ships inside the wheel (dlc/configs), so an installed package finds it
+# through dlc.config_path.config_dir() outside the checkout too.
+install(DIRECTORY configs/ DESTINATION dlc/configs)

@@ -38,9 +38,11 @@ demo: setup
 	OMP_NUM_THREADS=$(THREADS) $(PY) scripts/demo.py
 
 test: setup
+	$(VENV)/bin/lint-imports --no-cache
 	OMP_NUM_THREADS=$(THREADS) $(PY) -m pytest -q
 
 lint: setup
+	$(VENV)/bin/lint-imports --no-cache
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 
