@@ -5,6 +5,7 @@ from dlc.io.frame import Frame, Sequence
 from dlc.io.generic import GenericFolderSequence, read_any_scan
 from dlc.io.kitti import KittiSequence, read_poses, read_scan, write_poses, write_scan
 from dlc.io.paris import ParisRueMadame, Patch
+from dlc.io.rosbag import RosbagSequence
 
 __all__ = [
     "Frame",
@@ -12,6 +13,7 @@ __all__ = [
     "KittiSequence",
     "GenericFolderSequence",
     "ParisRueMadame",
+    "RosbagSequence",
     "Patch",
     "read_any_scan",
     "read_scan",

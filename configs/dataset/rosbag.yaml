@@ -1,0 +1,13 @@
+# A ROS 1 .bag or a ROS 2 bag folder (sqlite3 or MCAP): the sensor_msgs/PointCloud2 messages of
+# one topic, stamped from their headers; optional LiDAR-frame poses (KITTI rows or TUM).
+_target_: dlc.io.RosbagSequence
+path: ???
+topic: null             # null: the bag's only PointCloud2 topic
+poses: null             # ground truth, world_T_lidar: KITTI 3x4 rows (one per frame) or TUM
+poses_format: auto      # auto (12 columns: kitti, 8: tum) | kitti | tum
+poses_max_dt_s: 0.05    # TUM: largest gap between a frame's stamp and its nearest pose
+intensity_scale: auto   # the sensor's raw intensity scale: auto | 1 | 255 | 65535
+time_field: auto        # per-point time: auto (t, time, timestamp, offset_time) | none | a name
+nonfinite: drop         # drop (organised clouds mark missing returns with NaN) | raise
+allow_empty: false
+skip_bad_frames: false  # the SLAM pipeline skips unreadable frames and interpolates their poses
