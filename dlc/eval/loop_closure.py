@@ -17,14 +17,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from hydra.utils import get_class, instantiate, to_absolute_path
+from hydra.utils import instantiate, to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
 from dlc import pr
 from dlc.cache import cache_key
 from dlc.denoise.base import Denoiser
 from dlc.errors import ConfigError
-from dlc.eval.loop_detection import keyframes_from_ground_truth, run_detector
+from dlc.eval.loop_detection import keyframes_from_ground_truth, make_detector, run_detector
 from dlc.eval.loop_ground_truth import (
     LoopGroundTruth,
     cached_ground_truth,
@@ -111,17 +111,13 @@ def build_denoiser(name: str) -> Denoiser | None:
 
 def build_detector(name: str, cfg: DictConfig, sensor: dict) -> LoopDetector:
     """The ``configs/loop`` option ``name`` with ``loop_overrides.<name>``, the script's
-    ``exclude_recent`` and, for ``lcnet``, ``lcnet_checkpoint``; detectors that project with
-    the sensor (:attr:`~dlc.loop.base.LoopDetector.uses_sensor`) get ``sensor``."""
+    ``exclude_recent`` and, for ``lcnet``, ``lcnet_checkpoint``."""
     node = compose_option("loop", name, (cfg.loop_overrides or {}).get(name))
     if cfg.exclude_recent is not None and "exclude_recent" in node:
         node.exclude_recent = cfg.exclude_recent
     if name == "lcnet" and cfg.lcnet_checkpoint:
         node.checkpoint = str(cfg.lcnet_checkpoint)
-    if node.get("checkpoint"):
-        node.checkpoint = to_absolute_path(str(node.checkpoint))
-    kwargs = {"sensor": sensor} if get_class(node._target_).uses_sensor else {}
-    return instantiate(node, **kwargs)
+    return make_detector(node, sensor)
 
 
 def sensor_for(cfg: DictConfig, seq: KittiSequence) -> dict:

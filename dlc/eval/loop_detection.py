@@ -12,12 +12,23 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
+from hydra.utils import instantiate, to_absolute_path
+from omegaconf import DictConfig
 from tqdm import tqdm
 
 from dlc.denoise.base import Denoiser
 from dlc.eval.loop_metrics import Detections
 from dlc.keyframes import Keyframe, merge_local_map, select_keyframes
 from dlc.loop.base import LoopDetector
+
+
+def make_detector(node: DictConfig, sensor: dict) -> LoopDetector:
+    """A detector from its ``configs/loop`` node (a ``checkpoint`` path taken from the working
+    directory), built as a factory called with ``sensor`` (the ``configs/sensor`` mapping;
+    every detector takes it, those that do not project with it ignore it)."""
+    if node.get("checkpoint"):
+        node.checkpoint = to_absolute_path(str(node.checkpoint))
+    return instantiate(node, _partial_=True)(sensor=sensor)
 
 
 def keyframes_from_ground_truth(

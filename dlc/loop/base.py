@@ -44,9 +44,6 @@ class LoopDetector(ABC):
     """
 
     name = "base"
-    #: the detector projects clouds with the sensor's geometry: builders pass ``sensor=``
-    #: (the ``configs/sensor`` mapping) to its constructor
-    uses_sensor = False
 
     def __init__(
         self,

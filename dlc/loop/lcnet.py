@@ -52,7 +52,6 @@ class LCNetDetector(LoopDetector):
     """See the module docstring."""
 
     name = "lcnet"
-    uses_sensor = True
 
     def __init__(
         self,
@@ -69,7 +68,9 @@ class LCNetDetector(LoopDetector):
         model: LCNet | None = None,
         train_projection: RangeProjection | None = None,
     ):
-        super().__init__(exclude_recent=exclude_recent, min_points=min_points, top_k=top_k)
+        super().__init__(
+            exclude_recent=exclude_recent, min_points=min_points, top_k=top_k, sensor=sensor
+        )
         if threads:
             torch.set_num_threads(int(threads))
         if model is None:
@@ -87,7 +88,6 @@ class LCNetDetector(LoopDetector):
         if projection not in ("sensor", "checkpoint"):
             raise ConfigError(f"loop.projection must be sensor|checkpoint, got {projection!r}")
         self._train_projection = train_projection
-        self._sensor = sensor
         self._projection_mode = projection
         self._pre: Preprocessor | None = None
         self.num_candidates = int(num_candidates)
@@ -96,10 +96,10 @@ class LCNetDetector(LoopDetector):
 
     def _preprocessor(self, points: np.ndarray) -> Preprocessor:
         if self._pre is None:
-            if self._projection_mode == "checkpoint" or self._sensor is None:
+            if self._projection_mode == "checkpoint" or self.sensor is None:
                 proj = self._train_projection
             else:
-                proj = network_projection(self._sensor, self.cfg, sample_points=points)
+                proj = network_projection(self.sensor, self.cfg, sample_points=points)
             if self.cfg.encoder == "range":
                 proj.check_fits(points, min_fraction=0.5, name=f"<{self.name} keyframe>")
             self._pre = Preprocessor(self.cfg, proj)

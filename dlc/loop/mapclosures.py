@@ -12,6 +12,9 @@ ids by :data:`ID_STRIDE` so that only our ``exclude_recent`` window applies.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
 from dlc.errors import ConfigError
@@ -37,8 +40,11 @@ class MapClosuresDetector(LoopDetector):
         exclude_recent: int = 50,
         min_points: int = 100,
         top_k: int = 1,
+        sensor: Mapping[str, Any] | None = None,
     ):
-        super().__init__(exclude_recent=exclude_recent, min_points=min_points, top_k=top_k)
+        super().__init__(
+            exclude_recent=exclude_recent, min_points=min_points, top_k=top_k, sensor=sensor
+        )
         try:
             from map_closures.config import MapClosuresConfig
             from map_closures.map_closures import MapClosures

@@ -10,6 +10,9 @@ the column-shift search of the cosine distance, which also gives the yaw
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
 from dlc.loop.base import LoopCandidate, LoopDetector
@@ -95,8 +98,11 @@ class ScanContextDetector(LoopDetector):
         exclude_recent: int = 50,
         min_points: int = 100,
         top_k: int = 1,
+        sensor: Mapping[str, Any] | None = None,
     ):
-        super().__init__(exclude_recent=exclude_recent, min_points=min_points, top_k=top_k)
+        super().__init__(
+            exclude_recent=exclude_recent, min_points=min_points, top_k=top_k, sensor=sensor
+        )
         self.num_rings, self.num_sectors = int(num_rings), int(num_sectors)
         self.max_range, self.lidar_height = float(max_range), float(lidar_height)
         self.num_candidates = int(num_candidates)
