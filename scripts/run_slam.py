@@ -4,37 +4,29 @@
         pipeline=odometry out_dir=DIR
 
 Writes poses_kitti.txt (frame convention of the dataset's ground truth), poses_tum.txt,
-keyframes.txt, timing.csv, metrics.json, trajectory.png (see dlc.slam.outputs).
+keyframes.txt, timing.csv, metrics.json, trajectory.png (see dlc.slam.outputs); the job is
+dlc.eval.run.run_slam.
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from dlc.config_path import config_dir
 from dlc.errors import DlcError
-from dlc.slam.pipeline import build_pipeline, summarize
+from dlc.eval.run import run_slam
 
 
-@hydra.main(config_path="../configs", config_name="run_slam", version_base="1.3")
+@hydra.main(config_path=str(config_dir()), config_name="run_slam", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    hydra_cfg = HydraConfig.get()
-    out_dir = Path(hydra_cfg.runtime.output_dir)
-    dataset_choice = hydra_cfg.runtime.choices.get("dataset")
     try:
-        sequence = instantiate(cfg.dataset)
-        pipeline = build_pipeline(cfg, sequence, dataset_choice)
-        info = {"method": f"dlc/{pipeline.name}", "dataset": dataset_choice}
-        metrics = pipeline.run(sequence, out_dir, progress=cfg.progress, info=info, plots=cfg.plots)
+        run_slam(cfg, HydraConfig.get().runtime.choices.get("dataset"))
     except DlcError as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(1)
-    summarize(metrics, title=f"run_slam: {out_dir}")
+        sys.exit(f"error: {err}")
 
 
 if __name__ == "__main__":

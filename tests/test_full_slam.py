@@ -13,14 +13,20 @@ from hydra import compose, initialize_config_dir
 
 from dlc.denoise.base import Denoiser
 from dlc.eval.odometry import ate_rmse
+from dlc.eval.run import score_run
 from dlc.eval.slam_loops import loop_closure_counts
-from dlc.geometry.se3 import inverse, make_pose, rotz
+from dlc.geometry.se3 import inverse, make_pose, relative, rotation_angle, rotz
 from dlc.io import KittiSequence
+from dlc.io.kitti import read_poses
 from dlc.keyframes import Keyframe
 from dlc.loop.base import LoopCandidate
-from dlc.slam.full import KeyframeSlam
-from dlc.slam.odometry import KissOdometry, OdometryResult
-from dlc.slam.pipeline import RunState, build_pipeline
+from dlc.slam.backend import ISAM2Backend
+from dlc.slam.frontend import OdometryResult
+from dlc.slam.keyframe_slam import KeyframeSlam
+from dlc.slam.odometry import KissOdometry
+from dlc.slam.outputs import read_loops
+from dlc.slam.pipeline import build_pipeline
+from dlc.slam.stage import RunState
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 YAW_DRIFT_RAD = np.deg2rad(0.15)  # per frame: ~40 deg after one lap, a loop must fix it
@@ -72,33 +78,39 @@ class DriftingOdometry(KissOdometry):
         return result
 
 
-def full_config(out_dir: Path, *overrides: str):
+def full_config(out_dir: Path, *overrides: str, loop: str = "scancontext"):
+    loop_overrides = [f"loop={loop}"]
+    if loop == "scancontext":
+        loop_overrides.append("loop.exclude_recent=30")
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         return compose(
             "run_slam",
             overrides=[
                 "dataset=synthetic",
                 "pipeline=full",
-                "loop=scancontext",
                 "sensor=vlp16",
-                "loop.exclude_recent=30",
                 f"out_dir={out_dir}",
                 "odometry.max_num_threads=2",
+                *loop_overrides,
                 *overrides,
             ],
         )
 
 
-def run_full(root: Path, out_dir: Path, *overrides: str, detector=None, stop_after=None,
-             yaw_drift: float = YAW_DRIFT_RAD, kick: tuple[int, float] | None = None):  # fmt: skip
-    """Run the full pipeline with drifting odometry; returns (odometry poses, metrics)."""
-    cfg = full_config(out_dir, f"dataset.root={root}", *overrides)
+def run_full(root: Path, out_dir: Path, *overrides: str, loop: str = "scancontext",
+             wrap_detector=None, stop_after=None, yaw_drift: float = YAW_DRIFT_RAD,
+             kick: tuple[int, float] | None = None):  # fmt: skip
+    """Run the full pipeline with drifting odometry; returns (sequence, odometry poses,
+    metrics). ``wrap_detector(detector) -> detector`` wraps the configured detector."""
+    cfg = full_config(out_dir, f"dataset.root={root}", *overrides, loop=loop)
     seq = KittiSequence(root, "00")
     pipe = build_pipeline(cfg, seq, "synthetic")
-    pipe.odometry = DriftingOdometry(yaw_drift, kick, deskew=False, max_num_threads=2)
-    if detector is not None:
-        pipe.stages[0]._detector_spec = detector(pipe.stages[0])
-    run = pipe.start(seq, out_dir, progress=False, plots=False)
+    pipe.front_end = DriftingOdometry(yaw_drift, kick, deskew=False, max_num_threads=2)
+    if wrap_detector is not None:
+        closer = pipe.stages[0].loop_closer
+        inner = closer.factory
+        closer.factory = lambda sensor: wrap_detector(inner(sensor=sensor))
+    run = pipe.start(seq, out_dir, progress=False)
     frames = len(seq) if stop_after is None else stop_after
     for i in range(frames):
         run.step(i)
@@ -107,12 +119,14 @@ def run_full(root: Path, out_dir: Path, *overrides: str, detector=None, stop_aft
         run.finish()
     else:
         run.status = "interrupted"
-    return seq, odometry, run.close()
+    return seq, odometry, score_run(run.close(), seq, out_dir, plots=False)
 
 
-def loops(out_dir: Path) -> list[dict]:
-    with open(out_dir / "loops.csv", newline="") as f:
-        return list(csv.DictReader(f))
+def heading_error_deg(est: np.ndarray, gt: np.ndarray) -> np.ndarray:
+    """Per frame, the rotation angle (degrees) between the estimated and true orientation."""
+    return np.degrees(
+        [float(rotation_angle(relative(g, e)[:3, :3])) for e, g in zip(est, gt, strict=True)]
+    )
 
 
 def test_loop_found_accepted_and_ate_lower(loop_root, tmp_path):
@@ -120,10 +134,10 @@ def test_loop_found_accepted_and_ate_lower(loop_root, tmp_path):
     seq, odometry, metrics = run_full(loop_root, out)
     odom_ate = ate_rmse(odometry, seq.poses)
     assert metrics["status"] == "ok" and metrics["loops"] > 0
-    accepted = [r for r in loops(out) if r["accepted"] == "1"]
+    accepted = [r for r in read_loops(out / "loops.csv") if r.accepted]
     assert accepted, "no loop accepted"
     # every accepted loop is a true one (ground-truth keyframe distance within 4 m)
-    assert all(float(r["gt_distance_m"]) < 4.0 for r in accepted)
+    assert all(r.gt_distance_m < 4.0 for r in accepted)
     # the lap takes ~25 s: revisits counted with a 20 s gap (the default 30 s is for real runs)
     counts = loop_closure_counts(out, seq.poses, seq.times, min_time_gap=20.0)
     assert counts["revisits"] > 0 and counts["success"] > 0 and counts["false"] == 0
@@ -163,16 +177,11 @@ def reference(loop_root, tmp_path_factory) -> dict:
 @pytest.mark.parametrize("gate", ["on", "off"])
 def test_false_loop_does_not_wreck_the_map(loop_root, tmp_path, gate, reference):
     # gate off: only verification (and the robust kernel) stand between it and the graph
-    overrides = [] if gate == "on" else ["pipeline.stages.0.drift_ratio=null"]
-
-    def wrap(stage):
-        return FalseLoopDetector(stage._make_detector(KittiSequence(loop_root, "00")))
-
+    overrides = [] if gate == "on" else ["pipeline.stages.0.loop_closer.drift_ratio=null"]
     out = tmp_path / "false"
-    _, _, metrics = run_full(loop_root, out, *overrides, detector=lambda stage: wrap(stage))
-    rows = loops(out)
-    injected = [r for r in rows if float(r["score"]) == 1.0]
-    assert injected and not any(r["accepted"] == "1" for r in injected)
+    _, _, metrics = run_full(loop_root, out, *overrides, wrap_detector=FalseLoopDetector)
+    injected = [r for r in read_loops(out / "loops.csv") if r.score == 1.0]
+    assert injected and not any(r.accepted for r in injected)
     assert metrics["ate_rmse_m"] <= 1.1 * reference["ate_rmse_m"]
 
 
@@ -190,26 +199,31 @@ def test_gps_factors_remove_the_drift_without_loops(loop_root, tmp_path):
     """No loop detector: the simulator's 1 Hz GPS (0.5 m noise) alone undoes most of the
     injected yaw drift."""
     out = tmp_path / "gps"
-    seq, odometry, metrics = run_full(
-        loop_root, out, "pipeline.stages.0.gps=true", detector=lambda stage: None
-    )
+    seq, odometry, metrics = run_full(loop_root, out, "pipeline.stages.0.gps=true", loop="none")
     odom_ate = ate_rmse(odometry, seq.poses)
     assert odom_ate > 1.0 and metrics["status"] == "ok"
     assert metrics["ate_rmse_m"] < 0.5 * odom_ate
 
 
 def test_imu_factors_repair_a_bad_registration(loop_root, tmp_path):
-    """One registration turned 12 deg wrong (no loops): the gyro preintegration sees the true
-    turn, so the optimised trajectory loses much of the error (measured: 0.99 -> 0.54 m). A
-    constant yaw-rate drift would look like a gyro bias: IMU factors cannot tell those apart."""
-    kick = (40, np.deg2rad(12.0))
+    """One registration turned 12 deg wrong (no loops): every later odometry pose carries the
+    12 deg heading error, but the gyro preintegration sees the true turn, so the optimised
+    trajectory must lose most of it. The simulator's gyro (bias sigma 2e-3 rad/s, white noise
+    1.7e-4 rad/s/sqrt(Hz)) accounts for at most ~3 deg over the ~27 s lap, so the final heading
+    error stays below half the kick. (A constant yaw-rate drift would look like a gyro bias:
+    IMU factors cannot tell those apart.)"""
+    kick_deg = 12.0
     seq, odometry, metrics = run_full(
-        loop_root, tmp_path / "imu", "backend.imu={}", detector=lambda s: None, yaw_drift=0.0,
-        kick=kick,
+        loop_root, tmp_path / "imu", "backend.imu={}", loop="none", yaw_drift=0.0,
+        kick=(40, np.deg2rad(kick_deg)),
     )  # fmt: skip
-    odom_ate = ate_rmse(odometry, seq.poses)
-    assert odom_ate > 0.8 and metrics["status"] == "ok"
-    assert metrics["ate_rmse_m"] < 0.7 * odom_ate
+    assert metrics["status"] == "ok"
+    after = slice(41, None)
+    odometry_error = heading_error_deg(odometry[after], seq.poses[after])
+    assert np.median(odometry_error) == pytest.approx(kick_deg, abs=1.0)  # the injected error
+    est = read_poses(tmp_path / "imu" / "poses_kitti.txt", seq.tr)
+    optimised_error = heading_error_deg(est[after], seq.poses[after])
+    assert np.median(optimised_error) < kick_deg / 2
 
 
 def test_gps_requested_without_a_gps_file_names_it(tmp_path):
@@ -222,7 +236,7 @@ def test_gps_requested_without_a_gps_file_names_it(tmp_path):
     root = tmp_path / "nogps"
     generate_sequence(cfg, root, "00", progress=False)
     with pytest.raises(ConfigError, match="gps.txt"):
-        run_full(root, tmp_path / "out", "pipeline.stages.0.gps=true", detector=lambda s: None)
+        run_full(root, tmp_path / "out", "pipeline.stages.0.gps=true", loop="none")
 
 
 class SlowDenoiser(Denoiser):
@@ -238,8 +252,11 @@ class SlowDenoiser(Denoiser):
 def test_worker_budget_skips_denoising_when_keyframes_pile_up(tmp_path):
     """Ten keyframes handed over at once with max_backlog=1: the worker denoises only while
     at most one keyframe waits, every keyframe still reaches the back end, and
-    keyframe_timing.csv records which ones were denoised and their latency."""
-    stage = KeyframeSlam(tmp_path, denoiser=SlowDenoiser(), max_backlog=1, write_map=False)
+    keyframe_timing.csv records which ones were denoised and their latency: a keyframe
+    waits for every denoising (0.2 s each) up to and including its own."""
+    stage = KeyframeSlam(
+        tmp_path, ISAM2Backend(), denoiser=SlowDenoiser(), max_backlog=1, map_voxel_m=None
+    )
     state = RunState(sequence=None)
     rng = np.random.default_rng(0)
     for k in range(10):
@@ -256,5 +273,8 @@ def test_worker_budget_skips_denoising_when_keyframes_pile_up(tmp_path):
     assert [int(r["keyframe"]) for r in rows] == list(range(10))
     denoised = [r["denoised"] == "1" for r in rows]
     assert denoised[-1] and 0 < sum(denoised) < 10  # the queue is empty at the last one
-    assert all(float(r["latency_ms"]) >= 0 for r in rows)
+    denoised_so_far = np.cumsum(denoised)
+    latency_ms = np.array([float(r["latency_ms"]) for r in rows])
+    # hand-over of all ten takes well under 50 ms; the worker serialises the 200 ms sleeps
+    assert np.all(latency_ms >= 200.0 * denoised_so_far - 50.0)
     assert len(stage.backend.poses()) == 10

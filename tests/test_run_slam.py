@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 import os
 import subprocess
@@ -12,19 +11,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 from slam_fixtures import FRAMES, copy_sequence, scan_path, tiny_synthetic, write_points
 
 from dlc.errors import DataError
+from dlc.eval.bench_slam import interleaved_round
 from dlc.eval.odometry import ate_rmse
+from dlc.eval.run import run_and_score
 from dlc.eval.trajectory_files import evaluate_files
-from dlc.geometry.se3 import make_pose, rotation_angle
+from dlc.geometry.se3 import make_pose, relative, rotation_angle
 from dlc.io import GenericFolderSequence, KittiSequence
 from dlc.io.frame import FirstFrames
 from dlc.io.kitti import read_pose_matrix_file, read_poses
 from dlc.keyframes import KeyframeBuilder
-from dlc.slam.baselines import run_baseline
+from dlc.slam.baselines import BareKissICP, kiss_settings
 from dlc.slam.odometry import KissOdometry
-from dlc.slam.pipeline import Pipeline, Stage
+from dlc.slam.run_loop import Pipeline
+from dlc.slam.stage import Stage
 
 REPO = Path(__file__).resolve().parents[1]
 METRIC_KEYS = {
@@ -57,17 +60,14 @@ def run_script(script: str, *overrides: str) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=REPO, timeout=300)
 
 
-def load_script(name: str):
-    """Import ``scripts/<name>.py`` as a module (its functions, without running main)."""
-    spec = importlib.util.spec_from_file_location(name, REPO / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def pipeline(local_map: bool = False) -> Pipeline:
     odometry = KissOdometry(deskew=False, max_num_threads=1)
     return Pipeline(odometry, KeyframeBuilder(local_map=local_map))
+
+
+def run(pipe: Pipeline, seq, out: Path, plots: bool = False) -> dict:
+    """Run and score ``pipe`` over ``seq`` into ``out``; the metrics."""
+    return run_and_score(pipe, seq, out, progress=False, plots=plots)
 
 
 def test_run_slam_end_to_end(root, tmp_path):
@@ -141,11 +141,9 @@ def test_run_baseline_kiss_icp_equals_harness_and_kiss_slam_runs(root, tmp_path)
     assert slam["ate_rmse_m"] < ATE_BOUND_M
     # same input points and settings: bare KISS-ICP and the harness give the same trajectory
     seq = KittiSequence(root, "00")
-    odometry_cfg = {"deskew": False, "max_num_threads": 1}
-    bare = run_baseline(
-        "kiss_icp", seq, tmp_path / "bare", odometry_cfg, progress=False, plots=False
-    )
-    harness = pipeline().run(seq, tmp_path / "harness", progress=False, plots=False)
+    bare_front_end = BareKissICP(kiss_settings(FAST_ODOMETRY, seq))
+    bare = run(Pipeline(bare_front_end, name="kiss_icp"), seq, tmp_path / "bare")
+    harness = run(pipeline(), seq, tmp_path / "harness")
     assert bare["ate_rmse_m"] == pytest.approx(harness["ate_rmse_m"], rel=1e-6)
     # to round-off: KISS-ICP's TBB thread cap is process-wide (see test_odometry)
     np.testing.assert_allclose(
@@ -179,7 +177,7 @@ def test_skip_bad_frames_interpolates_and_counts(root, tmp_path):
     bad.write_bytes(bad.read_bytes()[:-6])
     seq = KittiSequence(data, "00", skip_bad_frames=True)
     with pytest.warns(UserWarning, match="skipping frame 10"):
-        metrics = pipeline().run(seq, tmp_path / "run", progress=False, plots=False)
+        metrics = run(pipeline(), seq, tmp_path / "run")
     assert metrics["skipped_frames"] == 1 and metrics["skipped_frame_indices"] == [10]
     est = read_poses(tmp_path / "run" / "poses_kitti.txt", seq.tr)
     assert len(est) == FRAMES
@@ -197,10 +195,10 @@ def test_empty_and_few_point_scans_are_handled(root, tmp_path):
     # an empty scan is bad input by default ...
     strict = KittiSequence(data, "00")
     with pytest.raises(DataError, match="empty"):
-        pipeline().run(strict, tmp_path / "strict", progress=False, plots=False)
+        run(pipeline(), strict, tmp_path / "strict")
     # ... and with dataset.allow_empty=true it (and the 2-point scan) coasts on the motion model
     seq = KittiSequence(data, "00", allow_empty=True)
-    metrics = pipeline().run(seq, tmp_path / "run", progress=False, plots=False)
+    metrics = run(pipeline(), seq, tmp_path / "run")
     assert metrics["status"] == "ok" and metrics["degenerate_frames"] == 2
     assert metrics["ate_rmse_m"] < ATE_BOUND_M
 
@@ -210,9 +208,12 @@ def test_sequence_without_ground_truth_reports_timing_only(root, tmp_path):
     (data / "poses" / "00.txt").unlink()
     seq = KittiSequence(data, "00")
     assert seq.poses is None
-    metrics = pipeline().run(seq, tmp_path / "run", progress=False)  # with plots
+    metrics = run(pipeline(), seq, tmp_path / "run", plots=True)
     assert metrics["ate_rmse_m"] is None and metrics["t_err_pct"] is None
-    assert metrics["ms_per_frame_median"] > 0 and metrics["hz"] > 0
+    with open(tmp_path / "run" / "timing.csv") as f:
+        totals = [float(r["total"]) for r in csv.DictReader(f)]
+    assert metrics["ms_per_frame_median"] == pytest.approx(float(np.median(totals)), abs=1e-3)
+    assert metrics["hz"] == pytest.approx(1000.0 / metrics["ms_per_frame_median"])
     assert metrics["ground_truth"] is False and metrics["path_length_m"] > 10
     assert (tmp_path / "run" / "trajectory.png").is_file()
 
@@ -227,7 +228,7 @@ def test_generic_folder_poses_stay_in_the_lidar_frame(root, tmp_path):
 
     write_pose_matrix_file(tmp_path / "gt_lidar.txt", seq_k.poses[:12])
     seq = GenericFolderSequence(folder, poses=tmp_path / "gt_lidar.txt")
-    metrics = pipeline().run(seq, tmp_path / "run", progress=False, plots=False)
+    metrics = run(pipeline(), seq, tmp_path / "run")
     est = read_pose_matrix_file(tmp_path / "run" / "poses_kitti.txt")
     assert np.allclose(est[0], np.eye(4))
     assert np.linalg.norm(est[-1, :3, 3] - seq.poses[-1, :3, 3]) < 0.2  # LiDAR frame, no Tr
@@ -259,7 +260,7 @@ def test_local_maps_carry_labels_stages_plug_in_and_interrupts_keep_poses(root, 
     backend = CountingBackend()
     odometry = KissOdometry(deskew=False, max_num_threads=1)
     pipe = Pipeline(odometry, KeyframeBuilder(local_map=True), [backend], name="test")
-    metrics = pipe.run(seq, tmp_path / "run", progress=False, plots=False)
+    metrics = run(pipe, seq, tmp_path / "run")
     assert backend.frames == FRAMES and backend.keyframes == list(range(metrics["keyframes"]))
     final = read_poses(tmp_path / "run" / "poses_kitti.txt", seq.tr)
     assert np.allclose(final[:, 2, 3] - seq.poses[:, 2, 3], 1.0, atol=0.2)  # the stage's poses
@@ -271,10 +272,16 @@ def test_local_maps_carry_labels_stages_plug_in_and_interrupts_keep_poses(root, 
         assert kf.local_map.dtype == np.float32 and len(kf.local_map) > 1000
         assert len(kf.local_map_labels) == len(kf.local_map)
         assert kf.source_frames[-1] == kf.frame_index
-    # the local map, in the keyframe frame, sits on the keyframe's own (deskewed) scan
+    # the local map, in the keyframe frame, holds the keyframe's own (deskewed) scan: every
+    # scan point has a local-map point within its 0.2 m voxel (diagonal 0.2 * sqrt(3) m)
     kf = kfs[2]
-    assert np.abs(np.median(kf.scan[:, :3], axis=0)).max() < 50
-    assert float(rotation_angle(kf.pose[:3, :3])) < np.pi
+    gap, _ = cKDTree(kf.local_map[:, :3]).query(kf.scan[:, :3])
+    assert gap.max() <= 0.2 * np.sqrt(3) + 1e-6
+    # the keyframe pose is its frame's odometry pose: within the drift bound of the truth
+    # (~1 cm per frame over 24 frames, see ATE_BOUND_M; 0.3 m as for the last frame above)
+    error = relative(seq.poses[kf.frame_index], kf.pose)
+    assert np.linalg.norm(error[:3, 3]) < 0.3
+    assert np.degrees(float(rotation_angle(error[:3, :3]))) < 2.0
 
     class Interrupt(KittiSequence):
         def load_frame(self, index):
@@ -283,28 +290,24 @@ def test_local_maps_carry_labels_stages_plug_in_and_interrupts_keep_poses(root, 
             return super().load_frame(index)
 
     with pytest.raises(KeyboardInterrupt):
-        pipeline().run(Interrupt(root, "00"), tmp_path / "cut", progress=False)
+        run(pipeline(), Interrupt(root, "00"), tmp_path / "cut", plots=True)
     assert len(read_pose_matrix_file(tmp_path / "cut" / "poses_kitti.txt")) == 7
     assert json.loads((tmp_path / "cut" / "metrics.json").read_text())["status"] == "interrupted"
 
 
 def test_bench_odometry_rounds(root, tmp_path):
-    """The benchmark steps both loops over the same frames and times the harness's outputs."""
-    from omegaconf import OmegaConf
-
-    bench = load_script("bench_odometry")
-    cfg = OmegaConf.create(
-        {
-            "odometry": {"_target_": "dlc.slam.odometry.KissOdometry", **FAST_ODOMETRY},
-            "pipeline": OmegaConf.load(REPO / "configs" / "pipeline" / "odometry.yaml"),
-            "scan_correction": "auto",
-        }
-    )
+    """The benchmark steps both loops over the same frames: bare KISS-ICP and the harness end
+    on the same pose (the same work is timed), and the harness's time covers at least the
+    per-stage times it recorded itself."""
     seq = FirstFrames(KittiSequence(root, "00"), 6)
     assert len(seq) == 6 and len(seq.poses) == 6
-    t_bare, t_harness = bench.interleaved_round(
-        cfg, seq, FAST_ODOMETRY, "none", "synthetic", tmp_path / "round0"
-    )
-    assert t_bare > 0 and t_harness > 0
-    assert bench.harness_only_ms(tmp_path, 1) >= 0
-    assert len(read_pose_matrix_file(tmp_path / "round0" / "poses_kitti.txt")) == 6
+    bare = BareKissICP(kiss_settings(FAST_ODOMETRY, seq))
+    t_bare, t_harness = interleaved_round(pipeline(), bare, seq, tmp_path / "round0")
+    harness_poses = read_pose_matrix_file(tmp_path / "round0" / "poses_kitti.txt")
+    assert len(harness_poses) == 6
+    final = read_poses(tmp_path / "round0" / "poses_kitti.txt", seq.tr)[-1]
+    np.testing.assert_allclose(bare.kiss.last_pose, final, rtol=0, atol=1e-9)
+    with open(tmp_path / "round0" / "timing.csv") as f:
+        recorded_s = sum(float(r["total"]) for r in csv.DictReader(f)) / 1e3
+    assert t_harness >= recorded_s
+    assert json.loads((tmp_path / "round0" / "metrics.json").read_text())["status"] == "ok"

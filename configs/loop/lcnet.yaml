@@ -1,6 +1,7 @@
 # LC-Net (dlc.loop.lcnet): descriptor kNN shortlist, re-ranked by the pair head.
 # Score = overlap probability; yaw = the head's circular soft-argmax.
 _target_: dlc.loop.lcnet.LCNetDetector
+_partial_: true            # a factory: the SLAM stage / evaluation call it with sensor=
 checkpoint: checkpoints/lc_net.pt
 projection: sensor        # sensor: this sensor's vertical FOV in the checkpoint's grid | checkpoint
 rows: null                # null = the checkpoint's; another size is refused

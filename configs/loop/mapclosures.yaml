@@ -1,6 +1,7 @@
 # MapClosures (PRBonn, ICRA 2024) via the map-closures package: density maps + ORB + RANSAC.
 # Score = RANSAC inliers.
 _target_: dlc.loop.mapclosures.MapClosuresDetector
+_partial_: true            # a factory: the SLAM stage / evaluation call it with sensor=
 density_map_resolution: 0.5   # metres per density-map pixel
 density_threshold: 0.05
 hamming_distance_threshold: 50

@@ -1,5 +1,6 @@
 # Scan Context (Kim & Kim 2018), dlc.loop.scancontext. Score = 1 - column-shift cosine distance.
 _target_: dlc.loop.scancontext.ScanContextDetector
+_partial_: true            # a factory: the SLAM stage / evaluation call it with sensor=
 num_rings: 20
 num_sectors: 60           # 6 deg yaw resolution
 max_range: 80.0           # metres

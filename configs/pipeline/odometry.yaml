@@ -1,6 +1,6 @@
 # pipeline=odometry: bare KISS-ICP through the harness: odometry -> keyframes -> outputs.
 # Later pipelines add stages (denoiser -> loop detector -> back end): each entry of `stages`
-# is a `_target_` to a dlc.slam.pipeline.Stage subclass, run in order on every frame/keyframe.
+# is a `_target_` to a dlc.slam.stage.Stage subclass, run in order on every frame/keyframe.
 name: odometry
 keyframes:
   distance_m: 2.0       # new keyframe after this much translation ...

@@ -1,33 +1,29 @@
-"""Baselines run on the same dataset object and input points as the harness.
+"""Baseline front ends, run by the same run loop on the same input points as the harness.
 
-- ``kiss_icp``: bare ``kiss_icp.KissICP.register_frame`` in a plain loop (no harness).
-- ``kiss_slam``: the ``kiss-slam`` package (KISS-ICP + MapClosures loop closure + pose graph)
-  through its Python API (``kiss_slam.slam.KissSLAM``), as its own pipeline drives it.
+- ``method=kiss_icp``: :class:`BareKissICP`, bare ``kiss_icp.KissICP.register_frame``.
+- ``method=kiss_slam``: :class:`KissSlamFrontEnd`, the ``kiss-slam`` package (KISS-ICP +
+  MapClosures loop closure + pose graph) through its Python API
+  (``kiss_slam.slam.KissSLAM``), driven as its own pipeline drives it.
 
-Both get the scans after :func:`dlc.slam.odometry.correct_scan` (the same correction the
-harness applies), per-point timestamps normalised per scan, and the KISS-ICP settings of the
-Hydra ``odometry`` group; their end-of-sweep poses are moved to the frame time exactly as the
-harness does (:func:`dlc.slam.odometry.sweep_to_frame_time`), so all write comparable files.
+Both get the scans after :func:`dlc.slam.odometry.correct_scan` (the run loop applies the same
+correction as for the harness), per-point timestamps normalised per scan, and the KISS-ICP
+settings of the Hydra ``odometry`` group (:func:`kiss_settings`); their end-of-sweep poses are
+moved to the frame time exactly as the harness does
+(:func:`dlc.slam.odometry.sweep_to_frame_time`), so all write comparable files. Neither
+predicts the pose of an unreadable frame (the frame is left out of its input).
 """
 
 from __future__ import annotations
 
-import time
 import warnings
-from pathlib import Path
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-from dlc.errors import ConfigError, DataError
-from dlc.io.frame import Sequence
-from dlc.slam.odometry import (
-    correct_scan,
-    kiss_config,
-    normalised_stamps,
-    sweep_to_frame_time,
-)
-from dlc.slam.outputs import RunWriter, write_metrics
-from dlc.slam.pipeline import accuracy_metrics
+from dlc.io.frame import Frame, Sequence
+from dlc.slam.frontend import FinalTrajectory, OdometryResult
+from dlc.slam.odometry import kiss_config, normalised_stamps, resolve_deskew, sweep_to_frame_time
 
 KISS_SETTINGS = (
     "max_range_m",
@@ -44,43 +40,86 @@ KISS_SETTINGS = (
 )
 
 
-def kiss_settings(odometry_cfg: dict, sequence=None) -> dict:
+def kiss_settings(odometry_cfg: Mapping[str, Any], sequence: Sequence | None = None) -> dict:
     """The KISS-ICP fields of an ``odometry`` config (drops ``_target_``, imu, ...), with
     ``deskew: auto`` resolved for ``sequence`` (:func:`dlc.slam.odometry.resolve_deskew`)."""
-    from dlc.slam.odometry import resolve_deskew
-
     settings = {k: odometry_cfg[k] for k in KISS_SETTINGS if k in odometry_cfg}
     settings["deskew"] = resolve_deskew(settings.get("deskew", "auto"), sequence)
     return settings
 
 
-class _KissICPStepper:
-    name = "kiss_icp"
+class _SweepFrontEnd:
+    """Shared by the baselines: stamps per scan, frame-time poses, no prediction on skips."""
 
-    def __init__(self, settings: dict, method_cfg: dict):
-        from kiss_icp.kiss_icp import KissICP
+    def __init__(self, settings: Mapping[str, Any]):
+        self.deskew = bool(settings["deskew"])
 
-        self.kiss = KissICP(kiss_config(**settings))
+    def start(self, sequence: Sequence, track_points: bool) -> None:
+        """Nothing to set up: the baselines read no IMU and track no points."""
 
-    def prior(self) -> np.ndarray:
-        return self.kiss.last_delta.copy()
-
-    def step(self, xyz: np.ndarray, stamps: np.ndarray) -> np.ndarray:
-        self.kiss.register_frame(xyz, stamps)
-        return self.kiss.last_pose.copy()
-
-    def final_poses(self, n: int) -> np.ndarray | None:
+    def skip(self, frame_time: float) -> None:
+        """An unreadable frame is left out of the input."""
         return None
 
+    def _input(self, frame: Frame, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        xyz = points[:, :3].astype(np.float64)
+        stamps, fraction = normalised_stamps(frame.timestamps if self.deskew else None)
+        return xyz, stamps, fraction
 
-class _KissSLAMStepper:
+
+class BareKissICP(_SweepFrontEnd):
+    """``kiss_icp.KissICP.register_frame`` in a plain loop (``method=kiss_icp``).
+
+    Args:
+        settings: :func:`kiss_settings` of the ``odometry`` config.
+    """
+
+    name = "kiss_icp"
+
+    def __init__(self, settings: Mapping[str, Any]):
+        from kiss_icp.kiss_icp import KissICP
+
+        super().__init__(settings)
+        self.kiss = KissICP(kiss_config(**settings))
+
+    def register(self, frame: Frame, points: np.ndarray) -> OdometryResult:
+        xyz, stamps, fraction = self._input(frame, points)
+        prior = self.kiss.last_delta.copy()
+        deskewed, _ = self.kiss.register_frame(xyz, stamps)
+        sweep = self.kiss.last_pose.copy()
+        return OdometryResult(sweep_to_frame_time(sweep, prior, fraction), sweep, deskewed, None)
+
+    def finish(self) -> FinalTrajectory:
+        return FinalTrajectory()
+
+
+class KissSlamFrontEnd(_SweepFrontEnd):
+    """The ``kiss-slam`` package's ``KissSLAM`` (``method=kiss_slam``).
+
+    Poses stream as ``keypose x odometry pose`` of the current local map; at the end the
+    package's fine-grained optimisation gives the final trajectory (as
+    ``kiss_slam.pipeline.SlamPipeline`` does at the end of a sequence).
+
+    Args:
+        settings: :func:`kiss_settings` of the ``odometry`` config.
+        local_mapper, loop_closer, pose_graph_optimizer: ``kiss_slam.config.KissSLAMConfig``
+            fields (the package's defaults when None).
+    """
+
     name = "kiss_slam"
 
-    def __init__(self, settings: dict, method_cfg: dict):
+    def __init__(
+        self,
+        settings: Mapping[str, Any],
+        local_mapper: Mapping[str, Any] | None = None,
+        loop_closer: Mapping[str, Any] | None = None,
+        pose_graph_optimizer: Mapping[str, Any] | None = None,
+    ):
         from kiss_slam.config import KissSLAMConfig
         from kiss_slam.config.config import KissOdometryConfig
         from kiss_slam.slam import KissSLAM
 
+        super().__init__(settings)
         kc = kiss_config(**settings)
         odometry = KissOdometryConfig(
             preprocessing=kc.data,
@@ -88,141 +127,36 @@ class _KissSLAMStepper:
             mapping=kc.mapping,
             adaptive_threshold=kc.adaptive_threshold,
         )
-        extra = {k: v for k, v in method_cfg.items() if k in KissSLAMConfig.model_fields}
+        fields = {"local_mapper": local_mapper, "loop_closer": loop_closer,
+                  "pose_graph_optimizer": pose_graph_optimizer}  # fmt: skip
+        extra = {k: dict(v) for k, v in fields.items() if v is not None}
         self.config = KissSLAMConfig(odometry=odometry, **extra)
         self.slam = KissSLAM(self.config)
+        self._priors: list[np.ndarray] = []
+        self._fractions: list[float] = []
 
-    def prior(self) -> np.ndarray:
-        return self.slam.odometry.last_delta.copy()
-
-    def step(self, xyz: np.ndarray, stamps: np.ndarray) -> np.ndarray:
+    def register(self, frame: Frame, points: np.ndarray) -> OdometryResult:
+        xyz, stamps, fraction = self._input(frame, points)
+        prior = self.slam.odometry.last_delta.copy()
         self.slam.process_scan(xyz, stamps)
         keypose = self.slam.local_map_graph.last_local_map.keypose
-        return keypose @ self.slam.odometry.last_pose
+        sweep = keypose @ self.slam.odometry.last_pose
+        self._priors.append(prior)
+        self._fractions.append(fraction)
+        pose = sweep_to_frame_time(sweep, prior, fraction)
+        return OdometryResult(pose, sweep, np.zeros((0, 3)), None)
 
-    def final_poses(self, n: int) -> np.ndarray | None:
-        # as kiss_slam.pipeline.SlamPipeline._run_pipeline does at the end of a sequence
+    def finish(self) -> FinalTrajectory:
         self.slam.generate_new_node()
         self.slam.local_map_graph.erase_last_local_map()
         poses, _ = self.slam.fine_grained_optimization()
-        poses = np.asarray(poses)
+        poses, n = np.asarray(poses), len(self._priors)
+        loops = len(self.slam.closures)
         if len(poses) != n:
             warnings.warn(f"kiss_slam returned {len(poses)} poses for {n} frames", stacklevel=2)
-            return None
-        return poses
-
-    @property
-    def closures(self) -> int:
-        return len(self.slam.closures)
-
-
-STEPPERS = {"kiss_icp": _KissICPStepper, "kiss_slam": _KissSLAMStepper}
-
-
-def run_baseline(
-    method: str,
-    sequence: Sequence,
-    out_dir: str | Path,
-    odometry_cfg: dict,
-    method_cfg: dict | None = None,
-    scan_correction: str = "none",
-    progress: bool = True,
-    plots: bool = True,
-) -> dict:
-    """Run a baseline over ``sequence`` and write the run directory (same files as run_slam).
-
-    Unreadable frames raise, or with ``sequence.skip_bad_frames`` are left out of the input
-    and their poses interpolated afterwards.
-    """
-    if method not in STEPPERS:
-        raise ConfigError(f"method={method!r}: choose one of {sorted(STEPPERS)}")
-    from dlc.geometry.se3 import interpolate_pose
-    from dlc.slam.pipeline import _progress
-
-    out_dir = Path(out_dir)
-    settings = kiss_settings(odometry_cfg, sequence)
-    stepper = STEPPERS[method](settings, dict(method_cfg or {}))
-    deskew = settings["deskew"]
-    writer = RunWriter(out_dir, getattr(sequence, "tr", None), ["load", "preprocess", method])
-    n = len(sequence)
-    good: list[int] = []
-    priors, fractions, poses_sweep, frame_ms = [], [], [], []
-    bar = _progress(n, progress, f"{method} {getattr(sequence, 'name', '')}")
-    skipped: list[int] = []
-    try:
-        for i in range(n):
-            t0 = time.perf_counter()
-            try:
-                frame = sequence[i]
-            except DataError as err:
-                if not getattr(sequence, "skip_bad_frames", False):
-                    raise
-                warnings.warn(f"skipping frame {i}: {err}", stacklevel=2)
-                skipped.append(i)
-                bar.update(1)
-                continue
-            t1 = time.perf_counter()
-            points = correct_scan(frame.points, scan_correction)
-            xyz = points[:, :3].astype(np.float64)
-            stamps, fraction = normalised_stamps(frame.timestamps if deskew else None)
-            t2 = time.perf_counter()
-            prior = stepper.prior()
-            pose_sweep = stepper.step(xyz, stamps)
-            t3 = time.perf_counter()
-            good.append(i)
-            priors.append(prior)
-            fractions.append(fraction)
-            poses_sweep.append(pose_sweep)
-            ms = {"load": (t1 - t0) * 1e3, "preprocess": (t2 - t1) * 1e3, method: (t3 - t2) * 1e3}
-            writer.timing(i, ms)
-            frame_ms.append(sum(ms.values()))
-            bar.update(1)
-        final = stepper.final_poses(len(good))
-        sweep = np.stack(poses_sweep) if final is None else final
-        poses_good = np.stack(
-            [sweep_to_frame_time(p, d, f) for p, d, f in zip(sweep, priors, fractions, strict=True)]
-        )
-    finally:
-        bar.close()
-        writer.close()
-    # interpolate unreadable frames between their good neighbours (hold at the ends)
-    times = np.asarray(sequence.times)
-    poses = np.zeros((n, 4, 4))
-    poses[good] = poses_good
-    for j in skipped:
-        after = [g for g in good if g > j]
-        before = [g for g in good if g < j]
-        if before and after:
-            a, b = before[-1], after[0]
-            alpha = (times[j] - times[a]) / max(times[b] - times[a], 1e-12)
-            poses[j] = interpolate_pose(poses[a], poses[b], alpha)
-        else:
-            poses[j] = poses[(before or after)[-1 if before else 0]]
-    writer.finalize(times, poses)
-    median = float(np.median(frame_ms)) if frame_ms else None
-    metrics = {
-        "method": method,
-        "status": "ok",
-        "sequence": getattr(sequence, "name", ""),
-        "frames": n,
-        "skipped_frames": len(skipped),
-        "skipped_frame_indices": skipped,
-        "scan_correction": scan_correction,
-        "loops": getattr(stepper, "closures", 0),
-        "ms_per_frame_median": median,
-        "ms_per_frame_mean": float(np.mean(frame_ms)) if frame_ms else None,
-        "hz": 1000.0 / median if median else None,
-        "ate_rmse_m": None,
-        "rpe_trans_m": None,
-        "t_err_pct": None,
-        "r_err_deg_per_100m": None,
-        **accuracy_metrics(sequence, poses),
-    }
-    write_metrics(out_dir / "metrics.json", metrics)
-    if plots:
-        from dlc.eval.plots import plot_error_vs_distance, plot_trajectory
-
-        plot_trajectory(out_dir / "trajectory.png", poses, sequence.poses, title=method)
-        if sequence.poses is not None:
-            plot_error_vs_distance(out_dir / "error_vs_distance.png", poses, sequence.poses)
-    return metrics
+            return FinalTrajectory(None, loops)
+        final = [
+            sweep_to_frame_time(p, d, f)
+            for p, d, f in zip(poses, self._priors, self._fractions, strict=True)
+        ]
+        return FinalTrajectory(np.stack(final), loops)

@@ -18,7 +18,6 @@ What the wrapper adds to ``KissICP.register_frame``:
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 from kiss_icp.config import KISSConfig
@@ -32,7 +31,8 @@ from kiss_icp.kiss_icp import KissICP
 
 from dlc.errors import ConfigError
 from dlc.geometry.se3 import make_pose, scale_motion, se3_exp, se3_log
-from dlc.io.frame import Frame
+from dlc.io.frame import Frame, Sequence
+from dlc.slam.frontend import FinalTrajectory, OdometryResult
 from dlc.slam.imu import GyroIntegrator
 
 SCAN_CORRECTIONS = ("none", "kitti_hdl64")
@@ -148,29 +148,9 @@ def kiss_config(
     )
 
 
-@dataclass
-class OdometryResult:
-    """Odometry output of one frame.
-
-    Attributes:
-        pose: ``(4, 4)`` world_T_lidar at the frame time (world = LiDAR frame of frame 0).
-        sweep_pose: ``(4, 4)`` world_T_lidar at KISS-ICP's reference (end of sweep), the frame
-            in which ``deskewed`` is expressed.
-        deskewed: ``float64 (M, 3)`` motion-compensated points (range-cropped).
-        keep: ``(N,)`` bool mask of the input points that ``deskewed`` holds, in order (None
-            when not tracked or the correspondence was lost).
-        degenerate: True when the scan had too few points and the pose was predicted.
-    """
-
-    pose: np.ndarray
-    sweep_pose: np.ndarray
-    deskewed: np.ndarray
-    keep: np.ndarray | None
-    degenerate: bool = False
-
-
 class KissOdometry:
-    """KISS-ICP scan-to-map odometry in dlc's conventions (see the module docstring).
+    """KISS-ICP scan-to-map odometry in dlc's conventions (see the module docstring); the
+    harness's :class:`~dlc.slam.frontend.FrontEnd`.
 
     Args: the KISS-ICP settings of :func:`kiss_config`, plus
         imu: use the gyro of ``imu`` samples (set with :meth:`set_imu`) as rotation prior.
@@ -180,6 +160,8 @@ class KissOdometry:
         deskew: true / false; ``auto`` is resolved per sequence by the pipeline
             (:func:`resolve_deskew`) and means true when no sequence is known.
     """
+
+    name = "odometry"
 
     def __init__(
         self,
@@ -203,8 +185,17 @@ class KissOdometry:
         self._registered = 0
         self._sweep_offset = 0.0
         #: recover which input points the deskewed scan holds (``OdometryResult.keep``); the
-        #: pipeline turns it off when nothing consumes per-point attributes (no local maps)
+        #: run turns it off when nothing consumes per-point attributes (no local maps)
         self.track_points = True
+
+    def start(self, sequence: Sequence, track_points: bool) -> None:
+        """Before the first frame: the sequence's IMU samples, whether to track points."""
+        self.set_imu(sequence.imu)
+        self.track_points = bool(track_points)
+
+    def finish(self) -> FinalTrajectory:
+        """The registered poses stand (no optimisation of its own)."""
+        return FinalTrajectory()
 
     def set_imu(self, imu: np.ndarray | None) -> None:
         """Give the IMU samples of the sequence (``(M, 7)``); ignored unless ``imu=true``."""

@@ -1,13 +1,19 @@
-"""Run-directory writers: poses streamed to disk as they are computed, timing, metrics, summary.
+"""Run-directory writers and readers: poses streamed to disk as they are computed, timing,
+the keyframe stage's logs, the map, metrics, summary.
 
-Files (DESIGN.md, "Runs and outputs"):
+Files (docs/architecture.md, "Runs and outputs"):
 
 - ``poses_kitti.txt``: 3x4 rows, in the frame convention of the dataset's ground-truth file
   (camera frame via ``Tr`` for KITTI layout, LiDAR frame when ``tr`` is None).
 - ``poses_tum.txt``: ``t x y z qx qy qz qw`` of world_T_lidar (LiDAR frame, seconds).
-- ``keyframes.txt``: ``id frame_index time`` + 3x4 world_T_lidar row per keyframe.
+- ``keyframes.txt``: ``id frame_index time`` + 3x4 world_T_lidar row per keyframe
+  (:func:`read_keyframes`).
 - ``timing.csv``: one row per frame, milliseconds per stage.
-- ``metrics.json``, ``trajectory.png``, ``error_vs_distance.png``.
+- ``loops.csv``: one row per verified loop candidate, columns :data:`LOOP_COLUMNS`
+  (:class:`LoopWriter`, read back as :class:`LoopRow` by :func:`read_loops`).
+- ``keyframe_timing.csv``: ms per keyframe step (:class:`KeyframeTimingWriter`).
+- ``map.ply``: the voxelised keyframe local maps at their final poses (:func:`write_map`).
+- ``metrics.json`` (:func:`write_metrics`), ``trajectory.png``, ``error_vs_distance.png``.
 
 Rows are flushed as they come, so an interrupted run keeps every pose it computed; frames that
 wait for interpolation (skipped bad frames) are written once the next good pose is known.
@@ -15,16 +21,27 @@ wait for interpolation (skipped bad frames) are written once the next good pose 
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dlc.geometry.se3 import lidar_to_cam
+from dlc.errors import DataError
+from dlc.geometry.se3 import lidar_to_cam, transform_points
+from dlc.geometry.voxel import voxel_downsample
 from dlc.io.kitti import write_pose_matrix_file, write_poses
+from dlc.io.ply import write_ply
+
+if TYPE_CHECKING:
+    from dlc.keyframes import Keyframe
+    from dlc.slam.loop_closer import LoopRecord
 
 
 def _pose_row(pose: np.ndarray) -> str:
@@ -42,6 +59,17 @@ def tum_row(time: float, pose: np.ndarray) -> str:
 def write_tum(path: str | Path, times: np.ndarray, poses: np.ndarray) -> None:
     """Write a TUM trajectory file."""
     Path(path).write_text("".join(tum_row(t, p) for t, p in zip(times, poses, strict=True)))
+
+
+def read_keyframes(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """``keyframes.txt`` of a run: keyframe ids and their frame indices (``int64``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(path, "keyframes file does not exist (is this a run directory?)")
+    rows = [ln.split() for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
+    ids = np.array([int(r[0]) for r in rows], dtype=np.int64)
+    frames = np.array([int(r[1]) for r in rows], dtype=np.int64)
+    return ids, frames
 
 
 class RunWriter:
@@ -103,6 +131,159 @@ class RunWriter:
             for f in (self._kitti, self._tum, self._keyframes, self._timing):
                 f.close()
             self.closed = True
+
+
+# -- loops.csv: the one schema ----------------------------------------------------------------
+LOOP_COLUMNS = [
+    "query",
+    "candidate",
+    "query_frame",
+    "candidate_frame",
+    "score",
+    "yaw_deg",
+    "accepted",
+    "fitness",
+    "structure_fitness",
+    "rmse_m",
+    "tx_m",
+    "ty_m",
+    "tz_m",
+    "gt_distance_m",
+    "reason",
+]
+# decimals written per float column
+_LOOP_DIGITS = {"score": 6, "yaw_deg": 3, "fitness": 4, "structure_fitness": 4, "rmse_m": 4,
+                "tx_m": 3, "ty_m": 3, "tz_m": 3}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class LoopRow:
+    """One row of ``loops.csv``: keyframe ids and frame indices of the query and candidate,
+    the detector's score and yaw (degrees), whether verification accepted the loop, its
+    fitness / structure fitness / RMSE (metres; NaN when rejected before registration),
+    the measured query_T_candidate translation (metres; NaN without registration), the
+    ground-truth distance of the two keyframes (metres; None without ground truth) and why
+    a candidate was rejected."""
+
+    query: int
+    candidate: int
+    query_frame: int
+    candidate_frame: int
+    score: float
+    yaw_deg: float
+    accepted: bool
+    fitness: float
+    structure_fitness: float
+    rmse_m: float
+    tx_m: float
+    ty_m: float
+    tz_m: float
+    gt_distance_m: float | None
+    reason: str
+
+    @classmethod
+    def from_cells(cls, cells: Mapping[str, str]) -> LoopRow:
+        """A row from its ``csv.DictReader`` cells."""
+        ints = {k: int(cells[k]) for k in ("query", "candidate", "query_frame", "candidate_frame")}
+        floats = {k: float(cells[k]) for k in _LOOP_DIGITS}
+        gt = float(cells["gt_distance_m"]) if cells["gt_distance_m"] != "" else None
+        accepted = bool(int(cells["accepted"]))
+        return cls(**ints, **floats, accepted=accepted, gt_distance_m=gt, reason=cells["reason"])
+
+
+def loop_cells(record: LoopRecord) -> dict[str, object]:
+    """The ``loops.csv`` cells of one verified candidate (rounded as written)."""
+    t = record.query_T_candidate[:3, 3] if record.query_T_candidate is not None else [np.nan] * 3
+    values: dict[str, object] = {
+        "query": record.query,
+        "candidate": record.candidate,
+        "query_frame": record.query_frame,
+        "candidate_frame": record.candidate_frame,
+        "score": record.score,
+        "yaw_deg": record.yaw_deg,
+        "accepted": int(record.accepted),
+        "fitness": record.fitness,
+        "structure_fitness": record.structure_fitness,
+        "rmse_m": record.rmse_m,
+        "tx_m": t[0],
+        "ty_m": t[1],
+        "tz_m": t[2],
+        "gt_distance_m": "" if record.gt_distance_m is None else round(record.gt_distance_m, 3),
+        "reason": record.reason,
+    }
+    for key, digits in _LOOP_DIGITS.items():
+        values[key] = round(float(values[key]), digits)
+    return values
+
+
+def read_loops(path: str | Path) -> list[LoopRow]:
+    """Rows of a run's ``loops.csv`` (empty list when the run had no loop stage)."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        return [LoopRow.from_cells(cells) for cells in csv.DictReader(f)]
+
+
+class LoopWriter:
+    """Streams ``loops.csv``: the header at once, then the rows of each keyframe, flushed."""
+
+    def __init__(self, path: str | Path):
+        self._file = open(path, "w", newline="")  # noqa: SIM115 - streamed, closed by close()
+        self._csv = csv.DictWriter(self._file, fieldnames=LOOP_COLUMNS)
+        self._csv.writeheader()
+        self._file.flush()
+
+    def write(self, records: Iterable[LoopRecord]) -> None:
+        for record in records:
+            self._csv.writerow(loop_cells(record))
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+KEYFRAME_STEPS = ["denoise", "detect", "verify", "backend"]
+
+
+class KeyframeTimingWriter:
+    """Streams ``keyframe_timing.csv``: per keyframe the ms of each step in
+    :data:`KEYFRAME_STEPS`, their total, whether it was denoised and its latency (ms from the
+    hand-over to the keyframe stage until done, queueing included)."""
+
+    COLUMNS = ["keyframe", "frame", *KEYFRAME_STEPS, "total", "denoised", "latency_ms"]
+
+    def __init__(self, path: str | Path):
+        self._file = open(path, "w")  # noqa: SIM115 - streamed, closed by close()
+        self._file.write(",".join(self.COLUMNS) + "\n")
+
+    def write(self, keyframe: Keyframe, ms: Mapping[str, float], denoised: bool,
+              latency_ms: float) -> None:  # fmt: skip
+        cells = [f"{ms[s]:.3f}" for s in KEYFRAME_STEPS]
+        total = sum(ms.values())
+        row = [str(keyframe.id), str(keyframe.frame_index), *cells, f"{total:.3f}",
+               str(int(denoised)), f"{latency_ms:.1f}"]  # fmt: skip
+        self._file.write(",".join(row) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def write_map(path: str | Path, keyframes: Iterable[Keyframe], poses: Mapping[int, np.ndarray],
+              voxel_m: float) -> None:  # fmt: skip
+    """``map.ply``: the local maps of ``keyframes`` moved to ``poses`` (keyframe id ->
+    world_T_lidar), voxel-downsampled (metres); nothing is written without points."""
+    parts = [
+        transform_points(poses[kf.id], kf.cloud())
+        for kf in keyframes
+        if kf.id in poses and kf.local_map is not None and len(kf.local_map)
+    ]
+    if not parts:
+        return
+    cloud = voxel_downsample(np.concatenate(parts), voxel_m)
+    write_ply(path, {"x": cloud[:, 0], "y": cloud[:, 1], "z": cloud[:, 2],
+                     "intensity": cloud[:, 3]})  # fmt: skip
 
 
 def _clean(value):

@@ -1,0 +1,168 @@
+"""Loop closing per keyframe: detector -> drift gate -> verification -> loop constraints.
+
+For keyframe ``k`` the :class:`LoopCloser` asks the detector for candidates (outside its
+exclusion window); each candidate with a score of at least ``min_score`` that passes the drift
+gate is verified by registering ``k``'s local map against the candidate's local map plus
+``candidate_neighbors`` keyframes on either side (in the candidate frame, chained with
+odometry), seeded with the detector's yaw. Every verified candidate becomes a
+:class:`LoopRecord` (a row of ``loops.csv``); accepted ones give a
+:class:`~dlc.slam.backend.LoopConstraint` for the back end.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from dlc.geometry.se3 import inverse, make_pose, rotz
+from dlc.io.frame import Sequence
+from dlc.keyframes import Keyframe
+from dlc.loop.base import LoopCandidate, LoopDetector
+from dlc.loop.range_image import sequence_sensor
+from dlc.slam.backend import LoopConstraint
+from dlc.slam.keyframe_history import KeyframeHistory
+from dlc.slam.verification import LoopVerifier
+
+#: current world_T_lidar estimate of a keyframe id (the back end's)
+PoseEstimate = Callable[[int], np.ndarray]
+
+
+@dataclass
+class LoopRecord:
+    """One verified loop candidate (a row of ``loops.csv``, :mod:`dlc.slam.outputs`)."""
+
+    query: int
+    candidate: int
+    query_frame: int
+    candidate_frame: int
+    score: float
+    yaw_deg: float
+    accepted: bool
+    fitness: float
+    structure_fitness: float
+    rmse_m: float
+    reason: str
+    query_T_candidate: np.ndarray | None = None
+    gt_distance_m: float | None = None
+
+    def constraint(self) -> LoopConstraint:
+        """The back-end factor of an accepted loop."""
+        return LoopConstraint(self.query, self.candidate, self.query_T_candidate)
+
+
+class LoopCloser:
+    """Loop detection, drift gate and verification of one keyframe at a time.
+
+    Args:
+        detector: a factory of the :class:`dlc.loop.base.LoopDetector` (``loop=`` group, a
+            ``_partial_`` node), called once per run with ``sensor=`` (the sequence's sensor
+            config; LC-Net projects range images with it).
+        verifier: scan-to-map verification (``verification=`` group).
+        sensor: the ``sensor=`` config.
+        sensor_from_meta: prefer the sensor recorded in a simulator sequence's ``meta.yaml``.
+        min_score: candidates below this detector score are not verified (None: verify all
+            the detector returns; verification is the gate).
+        candidate_neighbors: keyframes on each side of the candidate merged into its map.
+        drift_floor_m, drift_ratio: candidates whose current estimated distance from the query
+            exceeds ``drift_floor_m + drift_ratio x`` (path length between them) are rejected
+            before registration: odometry cannot have drifted that far, so the place only
+            looks alike (long straight streets, corridors). ``drift_ratio=None`` disables it.
+    """
+
+    def __init__(
+        self,
+        detector: Callable[..., LoopDetector],
+        verifier: LoopVerifier,
+        sensor: Mapping[str, Any] | None = None,
+        sensor_from_meta: bool = True,
+        min_score: float | None = None,
+        candidate_neighbors: int = 2,
+        drift_floor_m: float = 5.0,
+        drift_ratio: float | None = 0.1,
+    ):
+        self.factory = detector
+        self.detector: LoopDetector | None = None
+        self.verifier = verifier
+        self.sensor = OmegaConf.to_container(sensor, resolve=True) if isinstance(
+            sensor, DictConfig) else sensor  # fmt: skip
+        self.sensor_from_meta = bool(sensor_from_meta)
+        self.min_score = min_score
+        self.candidate_neighbors = int(candidate_neighbors)
+        self.drift_floor_m = float(drift_floor_m)
+        self.drift_ratio = None if drift_ratio is None else float(drift_ratio)
+        self.gt_poses: np.ndarray | None = None  # evaluation only: LoopRecord.gt_distance_m
+
+    def start(self, sequence: Sequence | None) -> None:
+        """Build the detector for ``sequence``'s sensor; keep its ground truth (loops.csv)."""
+        sensor = self.sensor
+        if self.sensor_from_meta and sensor is not None and sequence is not None:
+            sensor = sequence_sensor(sequence, sensor)
+        self.detector = self.factory(sensor=sensor)
+        self.gt_poses = None if sequence is None else sequence.poses
+
+    def detect(self, kf: Keyframe) -> list[LoopCandidate]:
+        """The detector's candidates for ``kf`` (not yet in its database)."""
+        return self.detector.query(kf)
+
+    def add(self, kf: Keyframe) -> None:
+        """Insert ``kf`` into the detector database (after :meth:`detect`)."""
+        self.detector.add(kf)
+
+    def verify(self, kf: Keyframe, candidates: list[LoopCandidate], history: KeyframeHistory,
+               estimate: PoseEstimate) -> list[LoopRecord]:  # fmt: skip
+        """Gate and verify ``candidates`` of ``kf`` against the keyframes in ``history``."""
+        records = []
+        for cand in candidates:
+            if self.min_score is not None and cand.score < self.min_score:
+                continue
+            if cand.candidate_id not in history:
+                continue
+            gate = self.drift_gate(kf.id, cand.candidate_id, history, estimate)
+            if gate is None:
+                records.append(self._register(kf, cand, history))
+            else:
+                nan = float("nan")
+                rejected = dict(fitness=nan, structure_fitness=nan, rmse_m=nan, reason=gate)
+                records.append(self._record(kf, cand, history, accepted=False, **rejected))
+        return records
+
+    def drift_gate(self, query: int, candidate: int, history: KeyframeHistory,
+                   estimate: PoseEstimate) -> str | None:  # fmt: skip
+        """Why the pair cannot be a loop given the current estimate, or None when it can."""
+        if self.drift_ratio is None:
+            return None
+        distance = float(np.linalg.norm(estimate(query)[:3, 3] - estimate(candidate)[:3, 3]))
+        path = history.path_m[query] - history.path_m[candidate]
+        allowed = self.drift_floor_m + self.drift_ratio * path
+        if distance <= allowed:
+            return None
+        return f"estimated {distance:.1f} m apart, drift gate {allowed:.1f} m"
+
+    def _register(self, kf: Keyframe, cand: LoopCandidate, history: KeyframeHistory):
+        """Register ``kf``'s local map against the candidate's neighbourhood map."""
+        cand_map = history.neighbourhood_map(cand.candidate_id, self.candidate_neighbors)
+        # LoopCandidate.yaw: query_T_candidate ~ rotz(yaw), so candidate_T_query ~ rotz(-yaw).
+        result = self.verifier.verify(
+            kf.cloud(), cand_map, initial_guess=make_pose(rotz(-cand.yaw), np.zeros(3))
+        )
+        return self._record(
+            kf, cand, history, accepted=bool(result.accepted), fitness=float(result.fitness),
+            structure_fitness=float(result.structure_fitness), rmse_m=float(result.rmse_m),
+            reason=result.reason, query_T_candidate=inverse(result.candidate_T_query),
+        )  # fmt: skip
+
+    def _record(self, kf: Keyframe, cand: LoopCandidate, history: KeyframeHistory, **result):
+        candidate = history.keyframes[cand.candidate_id]
+        gt = None
+        if self.gt_poses is not None:
+            gt_xyz = self.gt_poses[:, :3, 3]
+            gt = float(np.linalg.norm(gt_xyz[kf.frame_index] - gt_xyz[candidate.frame_index]))
+        return LoopRecord(
+            query=kf.id, candidate=candidate.id, query_frame=kf.frame_index,
+            candidate_frame=candidate.frame_index, score=float(cand.score),
+            yaw_deg=float(np.degrees(cand.yaw)), gt_distance_m=gt, **result,
+        )  # fmt: skip
