@@ -1,4 +1,6 @@
-"""Loop-closure success / failure counts of a SLAM run (the paper's Table II).
+"""Loops of SLAM runs: success / failure counts (the paper's Table II) and the calibration of
+the loop-verification thresholds, both read from run folders (``keyframes.txt``,
+``loops.csv``; the schema is :mod:`dlc.slam.outputs`).
 
 A query keyframe is a ground-truth *revisit* when an earlier keyframe lies within
 ``max_distance`` metres (ground-truth positions) and more than ``min_time_gap`` seconds
@@ -9,33 +11,18 @@ two keyframes are farther apart than ``tolerance_m`` are **false** loops, counte
 
 from __future__ import annotations
 
-import csv
+import json
 from pathlib import Path
 
 import numpy as np
+from omegaconf import DictConfig
+from rich.console import Console
+from rich.table import Table
 
-from dlc.errors import DataError
+from dlc.errors import ConfigError
 from dlc.eval.loop_ground_truth import distance_ground_truth
-
-
-def read_keyframes(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """``keyframes.txt`` of a run: keyframe ids and their frame indices (``int64``)."""
-    path = Path(path)
-    if not path.is_file():
-        raise DataError(path, "keyframes file does not exist (is this a run directory?)")
-    rows = [ln.split() for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
-    ids = np.array([int(r[0]) for r in rows], dtype=np.int64)
-    frames = np.array([int(r[1]) for r in rows], dtype=np.int64)
-    return ids, frames
-
-
-def read_loops(path: str | Path) -> list[dict]:
-    """Rows of a run's ``loops.csv`` (empty list when the run had no loop stage)."""
-    path = Path(path)
-    if not path.is_file():
-        return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+from dlc.io import KittiSequence
+from dlc.slam.outputs import read_keyframes, read_loops
 
 
 def loop_closure_counts(
@@ -60,15 +47,16 @@ def loop_closure_counts(
     false_loops = 0
     accepted = 0
     for row in read_loops(run_dir / "loops.csv"):
-        if not int(row["accepted"]):
+        if not row.accepted:
             continue
         accepted += 1
-        q_frame, c_frame = int(row["query_frame"]), int(row["candidate_frame"])
-        distance = float(np.linalg.norm(positions[q_frame] - positions[c_frame]))
+        distance = float(
+            np.linalg.norm(positions[row.query_frame] - positions[row.candidate_frame])
+        )
         if distance > tolerance_m:
             false_loops += 1
         else:
-            linked[index_of.get(int(row["query"]), -1)] = True
+            linked[index_of.get(row.query, -1)] = True
     counts = {"revisits": 0, "success": 0, "failure": 0, "false": false_loops, "accepted": accepted}
     for direction in ("same", "opposite"):
         counts[f"success_{direction}"] = counts[f"failure_{direction}"] = 0
@@ -79,3 +67,68 @@ def loop_closure_counts(
         counts["success" if ok else "failure"] += 1
         counts[f"{'success' if ok else 'failure'}_{direction}"] += 1
     return counts
+
+
+# -- verification thresholds ------------------------------------------------------------------
+def verified_candidates(run: Path, root: str | Path) -> np.ndarray:
+    """``(n, 4)`` gt distance (m), fitness, structure fitness, rmse (m) of the candidates the
+    run in ``run`` registered (the sequence named in its ``metrics.json``, under ``root``)."""
+    metrics = json.loads((run / "metrics.json").read_text())
+    poses = KittiSequence(root, metrics["sequence"]).poses
+    if poses is None:
+        raise ConfigError(f"{run}: sequence {metrics['sequence']} has no ground truth")
+    out = []
+    for row in read_loops(run / "loops.csv"):
+        if not np.isfinite(row.fitness):
+            continue  # rejected before registration (drift gate)
+        q, c = row.query_frame, row.candidate_frame
+        distance = float(np.linalg.norm(poses[q, :3, 3] - poses[c, :3, 3]))
+        out.append((distance, row.fitness, row.structure_fitness, row.rmse_m))
+    return np.asarray(out, dtype=float).reshape(-1, 4)
+
+
+def choose_thresholds(data: np.ndarray, true: np.ndarray,
+                      max_false: int) -> tuple[float, float, int, int]:  # fmt: skip
+    """Thresholds (fitness, structure) with the most true accepts and <= max_false false,
+    on a 0.01 grid; returns ``(fitness, structure, true accepted, false accepted)``."""
+    best = (1.0, 1.0, 0, 0)
+    for f in np.round(np.arange(0.3, 0.96, 0.01), 2):
+        for s in np.round(np.arange(0.3, 0.99, 0.01), 2):
+            accepted = (data[:, 1] >= f) & (data[:, 2] >= s)
+            tp, fp = int((accepted & true).sum()), int((accepted & ~true).sum())
+            if fp <= max_false and tp > best[2]:
+                best = (float(f), float(s), tp, fp)
+    return best
+
+
+def calibrate_verification(cfg: DictConfig) -> dict:
+    """The ``calibrate_verification`` job: label every verified candidate of ``cfg.runs`` true
+    (keyframes within ``cfg.true_distance_m``, ground truth) or false, print the
+    distributions and the threshold choice, write ``calibration.json`` into ``cfg.out_dir``."""
+    data = np.concatenate([verified_candidates(Path(r), cfg.dataset.root) for r in cfg.runs])
+    true = data[:, 0] <= cfg.true_distance_m
+    if not true.any() or true.all():
+        raise ConfigError(f"runs={list(cfg.runs)}: the runs need both true and false candidates")
+    table = Table(title=f"{len(data)} verified candidates ({int(true.sum())} true)")
+    for col in ("value", "true p10", "true median", "false median", "false p90", "false max"):
+        table.add_column(col, justify="right")
+    for name, i in (("fitness", 1), ("structure", 2), ("rmse m", 3)):
+        t, f = data[true, i], data[~true, i]
+        stats = (np.percentile(t, 10), np.median(t), np.median(f), np.percentile(f, 90), f.max())
+        table.add_row(name, *(f"{v:.3f}" for v in stats))
+    Console().print(table)
+    f, s, tp, fp = choose_thresholds(data, true, int(cfg.max_false))
+    Console().print(
+        f"choice: verification.min_fitness={f} verification.min_structure_fitness={s}"
+        f" -> {tp}/{int(true.sum())} true accepted, {fp} false"
+    )
+    result = {
+        "min_fitness": f,
+        "min_structure_fitness": s,
+        "true_accepted": tp,
+        "true_total": int(true.sum()),
+        "false_accepted": fp,
+        "runs": list(cfg.runs),
+    }
+    (Path(cfg.out_dir) / "calibration.json").write_text(json.dumps(result, indent=1))
+    return result
