@@ -5,14 +5,14 @@ optimizer and the per-epoch lr scheduler from the config's factories, does gradi
 optional bf16 autocast, validation every epoch, TensorBoard, atomic ``last.ckpt`` /
 ``best.ckpt`` (model, optimizer, scheduler, epoch, RNG state, resolved config; loadable with
 ``torch.load(weights_only=True)``), bit-identical ``resume``, seeding, a progress bar and DDP
-when started by ``torchrun`` (gloo on CPU, NCCL on GPU).
+when started by ``torchrun`` or as the tasks of a SLURM job (:mod:`dlc.train.distributed`; gloo
+on CPU, NCCL on GPU).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -25,15 +25,9 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler
 from dlc.checkpoint import CKPT_FORMAT, atomic_save, load_model_weights, plain
 from dlc.errors import ConfigError
 from dlc.train.config import TrainerConfig
+from dlc.train.distributed import dist_env, init_process_group
 from dlc.train.rng import rng_state, seed_everything, set_rng_state
 from dlc.train.task import Task
-
-
-def _ddp_env() -> tuple[int, int, int]:
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    rank = int(os.environ.get("RANK", "0"))
-    local = int(os.environ.get("LOCAL_RANK", "0"))
-    return world, rank, local
 
 
 def _to_device(batch: Any, device: torch.device) -> Any:
@@ -79,7 +73,8 @@ class Trainer:
         self.monitor_mode = self.cfg.monitor_mode or task.monitor_mode
         if self.monitor_mode not in ("min", "max"):
             raise ConfigError(f"monitor_mode must be min|max, got {self.monitor_mode!r}")
-        self.world, self.rank, self.local_rank = _ddp_env()
+        self.dist = env = dist_env()  # torchrun's or SLURM's variables
+        self.world, self.rank, self.local_rank = env.world, env.rank, env.local_rank
         self.epoch = 0
         self.global_step = 0
         self.best = math.inf if self.monitor_mode == "min" else -math.inf
@@ -96,11 +91,12 @@ class Trainer:
         want_cuda = self.cfg.device == "cuda" or (
             self.cfg.device == "auto" and torch.cuda.is_available()
         )
-        if self.world > 1 and not dist.is_initialized():
-            dist.init_process_group(backend="nccl" if want_cuda else "gloo")
+        if self.world > 1:
+            init_process_group(self.dist, backend="nccl" if want_cuda else "gloo")
         if want_cuda:
-            torch.cuda.set_device(self.local_rank)
-            self.device = torch.device("cuda", self.local_rank)
+            # a SLURM task bound to its own GPU (--gpus-per-task) sees only that one
+            self.device = torch.device("cuda", self.local_rank % torch.cuda.device_count())
+            torch.cuda.set_device(self.device)
         else:
             self.device = torch.device("cpu")
         seed_everything(self.cfg.seed + self.rank)
@@ -109,7 +105,7 @@ class Trainer:
             from torch.nn.parallel import DistributedDataParallel
 
             self.model = DistributedDataParallel(
-                self.task, device_ids=[self.local_rank] if want_cuda else None
+                self.task, device_ids=[self.device.index] if want_cuda else None
             )
         else:
             self.model = self.task
