@@ -1,0 +1,140 @@
+"""scripts/view_run.py on a hand-made run folder: the .rrd it writes loads back with rerun and
+holds the trajectory, ground truth, loops, map and per-keyframe points; what is missing is
+said in notes."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from rerun.chunk import RrdReader
+
+from dlc.errors import ConfigError
+from dlc.eval.viewer import keyframe_points_path, view_run
+from dlc.io.kitti import write_pose_matrix_file, write_scan
+from dlc.io.ply import write_ply
+from dlc.slam.outputs import LOOP_COLUMNS
+
+REPO = Path(__file__).resolve().parents[1]
+FRAMES, MAP_POINTS = 6, 50
+
+
+def _poses(offset_y: float = 0.0) -> np.ndarray:
+    poses = np.tile(np.eye(4), (FRAMES, 1, 1))
+    poses[:, 0, 3] = np.arange(FRAMES) * 1.5
+    poses[:, 1, 3] = offset_y
+    return poses
+
+
+def _loop(query, candidate, accepted, reason):
+    row = dict.fromkeys(LOOP_COLUMNS, "0")
+    row.update(query=query, candidate=candidate, query_frame=2 * query,
+               candidate_frame=2 * candidate, accepted=int(accepted), gt_distance_m="",
+               reason=reason)  # fmt: skip
+    return row
+
+
+def make_run(root: Path, with_points: bool = True, dataset_ok: bool = True) -> Path:
+    """A run folder as dlc.slam.outputs documents it: 6 frames, 3 keyframes, two loops."""
+    run, scans = root / "run", root / "scans"
+    (run / ".hydra").mkdir(parents=True)
+    scans.mkdir()
+    est = _poses(0.1)
+    rows = [f"{0.1 * i:.9f} {p[0, 3]} {p[1, 3]} {p[2, 3]} 0 0 0 1" for i, p in enumerate(est)]
+    (run / "poses_tum.txt").write_text("\n".join(rows) + "\n")
+    write_pose_matrix_file(run / "poses_kitti.txt", est)
+    kf = ["# id frame_index time_s world_T_lidar(3x4 row-major)"]
+    kf += [f"{k} {2 * k} {0.2 * k} " + " ".join(map(str, est[2 * k, :3].ravel())) for k in range(3)]
+    (run / "keyframes.txt").write_text("\n".join(kf) + "\n")
+    with open(run / "loops.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=LOOP_COLUMNS)
+        w.writeheader()
+        w.writerows([_loop(2, 0, True, ""), _loop(1, 0, False, "fitness")])
+    (run / "timing.csv").write_text("frame,odometry,total\n" + "".join(
+        f"{i},{i + 1}.0,{i + 1}.5\n" for i in range(FRAMES)))  # fmt: skip
+    xyz = np.random.default_rng(0).uniform(-5, 5, (MAP_POINTS, 3))
+    write_ply(run / "map.ply", {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2],
+                                "intensity": np.linspace(0, 1, MAP_POINTS)})  # fmt: skip
+    (run / "metrics.json").write_text(json.dumps({"frames": FRAMES, "ate_rmse_m": 0.1}))
+    for i in range(FRAMES):
+        write_scan(scans / f"{i:06d}.bin", np.ones((4, 4), np.float32))
+    write_pose_matrix_file(root / "gt.txt", _poses())
+    dataset = {"_target_": "dlc.io.GenericFolderSequence", "poses": str(root / "gt.txt"),
+               "path": str(scans if dataset_ok else root / "gone")}  # fmt: skip
+    OmegaConf.save({"dataset": dataset}, run / ".hydra" / "config.yaml")
+    if with_points:
+        (run / "keyframes").mkdir()
+        for k in (0, 2):  # keyframe 1 has none: shown are those the run wrote
+            np.save(keyframe_points_path(run, k, "kept"), np.zeros((7, 4), np.float32))
+            np.save(keyframe_points_path(run, k, "removed"), np.ones((3, 4), np.float32))
+    return run
+
+
+def logged(rrd: Path) -> dict[str, list]:
+    """Entity path -> its record batches, read back from the .rrd with rerun."""
+    out: dict[str, list] = {}
+    for chunk in RrdReader(rrd).stream():
+        out.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+    return out
+
+
+def sizes(batches: list, column: str) -> list[int]:
+    """Per logged row, the number of elements (points, strips) of ``column``."""
+    return [len(x) for rb in batches for x in rb.column(column).to_pylist()]
+
+
+def test_view_run_script_writes_an_rrd_that_loads_back(tmp_path):
+    run = make_run(tmp_path)
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    p = subprocess.run([sys.executable, str(REPO / "scripts" / "view_run.py"), f"out_dir={run}"],
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path,
+                       env={**env, "OMP_NUM_THREADS": "1"})  # fmt: skip
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
+    assert "note:" not in p.stdout and f"wrote {run / 'run.rrd'}" in p.stdout
+    ent = logged(run / "run.rrd")
+    strips = ent["/world/estimate"][0].column("LineStrips3D:strips").to_pylist()
+    assert [len(s) for s in strips[0]] == [FRAMES]  # one strip through every frame
+    assert np.allclose(np.array(strips[0][0])[:, 1], 0.1)
+    gt = ent["/world/ground_truth"][0].column("LineStrips3D:strips").to_pylist()[0][0]
+    assert len(gt) == FRAMES and np.allclose(np.array(gt)[:, 1], 0.0)
+    assert sizes(ent["/world/loops/accepted"], "LineStrips3D:strips") == [1]
+    assert sizes(ent["/world/loops/rejected"], "LineStrips3D:strips") == [1]
+    labels = ent["/world/loops/rejected"][0].column("LineStrips3D:labels").to_pylist()
+    assert labels == [["1->0 fitness"]]
+    assert sizes(ent["/world/map"], "Points3D:positions") == [MAP_POINTS]
+    assert sizes(ent["/world/keyframes"], "Points3D:positions") == [3]
+    assert sizes(ent["/world/keyframe/kept"], "Points3D:positions") == [7, 7]
+    assert sizes(ent["/world/keyframe/removed"], "Points3D:positions") == [3, 3]
+    kept_frames = [f for rb in ent["/world/keyframe/kept"] for f in rb.column("frame").to_pylist()]
+    assert kept_frames == [0, 4]  # at the frames of keyframes 0 and 2
+    assert sum(rb.num_rows for rb in ent["/world/lidar"]) == FRAMES
+    assert {"frame", "time"} <= set(ent["/world/lidar"][0].schema.names)  # both timelines
+    assert sum(rb.num_rows for rb in ent["/timing/frame_ms"]) == FRAMES
+
+
+def cfg(run: Path, **kw):
+    base = {"out_dir": str(run), "save": str(run / "v.rrd"), "live": False, "connect": None,
+            "ground_truth": True, "keyframe_points": True, "keyframe_stride": 1}  # fmt: skip
+    return OmegaConf.create({**base, **kw})
+
+
+def test_missing_ground_truth_and_points_are_notes(tmp_path, monkeypatch):
+    run = make_run(tmp_path, with_points=False, dataset_ok=False)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    out = view_run(cfg(run, live=True))
+    notes = " | ".join(out["notes"])
+    assert "no ground truth: the dataset of" in notes and "gone" in notes
+    assert "showing the map only" in notes and "no display" in notes
+    ent = logged(Path(out["rrd"]))
+    assert "/world/ground_truth" not in ent and "/world/keyframe/kept" not in ent
+    assert sizes(ent["/world/map"], "Points3D:positions") == [MAP_POINTS]
+    text = ent["/run/notes"][0].column("TextDocument:text").to_pylist()[0]
+    assert "showing the map only" in str(text)
+    with pytest.raises(ConfigError, match="nothing to do"):
+        view_run(cfg(run, save=None))
