@@ -138,3 +138,37 @@ def test_missing_ground_truth_and_points_are_notes(tmp_path, monkeypatch):
     assert "showing the map only" in str(text)
     with pytest.raises(ConfigError, match="nothing to do"):
         view_run(cfg(run, save=None))
+
+
+@pytest.mark.slow
+def test_dnet_training_logs_validation_point_clouds(tmp_path):
+    """A smoke D-Net training writes TensorBoard mesh summaries of a validation patch."""
+    from hydra import compose, initialize_config_dir
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from tensorboard.util.tensor_util import make_ndarray
+    from test_denoise_data import write_tiny_sequence
+
+    from dlc.config_path import config_dir
+    from dlc.train.denoise_task import MESH_COLORS
+    from dlc.train.run import train
+
+    for name, seed in (("10", 0), ("19", 1)):
+        write_tiny_sequence(tmp_path / "syn", name, seed=seed)
+    overrides = ["experiment=smoke", f"data.root={tmp_path / 'syn'}", "data.train_sequences=[10]",
+                 "data.stride=2", f"data.cache_dir={tmp_path / 'cache'}", "trainer.epochs=1",
+                 "model.widths=[8,16,32]", "model.lstm_hidden=16", "model.head=[16]"]  # fmt: skip
+    root = config_dir()
+    with initialize_config_dir(str(root / "train" / "denoise"), version_base="1.3"):
+        cfg = compose("train", [*overrides, f"hydra.searchpath=[file://{root}]"])
+    train(cfg, out_dir=tmp_path / "run")
+    (events,) = (tmp_path / "run" / "tb").glob("events.*")
+    acc = EventAccumulator(str(events), size_guidance={"tensors": 0})
+    acc.Reload()
+    for tag in ("val/patch_label", "val/patch_output"):
+        assert acc.SummaryMetadata(f"{tag}_VERTEX").plugin_data.plugin_name == "mesh"
+        vertices = acc.Tensors(f"{tag}_VERTEX")[-1]
+        colors = acc.Tensors(f"{tag}_COLOR")[-1]
+        assert vertices.step == 1 and len(vertices.tensor_proto.tensor_shape.dim) == 3
+        rgb = make_ndarray(colors.tensor_proto)
+        assert rgb.shape == (1, 64, 3)  # the smoke patches' 64 query points
+        assert {tuple(c) for c in rgb[0]} <= set(MESH_COLORS.values())

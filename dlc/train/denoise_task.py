@@ -10,6 +10,11 @@ from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
 from dlc.train.denoise_data import DenoiseData
 from dlc.train.task import Task, TaskSetup
 
+#: RGB of the TensorBoard point clouds: clean / noise (label), kept / removed (prediction)
+MESH_COLORS = {False: (154, 154, 154), True: (224, 32, 27)}
+#: three.js material of those point clouds (point size in metres)
+MESH_CONFIG = {"material": {"cls": "PointsMaterial", "size": 0.05}}
+
 
 def flatten_views(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """``(B, V, ...)`` -> ``(B*V, ...)`` patches."""
@@ -100,6 +105,22 @@ class DenoiseTask(Task):
         img = np.asarray(fig.canvas.buffer_rgba())[..., :3]
         plt.close(fig)
         writer.add_image("val/patch", img, step, dataformats="HWC")
+        self.log_meshes(writer, step)
+
+    def log_meshes(self, writer, step: int) -> None:
+        """The same validation patch as 3-D point clouds (TensorBoard's mesh tab):
+        ``val/patch_label`` the input query points, red where the noise label is set, and
+        ``val/patch_output`` D-Net's output points, red where it predicts an outlier."""
+        lb = self._last_batch
+        palette = torch.tensor([MESH_COLORS[False], MESH_COLORS[True]], dtype=torch.uint8)
+        clouds = {
+            "val/patch_label": (lb["xyz"], lb["noise"] > 0.5),
+            "val/patch_output": (lb["points"], lb["logit"] > 0),
+        }
+        for tag, (xyz, red) in clouds.items():
+            colors = palette[red.reshape(1, -1).long()]
+            writer.add_mesh(tag, vertices=xyz.float().reshape(1, -1, 3), colors=colors,
+                            global_step=step, config_dict=MESH_CONFIG)  # fmt: skip
 
 
 def make_denoise_task(
