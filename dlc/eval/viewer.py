@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import rerun as rr
 from omegaconf import DictConfig
 
 from dlc.errors import ConfigError, DataError, DlcError
@@ -183,9 +184,7 @@ def _intensity_grey(intensity: np.ndarray) -> np.ndarray:
     return np.repeat(grey[:, None], 3, axis=1)
 
 
-def _log_trajectories(rec, run: RunContents) -> None:
-    import rerun as rr
-
+def _log_trajectories(rec: rr.RecordingStream, run: RunContents) -> None:
     rec.log("world/estimate", rr.LineStrips3D([run.poses[:, :3, 3]],
             colors=COLORS["estimate"]), static=True)  # fmt: skip
     if run.ground_truth is not None:
@@ -207,9 +206,7 @@ def _log_trajectories(rec, run: RunContents) -> None:
                          columns=rr.Scalars.columns(scalars=run.frame_ms[:, 1]))  # fmt: skip
 
 
-def _log_loops(rec, run: RunContents) -> None:
-    import rerun as rr
-
+def _log_loops(rec: rr.RecordingStream, run: RunContents) -> None:
     n = len(run.poses)
     for accepted, name in ((True, "accepted"), (False, "rejected")):
         rows = [r for r in run.loops if r.accepted == accepted
@@ -223,10 +220,8 @@ def _log_loops(rec, run: RunContents) -> None:
                 labels=labels), static=True)  # fmt: skip
 
 
-def _log_keyframe_points(rec, run: RunContents, stride: int) -> int:
+def _log_keyframe_points(rec: rr.RecordingStream, run: RunContents, stride: int) -> int:
     """Kept / removed points of every ``stride``-th keyframe; returns how many were shown."""
-    import rerun as rr
-
     shown = 0
     for i in range(0, len(run.keyframe_ids), stride):
         points = read_keyframe_points(run.out_dir, run.keyframe_ids[i])
@@ -246,11 +241,11 @@ def _metrics_text(metrics: dict) -> str:
     return markdown_table(["metric", "value"], rows, "lr") if rows else "no metrics.json"
 
 
-def log_run(rec, run: RunContents, *, keyframe_points: bool, keyframe_stride: int) -> list[str]:
+def log_run(
+    rec: rr.RecordingStream, run: RunContents, *, keyframe_points: bool, keyframe_stride: int
+) -> list[str]:
     """Log ``run`` to the rerun recording stream ``rec`` (entities: module docstring);
     returns the notes (what could not be shown), also logged as ``run/notes``."""
-    import rerun as rr
-
     notes = list(run.notes)
     _log_trajectories(rec, run)
     _log_loops(rec, run)
@@ -274,11 +269,9 @@ def _has_display() -> bool:
     )
 
 
-def _open_stream(cfg: DictConfig, notes: list[str]):
+def _open_stream(cfg: DictConfig, notes: list[str]) -> rr.RecordingStream:
     """A recording stream whose sinks are the ``save`` file and the live viewer (a note in
     ``notes`` when ``live`` finds no display)."""
-    import rerun as rr
-
     rec = rr.RecordingStream("dlc_run")
     sinks = [rr.FileSink(str(cfg.save))] if cfg.save else []
     if cfg.connect:
