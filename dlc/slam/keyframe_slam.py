@@ -89,7 +89,7 @@ class KeyframeSlam(Stage):
         self.odometry_sigma_per_m = tuple(odometry_sigma_per_m)
         self.sensors = SensorFactors(gps, gps_max_dt_s, backend.imu)
         self.max_backlog = None if max_backlog is None else int(max_backlog)
-        self.map_voxel_m = map_voxel_m
+        self.map_voxel_m = None if map_voxel_m is None else float(map_voxel_m)
         self.history = KeyframeHistory()  # the worker's keyframes (denoised copies)
         self.loops: list[LoopRecord] = []
         self._loops_log = LoopWriter(self.out_dir / "loops.csv")
