@@ -9,6 +9,10 @@ bf16: false              # also time bf16 autocast
 json: null               # write the figures to this file
 root: datasets/synthetic # a keyframe map of sequence 00/10/19 here; else a generated street
 
+defaults:
+  - _self_
+  - override hydra/job_logging: stdout   # no .log file in the working directory
+
 hydra:
   run:
     dir: .

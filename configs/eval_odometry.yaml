@@ -7,6 +7,10 @@ frame_period_s: 0.1   # KITTI speed bins only
 out: null             # write the metrics as JSON here
 plot: null            # write error_vs_distance / trajectory PNGs with this prefix
 
+defaults:
+  - _self_
+  - override hydra/job_logging: stdout   # no .log file in the working directory
+
 hydra:
   run:
     dir: .

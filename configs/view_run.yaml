@@ -9,6 +9,10 @@ ground_truth: true         # the dataset of the run's .hydra/config.yaml, for se
 keyframe_points: true      # keyframes/NNNNNN_{kept,removed}.npy, when the run wrote them
 keyframe_stride: 1         # show every n-th keyframe's points
 
+defaults:
+  - _self_
+  - override hydra/job_logging: stdout   # no .log file in the working directory
+
 hydra:
   run:
     dir: .

@@ -128,8 +128,7 @@ def merge_local_map(
         kf_T_sensor = kf_inv @ pose
         out = np.array(cloud, copy=True)
         out[:, :3] = (
-            np.asarray(cloud)[:, :3].astype(np.float64) @ kf_T_sensor[:3, :3].T
-            + kf_T_sensor[:3, 3]
+            np.asarray(cloud)[:, :3].astype(np.float64) @ kf_T_sensor[:3, :3].T + kf_T_sensor[:3, 3]
         ).astype(out.dtype)
         parts.append(out)
     merged = np.concatenate(parts)

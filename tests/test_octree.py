@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from dlc.errors import ConfigError
-from dlc.geometry.neighbors import octree as octree_mod
 from dlc.geometry.neighbors import build
+from dlc.geometry.neighbors import octree as octree_mod
 
 pytestmark = pytest.mark.skipif(
     not octree_mod.available(), reason="native dlc._octree not built (make setup)"

@@ -86,6 +86,7 @@ def lidar_to_cam(poses_lidar: np.ndarray, tr: np.ndarray) -> np.ndarray:
     """Inverse of :func:`cam_to_lidar`: ``T_cam = Tr · T_lidar · Tr^-1``."""
     return tr @ poses_lidar @ np.linalg.inv(tr)
 
+
 def _hat(omega: np.ndarray) -> np.ndarray:
     x, y, z = omega
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
