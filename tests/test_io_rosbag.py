@@ -493,4 +493,6 @@ def test_real_kitti_scans_as_a_ros2_bag_give_the_same_odometry(shared_data, tmp_
         np.testing.assert_array_equal(a.points, b.points)
     poses = odometry(bag)
     assert np.linalg.norm(poses[-1][:3, 3]) > 8.0  # the car drives ~11 m in these 16 frames
-    np.testing.assert_array_equal(poses, odometry(kitti))
+    # to round-off: KISS-ICP's TBB thread cap is process-wide, so after a multi-threaded
+    # instance earlier in the session "one thread" no longer fixes the summation order
+    np.testing.assert_allclose(poses, odometry(kitti), rtol=0, atol=1e-9)
