@@ -16,30 +16,28 @@ from __future__ import annotations
 
 import sys
 
+from dlc.cli import fail, reported, script_main
 from dlc.config_path import config_dir
 
 
 def main(argv: list[str] | None = None) -> None:
+    """``argv``: the task word and its overrides (default ``sys.argv[1:]``)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    root = config_dir()
+    with reported():
+        root = config_dir()
     tasks = sorted(p.parent.name for p in (root / "train").glob("*/train.yaml"))
     usage = f"usage: python train.py {{{'|'.join(tasks)}}} [hydra overrides]"
-    if not argv or argv[0] not in tasks:
-        sys.exit(usage if not argv else f"unknown task {argv[0]!r}. {usage}")
+    if not argv:
+        fail(f"no task given: {usage}")
+    if argv[0] not in tasks:
+        fail(f"unknown task {argv[0]!r}: use one of {', '.join(tasks)} ({usage})")
     task_dir = root / "train" / argv.pop(0)
-
-    import hydra
 
     from dlc.train.run import train
 
-    # hydra.main reads its overrides from sys.argv: the task's own words plus the shared root
-    sys.argv = [sys.argv[0], *argv, f"hydra.searchpath=[file://{root}]"]
-
-    @hydra.main(config_path=str(task_dir), config_name="train", version_base="1.3")
-    def _run(cfg) -> None:
-        train(cfg)
-
-    _run()
+    # the task's own words plus the shared root, so shared groups compose too
+    overrides = [*argv, f"hydra.searchpath=[file://{root}]"]
+    script_main("train", train, config_path=task_dir, argv=overrides)
 
 
 if __name__ == "__main__":

@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import os
 
-import hydra
 from omegaconf import DictConfig
 
-from dlc.config_path import config_dir
+from dlc.cli import script_main
 
 
-@hydra.main(config_path=str(config_dir()), config_name="bench_denoise", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    """Set the thread pools, then run the benchmark."""
     os.environ.setdefault("OMP_NUM_THREADS", str(cfg.threads))  # before numpy / torch load
     from dlc.eval.denoise_benchmark import run
 
@@ -24,4 +23,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    script_main("bench_denoise", main)

@@ -8,17 +8,8 @@ See :mod:`dlc.eval.loop_benchmark` and ``configs/bench_loop.yaml``.
 
 from __future__ import annotations
 
-import hydra
-from omegaconf import DictConfig
-
-from dlc.config_path import config_dir
+from dlc.cli import script_main
 from dlc.eval.loop_benchmark import run
 
-
-@hydra.main(config_path=str(config_dir()), config_name="bench_loop", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    run(cfg)
-
-
 if __name__ == "__main__":
-    main()
+    script_main("bench_loop", run)

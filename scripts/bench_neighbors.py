@@ -31,14 +31,13 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.progress import Progress
 
-from dlc.config_path import config_dir
+from dlc.cli import script_main
 from dlc.errors import ConfigError
 from dlc.geometry.neighbors import KDTreeIndex, build, sample_from_candidates
 from dlc.markdown import markdown_table
@@ -399,8 +398,8 @@ def preamble(cfg: DictConfig, load: tuple[float, float, float]) -> str:
     )
 
 
-@hydra.main(config_path=str(config_dir()), config_name="bench_neighbors", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    """Run every method on every map source; write ``results.json`` / ``results.md``."""
     maps = map_sources(cfg)
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
         os.environ[var] = str(cfg.threads)  # torch and Open3D load below, with these pools
@@ -442,4 +441,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    script_main("bench_neighbors", main)

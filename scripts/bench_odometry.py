@@ -10,24 +10,8 @@ dlc.eval.bench_slam.bench_odometry.
 
 from __future__ import annotations
 
-import sys
-
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
-
-from dlc.config_path import config_dir
-from dlc.errors import DlcError
+from dlc.cli import choice, script_main
 from dlc.eval.bench_slam import bench_odometry
 
-
-@hydra.main(config_path=str(config_dir()), config_name="bench_odometry", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    try:
-        bench_odometry(cfg, HydraConfig.get().runtime.choices.get("dataset"))
-    except DlcError as err:
-        sys.exit(f"error: {err}")
-
-
 if __name__ == "__main__":
-    main()
+    script_main("bench_odometry", lambda cfg: bench_odometry(cfg, choice("dataset")))

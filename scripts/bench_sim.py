@@ -16,13 +16,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import hydra
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-from dlc.config_path import config_dir
+from dlc.cli import script_main
 from dlc.io.kitti import write_labels, write_point_timestamps, write_scan
 from dlc.sim import build_world, load_option
 from dlc.sim import noise as nz
@@ -61,8 +60,8 @@ def bench_sensor(world, sensor: Sensor, noise: dict, frames: int, seed: int, thr
     return result
 
 
-@hydra.main(config_path=str(config_dir()), config_name="bench_sim", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    """Bare casting vs full generation for every sensor of ``cfg.sensors``; print the table."""
     os.environ.setdefault("OMP_NUM_THREADS", str(cfg.threads))
     scene = OmegaConf.to_container(cfg.scene, resolve=True)
     world = build_world({"scene": scene, "seed": cfg.seed})
@@ -84,4 +83,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    script_main("bench_sim", main)

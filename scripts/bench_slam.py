@@ -11,24 +11,8 @@ the ratio full / odometry; the job is dlc.eval.bench_slam.bench_slam.
 
 from __future__ import annotations
 
-import sys
-
-import hydra
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
-
-from dlc.config_path import config_dir
-from dlc.errors import DlcError
+from dlc.cli import choice, script_main
 from dlc.eval.bench_slam import bench_slam
 
-
-@hydra.main(config_path=str(config_dir()), config_name="bench_slam", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    try:
-        bench_slam(cfg, HydraConfig.get().runtime.choices.get("dataset"))
-    except DlcError as err:
-        sys.exit(f"error: {err}")
-
-
 if __name__ == "__main__":
-    main()
+    script_main("bench_slam", lambda cfg: bench_slam(cfg, choice("dataset")))

@@ -12,23 +12,8 @@ dlc.eval.slam_loops.calibrate_verification.
 
 from __future__ import annotations
 
-import sys
-
-import hydra
-from omegaconf import DictConfig
-
-from dlc.config_path import config_dir
-from dlc.errors import DlcError
+from dlc.cli import script_main
 from dlc.eval.slam_loops import calibrate_verification
 
-
-@hydra.main(config_path=str(config_dir()), config_name="calibrate_verification", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    try:
-        calibrate_verification(cfg)
-    except (DlcError, FileNotFoundError) as err:
-        sys.exit(f"error: {err}")
-
-
 if __name__ == "__main__":
-    main()
+    script_main("calibrate_verification", calibrate_verification)

@@ -10,21 +10,9 @@
 
 from __future__ import annotations
 
-import sys
-
-import hydra
-from omegaconf import DictConfig
-
-from dlc.config_path import config_dir
+from dlc.cli import script_main
 from dlc.eval.loop_closure import evaluate
 from dlc.eval.script_config import reject_group_lists
 
-
-@hydra.main(config_path=str(config_dir()), config_name="eval_loop_closure", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    evaluate(cfg)
-
-
 if __name__ == "__main__":
-    reject_group_lists(sys.argv[1:])
-    main()
+    script_main("eval_loop_closure", evaluate, check_argv=reject_group_lists)

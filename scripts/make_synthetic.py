@@ -14,13 +14,12 @@ import os
 import time
 from pathlib import Path
 
-import hydra
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-from dlc.config_path import config_dir
+from dlc.cli import script_main
 from dlc.sim import generate_sequence, generate_suite
 
 
@@ -57,8 +56,8 @@ def summary_table(rows: list[dict], title: str) -> Table:
     return table
 
 
-@hydra.main(config_path=str(config_dir()), config_name="make_synthetic", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    """Generate ``cfg.suite`` or one sequence into ``cfg.root``; print the summary table."""
     os.environ.setdefault("OMP_NUM_THREADS", str(cfg.threads))
     base = OmegaConf.to_container(cfg, resolve=True)
     t0 = time.perf_counter()
@@ -84,4 +83,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    script_main("make_synthetic", main)

@@ -9,21 +9,11 @@ See :mod:`dlc.eval.paper_tables` and ``configs/make_tables.yaml``.
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
-import hydra
-from omegaconf import DictConfig
-
-from dlc.config_path import config_dir
+from dlc.cli import script_main
 from dlc.eval.paper_tables import make_tables
-from dlc.eval.script_config import exit_on_error
-
-
-@hydra.main(config_path=str(config_dir()), config_name="make_tables", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    with exit_on_error():
-        make_tables(cfg, scripts=Path(__file__).resolve().parent)
-
 
 if __name__ == "__main__":
-    main()
+    script_main("make_tables", partial(make_tables, scripts=Path(__file__).resolve().parent))

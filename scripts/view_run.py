@@ -8,19 +8,8 @@ See :mod:`dlc.eval.viewer` and ``configs/view_run.yaml``.
 
 from __future__ import annotations
 
-import hydra
-from omegaconf import DictConfig
-
-from dlc.config_path import config_dir
-from dlc.eval.script_config import exit_on_error
+from dlc.cli import script_main
 from dlc.eval.viewer import view_run
 
-
-@hydra.main(config_path=str(config_dir()), config_name="view_run", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    with exit_on_error():
-        view_run(cfg)
-
-
 if __name__ == "__main__":
-    main()
+    script_main("view_run", view_run)

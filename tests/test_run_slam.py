@@ -162,7 +162,7 @@ def test_corrupt_scan_stops_with_the_file_named_after_saving_poses(root, tmp_pat
     proc = run_script(
         "run_slam.py", "dataset=synthetic", f"dataset.root={data}", f"out_dir={out}", *FAST
     )
-    assert proc.returncode == 1
+    assert proc.returncode == 2  # a user-caused error (dlc.cli)
     assert str(bad) in proc.stderr and "multiple of 16" in proc.stderr
     assert "Traceback" not in proc.stderr
     saved = read_pose_matrix_file(out / "poses_kitti.txt")

@@ -4,7 +4,6 @@ composed by Hydra), and sequence names."""
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 
@@ -14,7 +13,7 @@ from hydra.errors import MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 
 from dlc.config_path import config_dir
-from dlc.errors import ConfigError, DlcError
+from dlc.errors import ConfigError
 
 #: a method-list key of a script config -> the config group whose options it names
 LIST_KEYS = {"loops": "loop", "denoisers": "denoiser"}
@@ -48,15 +47,19 @@ def compose_option(group: str, name: str, overrides: Mapping | None = None) -> D
 
 
 def reject_group_lists(argv: list[str]) -> None:
-    """Stop with a clear message on the old ``loop=a,b`` / ``denoiser=a,b`` form of a method
-    list (Hydra would read it as a multirun sweep over the config group)."""
+    """Refuse the old ``loop=a,b`` / ``denoiser=a,b`` form of a method list (Hydra would read
+    it as a multirun sweep over the config group).
+
+    Raises:
+        ConfigError: names the argument and the ``loops=[...]`` form to use instead.
+    """
     for arg in argv:
         key, sep, value = arg.lstrip("+").partition("=")
         for list_key, group in LIST_KEYS.items():
             if sep and key == group:
                 names = value.strip("[]")
-                raise SystemExit(
-                    f"error: {arg!r}: method lists are {list_key}=[...] here, "
+                raise ConfigError(
+                    f"{arg}: method lists are {list_key}=[...] here, "
                     f"e.g. {list_key}=[{names}] (options of configs/{group})"
                 )
 
@@ -64,14 +67,3 @@ def reject_group_lists(argv: list[str]) -> None:
 def sequence_name(s: object) -> str:
     """Hydra reads ``00`` as the integer 0: back to KITTI's two digits."""
     return str(s).zfill(2) if str(s).isdigit() else str(s)
-
-
-@contextmanager
-def exit_on_error() -> Iterator[None]:
-    """A script's body: a :class:`~dlc.errors.DlcError` ends it with ``error: ...`` on stderr
-    and exit status 1 instead of a traceback."""
-    try:
-        yield
-    except DlcError as err:
-        print(f"error: {err}", file=sys.stderr)
-        raise SystemExit(1) from None

@@ -14,7 +14,7 @@ from dlc.io.frame import Frame, Sequence
 from dlc.io.kitti import read_pose_matrix_file, read_scan, read_times
 from dlc.io.pcd import read_pcd_points
 from dlc.io.ply import read_ply_points
-from dlc.io.validation import check_count, check_scan
+from dlc.io.validation import check_count, check_scan, check_sequence_settings
 
 SCAN_SUFFIXES = (".bin", ".pcd", ".ply")
 
@@ -74,6 +74,13 @@ class GenericFolderSequence(Sequence):
         skip_bad_frames: bool = False,
         scan_period_s: float = 0.1,
     ):
+        check_sequence_settings(
+            nonfinite=nonfinite,
+            allow_empty=allow_empty,
+            skip_bad_frames=skip_bad_frames,
+            poses_format=poses_format,
+            scan_period_s=scan_period_s,
+        )
         self.path = Path(path).expanduser()
         self.name = self.path.name
         self.nonfinite = nonfinite
@@ -104,10 +111,8 @@ class GenericFolderSequence(Sequence):
                 stamps, self.poses = read_tum_poses(poses)
                 if times is None and len(stamps) == n:
                     self.times = stamps - stamps[0]
-            elif fmt == "kitti":
-                self.poses = read_pose_matrix_file(poses)
             else:
-                raise DataError(poses, f"unknown poses_format {fmt!r} (kitti, tum or auto)")
+                self.poses = read_pose_matrix_file(poses)
             check_count(poses, "pose file", len(self.poses), n, "scans")
         elif (self.path / "poses.txt").is_file():
             warnings.warn(f"{self.path}/poses.txt found but not used: pass poses=", stacklevel=2)

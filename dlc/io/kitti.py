@@ -29,7 +29,7 @@ from natsort import natsorted
 from dlc.errors import DataError
 from dlc.geometry.se3 import cam_to_lidar, lidar_to_cam
 from dlc.io.frame import Frame, Sequence
-from dlc.io.validation import check_count, check_scan
+from dlc.io.validation import check_count, check_scan, check_sequence_settings
 
 CALIB_KEYS = ("P0", "P1", "P2", "P3", "Tr")
 
@@ -291,6 +291,25 @@ def write_imu(path: str | Path, imu: np.ndarray) -> None:
     _atomic_write_bytes(Path(path), (header + body).encode())
 
 
+def read_meta(path: str | Path) -> dict:
+    """Read a simulator ``meta.yaml`` (a mapping); a broken file is a :class:`DataError`."""
+    path = Path(path)
+    try:
+        meta = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(err, "problem", None) or type(err).__name__
+        raise DataError(
+            path, f"{where}not valid YAML ({problem}); fix it or regenerate the sequence"
+        ) from None
+    if meta is None:
+        return {}
+    if not isinstance(meta, dict):
+        raise DataError(path, f"expected a mapping of keys, got {type(meta).__name__}")
+    return meta
+
+
 def sequence_name(sequence: str | int) -> str:
     """KITTI sequence folder name: ``0 -> '00'``, ``'5' -> '05'``, other strings unchanged."""
     text = str(sequence)
@@ -323,6 +342,12 @@ class KittiSequence(Sequence):
         skip_bad_frames: bool = False,
         scan_period_s: float = 0.1,
     ):
+        check_sequence_settings(
+            nonfinite=nonfinite,
+            allow_empty=allow_empty,
+            skip_bad_frames=skip_bad_frames,
+            scan_period_s=scan_period_s,
+        )
         self.root = Path(root).expanduser()
         self.name = sequence_name(sequence)
         self.path = self.root / "sequences" / self.name
@@ -334,7 +359,8 @@ class KittiSequence(Sequence):
             hint = (
                 f"; sequences found: {', '.join(found)}"
                 if found
-                else ("; expected ROOT/sequences/XX/velodyne/*.bin (set dataset.root)")
+                else "; expected ROOT/sequences/XX/velodyne/*.bin (set dataset.root, or data.root"
+                " for train.py)"
             )
             raise DataError(self.path, f"sequence folder does not exist{hint}")
         self.scan_dir = self.path / "velodyne"
@@ -375,7 +401,7 @@ class KittiSequence(Sequence):
         gps_path = self.path / "gps.txt"
         self.gps = read_gps(gps_path) if gps_path.is_file() else None
         meta_path = self.path / "meta.yaml"
-        self.meta = yaml.safe_load(meta_path.read_text()) if meta_path.is_file() else {}
+        self.meta = read_meta(meta_path) if meta_path.is_file() else {}
         self.has_labels = (self.path / "labels").is_dir()
         self.has_clean = (self.path / "clean").is_dir()
         self.has_timestamps = (self.path / "timestamps").is_dir()

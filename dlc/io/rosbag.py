@@ -53,12 +53,12 @@ from rosbags.rosbag1 import ReaderError as Ros1ReaderError
 from rosbags.rosbag2 import ReaderError as Ros2ReaderError
 from rosbags.typesys import Stores, get_typestore
 
-from dlc.errors import ConfigError, DataError
+from dlc.errors import DataError
 from dlc.io.frame import Frame, Sequence
 from dlc.io.generic import read_tum_poses
 from dlc.io.intensity import normalise_intensity, resolve_intensity_scale
 from dlc.io.kitti import read_pose_matrix_file
-from dlc.io.validation import check_count, check_scan, finite_rows
+from dlc.io.validation import check_count, check_scan, check_sequence_settings, finite_rows
 
 POINTCLOUD2 = ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
 #: per-point time fields of common drivers, in the order ``time_field=auto`` tries them
@@ -287,8 +287,12 @@ class RosbagSequence(Sequence):
         allow_empty: bool = False,
         skip_bad_frames: bool = False,
     ):
-        if nonfinite not in ("raise", "drop"):
-            raise ConfigError(f"dataset.nonfinite={nonfinite!r}: use raise or drop")
+        check_sequence_settings(
+            nonfinite=nonfinite,
+            allow_empty=allow_empty,
+            skip_bad_frames=skip_bad_frames,
+            poses_format=poses_format,
+        )
         self.path = bag_location(Path(path).expanduser())
         self.name = self.path.stem if self.path.suffix == ".bag" else self.path.name
         self.nonfinite, self.allow_empty = nonfinite, allow_empty
@@ -436,8 +440,6 @@ class RosbagSequence(Sequence):
             poses = read_pose_matrix_file(path)
             check_count(path, "pose file", len(poses), len(self), "frames")
             return poses
-        if fmt != "tum":
-            raise ConfigError(f"dataset.poses_format={fmt!r}: use auto, kitti or tum")
         stamps, poses = read_tum_poses(path)
         bag_s = self.stamps_ns * 1e-9
         overlap = stamps.max() >= bag_s[0] - max_dt and stamps.min() <= bag_s[-1] + max_dt

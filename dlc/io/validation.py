@@ -7,7 +7,38 @@ from pathlib import Path
 
 import numpy as np
 
-from dlc.errors import DataError
+from dlc.errors import ConfigError, DataError
+
+#: what ``dataset.nonfinite`` may be: stop on NaN/inf rows, or drop them with a counted warning
+NONFINITE = ("raise", "drop")
+#: what ``dataset.poses_format`` may be (``auto``: by suffix or column count)
+POSES_FORMATS = ("auto", "kitti", "tum")
+
+
+def check_choice(setting: str, value: object, choices: tuple[str, ...]) -> None:
+    """Raise :class:`ConfigError` naming ``setting`` unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise ConfigError(f"{setting}={value!r}: use {' or '.join(choices)}")
+
+
+def check_sequence_settings(
+    *,
+    nonfinite: str,
+    allow_empty: bool,
+    skip_bad_frames: bool,
+    poses_format: str = "auto",
+    scan_period_s: float | None = None,
+) -> None:
+    """The enumerated, boolean and period ``dataset.*`` settings of a sequence, checked when
+    it is built (before the first frame is read); ``scan_period_s`` in seconds (None: the
+    sequence has none)."""
+    check_choice("dataset.nonfinite", nonfinite, NONFINITE)
+    check_choice("dataset.poses_format", poses_format, POSES_FORMATS)
+    for setting, value in (("allow_empty", allow_empty), ("skip_bad_frames", skip_bad_frames)):
+        if not isinstance(value, bool):
+            raise ConfigError(f"dataset.{setting}={value!r}: use true or false")
+    if scan_period_s is not None and not scan_period_s > 0:
+        raise ConfigError(f"dataset.scan_period_s={scan_period_s!r}: use a period > 0 s")
 
 
 def check_scan(
@@ -30,19 +61,18 @@ def check_scan(
         raise DataError(path, f"expected an (N, 4) scan, got shape {points.shape}")
     finite = np.isfinite(points).all(axis=1)
     bad = int((~finite).sum())
+    check_choice("dataset.nonfinite", nonfinite, NONFINITE)
     if bad:
         if nonfinite == "drop":
             warnings.warn(f"{path}: dropped {bad} rows with NaN/inf values", stacklevel=3)
             points = points[finite]
-        elif nonfinite == "raise":
+        else:
             rows = np.flatnonzero(~finite)[:5].tolist()
             raise DataError(
                 path,
                 f"{bad} rows contain NaN/inf (first rows {rows}); "
                 "set dataset.nonfinite=drop to drop them",
             )
-        else:
-            raise ValueError(f"nonfinite must be 'raise' or 'drop', got {nonfinite!r}")
     if len(points) == 0 and not allow_empty:
         raise DataError(path, "scan is empty (0 points)")
     return points
