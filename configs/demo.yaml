@@ -1,7 +1,8 @@
 # make demo = python scripts/demo.py: the main job on the embedded synthetic default.
-# Generates suite=demo (urban 80, garden 81, corridor 82) when missing, then runs the full system
-# and the baselines with the shipped checkpoints and prints Tables I-IV (scripts/make_tables.py)
-# plus the denoising evaluation (before/after PNGs).
+# Generates suite=demo (urban 80, garden 81, corridor 82) and LC-Net's validation sequence when
+# missing, then evaluates loop closure (Table IV), runs the full system and the baselines with
+# the shipped checkpoints and prints Tables I-IV (scripts/make_tables.py), plus the denoising
+# evaluation (before/after PNGs). A failed step stops it with exit status 1, naming the step.
 dataset_root: datasets/synthetic
 sequences: ["80"]        # the urban demo sequence; ["80", "81", "82"] for all three scenes (~3x longer)
 out_dir: outputs/demo
@@ -15,6 +16,19 @@ ablations:
   abl_no_normal: checkpoints/ablations/denoise_no_normal.pt
   abl_no_outlier: checkpoints/ablations/denoise_no_outlier.pt
   abl_full: checkpoints/ablations/denoise_full.pt
+# LC-Net's validation sequence: Table IV's operating thresholds are its F1max thresholds. Generated
+# when missing, with the parameters of checkpoints/README.md (LC-Net, data): a dlc.sim suite entry.
+validation:
+  root: datasets/synthetic_loop
+  sequence: "19"
+  scene: urban
+  sensor: hdl64
+  sensor_overrides: {rate_hz: 5}   # as the CLI gives it (sensor.rate_hz=5): the same fingerprint
+  frames: 600
+  seed: 3019
+  route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [2, 0], [2, 1], [1, 1], [1, 0], [0, 0]]
+  motion_distortion: false
+  gps: {enabled: false}
 threads: 2
 
 hydra:

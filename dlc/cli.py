@@ -195,6 +195,12 @@ def composition_message(err: HydraException) -> str:
     found = re.match(r"Could not override '([^']+)'\.$", lines[0])
     if found and isinstance(err.__cause__, ConfigAttributeError | ConfigKeyError):
         return "; ".join([f"{found[1]}: no such setting", *lines[1:]])
+    found = re.match(r"Ambiguous value for argument '(.+)'$", lines[0])
+    if found:
+        return (
+            f"{found[1]}: a value with commas; write key=[a,b] for a list, quote it for a"
+            " string (key='a,b'), or add -m to sweep over it"
+        )
     return one_line("\n".join(lines))
 
 

@@ -64,19 +64,21 @@ def test_tables_from_two_tiny_runs(tmp_path_factory, tmp_path):
 
 def test_demo_hands_each_script_overrides_it_accepts(tmp_path):
     """The command lines the demo builds compose with the scripts' configs, method lists
-    included (make_tables -> eval_loop_closure, eval_denoise)."""
+    included (eval_loop_closure -> make_tables' Table IV, make_tables, eval_denoise)."""
     from hydra import compose, initialize_config_dir
 
     from dlc.config_path import config_dir
-    from dlc.eval.demo import denoise_overrides, tables_overrides
+    from dlc.eval.demo import denoise_overrides, loop_eval_overrides, tables_overrides
 
     demo = OmegaConf.load(config_dir() / "demo.yaml")
     with initialize_config_dir(str(config_dir()), version_base="1.3"):
         tables = compose("make_tables", overrides=tables_overrides(demo, tmp_path, "[80]"))
-        loop = compose("eval_loop_closure", overrides=list(tables.loop_eval_overrides))
+        loop = compose("eval_loop_closure", overrides=loop_eval_overrides(demo, tmp_path, "[80]"))
         den = compose("eval_denoise", overrides=denoise_overrides(demo, tmp_path, "[80]", REPO))
     assert list(tables.sequences) == [80] and set(tables.skip) <= set(tables.configs)
     assert list(loop.loops) == ["lcnet", "scancontext"] and list(loop.denoisers) == ["none"]
+    assert loop.out_dir == tables.loop_eval_dir == str((tmp_path / "runs/loop_closure").resolve())
+    assert loop.val_sequence == "19" and loop.synthetic_val_root.endswith("synthetic_loop")
     assert list(den.denoisers) == ["dnet", "sor", "ror", "dror", "none"]
     present = {k for k, v in demo.ablations.items() if (REPO / v).is_file()}
     assert set(den.dnet_variants or {}) == present

@@ -2,19 +2,24 @@
 (``scripts/demo.py``, ``configs/demo.yaml``).
 
 1. generate ``suite=demo`` (one short sequence per scene) unless it is already there;
-2. run the full system (Denoise-Net + LC-Net + GTSAM), its ablations and the baselines
+2. generate LC-Net's validation sequence (``validation``: ``datasets/synthetic_loop/19``, whose
+   F1max thresholds are Table IV's operating points) unless it is already there;
+3. evaluate loop closure for Table IV (``scripts/eval_loop_closure.py``);
+4. run the full system (Denoise-Net + LC-Net + GTSAM), its ablations and the baselines
    (KISS-ICP, KISS-SLAM) on it with the shipped checkpoints, and print Tables I-IV
    (``scripts/make_tables.py``; the SLAM runs of the D-Net loss ablations are skipped to keep
-   the time budget);
-3. evaluate the denoisers, and the loss-ablation checkpoints that are present, on its local
+   the time budget: their cells say so);
+5. evaluate the denoisers, and the loss-ablation checkpoints that are present, on its local
    maps (``scripts/eval_denoise.py``: table, before/after PNGs).
 
-Finished runs are reused, so a second ``make demo`` only prints. Ends with where every
-output went.
+Finished runs are reused, so a second ``make demo`` only prints. A step that fails, or a table
+run that did not finish with ``status: ok``, stops the demo with one line naming the step and
+exit status 1. Ends with where every output went.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -26,34 +31,98 @@ from rich.console import Console
 
 from dlc.config_path import config_dir
 from dlc.errors import ConfigError
+from dlc.sim import base_config, generate_sequence, generate_suite, sequence_config
 
 console = Console()
 
 
-def step(title: str, args: list[str], repo: Path) -> float:
-    """Run ``python args...`` from ``repo`` under a rule titled ``title``; seconds taken."""
+class StepFailed(SystemExit):
+    """A demo step failed: ``error: demo step <title> failed: <reason>``, exit status 1."""
+
+    def __init__(self, title: str, reason: str):
+        super().__init__(f"error: demo step {title!r} failed: {reason}")
+
+
+def run_step(title: str, args: list[str], repo: Path) -> float:
+    """Run ``python args...`` from ``repo`` under a rule titled ``title``; seconds taken.
+
+    Raises:
+        StepFailed: the command exited non-zero (its own error line is printed above).
+    """
     console.rule(title)
     t0 = time.perf_counter()
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.run([sys.executable, *args], cwd=repo, env=env)
     if proc.returncode != 0:
-        raise SystemExit(f"demo step failed: {' '.join(args)} (exit {proc.returncode})")
+        raise StepFailed(title, f"{' '.join(args)} exited with {proc.returncode}")
     return time.perf_counter() - t0
 
 
+def ensure_validation_sequence(cfg: DictConfig, threads: int) -> bool:
+    """Generate ``cfg.validation`` (root, sequence and the :func:`dlc.sim.sequence_config`
+    entry it was made with) unless its folder exists; True when it was generated."""
+    val = OmegaConf.to_container(cfg.validation, resolve=True)
+    root, name = Path(val.pop("root")), str(val.pop("sequence"))
+    if (root / "sequences" / name).is_dir():
+        return False
+    seq_cfg = sequence_config(base_config(), val)
+    generate_sequence(seq_cfg, root, name, threads=threads)
+    return True
+
+
+def loop_eval_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
+    """``scripts/eval_loop_closure.py`` arguments for Table IV: the demo sequences, thresholds
+    from the validation sequence, into ``out/runs/loop_closure``."""
+    return [
+        "dataset=synthetic",
+        f"dataset.root={Path(cfg.dataset_root).resolve()}",
+        f"sequences={seq_list}",
+        f"synthetic_val_root={Path(cfg.validation.root).resolve()}",
+        f"val_sequence='{cfg.validation.sequence}'",
+        "loops=[lcnet,scancontext]",
+        "denoisers=[none]",
+        f"out_dir={(out / 'runs' / 'loop_closure').resolve()}",
+        "progress=false",
+    ]
+
+
 def tables_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
-    """``scripts/make_tables.py`` arguments: the demo sequences, Table IV's loop evaluation,
-    the loss ablations' SLAM rows skipped."""
+    """``scripts/make_tables.py`` arguments: the demo sequences, Table IV from step 3's
+    evaluation, the loss ablations' SLAM rows skipped."""
     table_configs = set(OmegaConf.load(config_dir() / "make_tables.yaml").configs)
     return [
         f"dataset_root={cfg.dataset_root}",
         f"sequences={seq_list}",
         f"runs_dir={(out / 'runs').resolve()}",
         f"out_dir={(out / 'tables').resolve()}",
-        f"loop_eval_overrides=['dataset=synthetic','sequences={seq_list}',"
-        "'loops=[lcnet,scancontext]','denoisers=[none]']",
-        f"skip=[{','.join(k for k in cfg.ablations if k in table_configs)}]",
+        f"loop_eval_dir={(out / 'runs' / 'loop_closure').resolve()}",
+        f"skip=[{','.join(skipped_configurations(cfg, table_configs))}]",
     ]
+
+
+def skipped_configurations(cfg: DictConfig, table_configs: set[str]) -> list[str]:
+    """The make_tables configurations the demo skips (the loss ablations' SLAM runs)."""
+    return [k for k in cfg.ablations if k in table_configs]
+
+
+def unfinished_runs(cfg: DictConfig, out: Path, sequences: list[str]) -> list[str]:
+    """``<config> on <sequence>`` for every run Tables I-III need, not skipped, whose folder
+    does not hold a finished run (``metrics.json`` with ``status: ok``)."""
+    tables = OmegaConf.load(config_dir() / "make_tables.yaml")
+    skipped = set(skipped_configurations(cfg, set(tables.configs)))
+    needed = sorted({n for t in ("I", "II", "III") for n in tables.tables[t].values()} - skipped)
+    return [
+        f"{name} on {s} (see {out / 'runs' / s / name / 'stdout.log'})"
+        for s in sequences
+        for name in needed
+        if not run_ok(out / "runs" / s / name)
+    ]
+
+
+def run_ok(path: Path) -> bool:
+    """Whether the run folder ``path`` has a ``metrics.json`` with ``status: ok``."""
+    metrics = path / "metrics.json"
+    return metrics.is_file() and json.loads(metrics.read_text()).get("status") == "ok"
 
 
 def denoise_overrides(cfg: DictConfig, out: Path, seq_list: str, repo: Path) -> list[str]:
@@ -72,11 +141,29 @@ def denoise_overrides(cfg: DictConfig, out: Path, seq_list: str, repo: Path) -> 
     ]
 
 
-def run(cfg: DictConfig, scripts: Path) -> dict[str, float]:
-    """The three steps of the module docstring; ``scripts`` is the checkout's ``scripts/``
-    folder (steps run from its parent). Returns seconds per step."""
-    from dlc.sim import base_config, generate_suite
+def generate_data(cfg: DictConfig) -> dict[str, float]:
+    """Steps 1 and 2: the demo suite and the validation sequence; seconds per step."""
+    console.rule("1/5 synthetic demo suite")
+    t0 = time.perf_counter()
+    generate_suite("demo", base_config(), root=cfg.dataset_root, threads=int(cfg.threads))
+    times = {"generate": time.perf_counter() - t0}
+    console.rule("2/5 LC-Net validation sequence (Table IV thresholds)")
+    t0 = time.perf_counter()
+    made = ensure_validation_sequence(cfg, int(cfg.threads))
+    where = Path(cfg.validation.root) / "sequences" / str(cfg.validation.sequence)
+    console.print(f"{'generated' if made else 'found'} {where}")
+    times["validation"] = time.perf_counter() - t0
+    return times
 
+
+def run(cfg: DictConfig, scripts: Path) -> dict[str, float]:
+    """The steps of the module docstring; ``scripts`` is the checkout's ``scripts/`` folder
+    (steps run from its parent). Returns seconds per step.
+
+    Raises:
+        ConfigError: a shipped checkpoint is missing.
+        StepFailed: a step failed, or a run Tables I-III need did not finish.
+    """
     repo = scripts.parent
     t_start = time.perf_counter()
     missing = [c for c in cfg.checkpoints if not (repo / c).is_file()]
@@ -85,20 +172,36 @@ def run(cfg: DictConfig, scripts: Path) -> dict[str, float]:
     out = Path(cfg.out_dir)
     sequences = [str(s) for s in cfg.sequences]
     seq_list = "[" + ",".join(sequences) + "]"
-    console.rule("1/3 synthetic demo suite")
-    t0 = time.perf_counter()
-    generate_suite("demo", base_config(), root=cfg.dataset_root, threads=int(cfg.threads))
-    times = {"generate": time.perf_counter() - t0}
-    times["tables"] = step(
-        "2/3 full system, baselines, Tables I-IV",
-        [str(scripts / "make_tables.py"), *tables_overrides(cfg, out, seq_list)],
-        repo,
+    times = generate_data(cfg)
+    title = "3/5 loop-closure evaluation (Table IV)"
+    if (out / "runs" / "loop_closure" / "table.md").is_file():
+        console.rule(title)
+        console.print(f"found {out / 'runs' / 'loop_closure' / 'table.md'}")
+    else:
+        script = str(scripts / "eval_loop_closure.py")
+        times["loop"] = run_step(title, [script, *loop_eval_overrides(cfg, out, seq_list)], repo)
+    title = "4/5 full system, baselines, Tables I-IV"
+    script = str(scripts / "make_tables.py")
+    times["tables"] = run_step(title, [script, *tables_overrides(cfg, out, seq_list)], repo)
+    unfinished = unfinished_runs(cfg, out, sequences)
+    if unfinished:
+        raise StepFailed(title, f"runs without status ok: {'; '.join(unfinished)}")
+    script = str(scripts / "eval_denoise.py")
+    times["denoise"] = run_step(
+        "5/5 denoising evaluation", [script, *denoise_overrides(cfg, out, seq_list, repo)], repo
     )
-    times["denoise"] = step(
-        "3/3 denoising evaluation",
-        [str(scripts / "eval_denoise.py"), *denoise_overrides(cfg, out, seq_list, repo)],
-        repo,
+    print_outputs(cfg, out, sequences)
+    total = time.perf_counter() - t_start
+    console.print(
+        "time: "
+        + ", ".join(f"{k} {v:.0f} s" for k, v in times.items())
+        + f"; total {total / 60:.1f} min"
     )
+    return times
+
+
+def print_outputs(cfg: DictConfig, out: Path, sequences: list[str]) -> None:
+    """Where every output of the demo went."""
     console.rule("outputs")
     console.print(
         f"data:            {cfg.dataset_root}/sequences/{{{','.join(sequences)}}} "
@@ -111,10 +214,3 @@ def run(cfg: DictConfig, scripts: Path) -> dict[str, float]:
     console.print(f"tables:          {out / 'tables' / 'tables.md'} (+ cells.json)")
     console.print(f"loop closure:    {out / 'runs' / 'loop_closure'} (table.md, PR curves)")
     console.print(f"denoising:       {out / 'denoise'} (table, before/after PNGs)")
-    total = time.perf_counter() - t_start
-    console.print(
-        "time: "
-        + ", ".join(f"{k} {v:.0f} s" for k, v in times.items())
-        + f"; total {total / 60:.1f} min"
-    )
-    return times
