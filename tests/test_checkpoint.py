@@ -1,16 +1,20 @@
-"""dlc.checkpoint: training vs exported layouts, the one model. prefix rule, clear refusals."""
+"""dlc.checkpoint: training vs exported layouts, the one model. prefix rule, clear refusals,
+the content hash (the damage cases are in test_reliability_checkpoints.py)."""
 
 import pytest
 import torch
 from torch import nn
 
 from dlc.checkpoint import (
+    HASH_KEY,
     atomic_save,
     check_model_name,
+    content_hash,
     export_weights,
     load_checkpoint,
     load_network_weights,
     network_state,
+    save_checkpoint,
 )
 from dlc.errors import DataError
 
@@ -47,11 +51,12 @@ def test_export_round_trip_is_exact(tmp_path):
     ck = {"model_name": "net", "model_config": {"width": 2}, "model": task.state_dict(),
           "optimizer": {"state": {}}, "epoch": 3, "metrics": {"val/loss": 0.5},
           "config": {"lr": 1e-3}}  # fmt: skip
-    atomic_save(ck, tmp_path / "last.ckpt")
+    save_checkpoint(ck, tmp_path / "last.ckpt")
     assert not list(tmp_path.glob(".*.tmp"))
     small = export_weights(tmp_path / "last.ckpt", tmp_path / "net.pt", extra={"note": "x"})
     loaded = load_checkpoint(tmp_path / "net.pt")
     assert "optimizer" not in loaded and loaded["note"] == "x" and loaded["epoch"] == 3
+    assert loaded[HASH_KEY] == small[HASH_KEY] == content_hash(loaded)  # export hashes too
     assert all(v.dtype == torch.float32 for v in loaded["model"].values())  # fp32 weights
     assert loaded["model"].keys() == small["model"].keys() == Net().state_dict().keys()
     for path in (tmp_path / "last.ckpt", tmp_path / "net.pt"):  # both layouts load
@@ -73,3 +78,11 @@ def test_refusals_name_the_problem(tmp_path):
     want = r"missing keys \['scale'\]; shape mismatch \['lin.weight: checkpoint \(5, 3\) vs model"
     with pytest.raises(DataError, match=want):
         load_network_weights(Net(), bad, tmp_path / "bad.pt")
+
+
+def test_legacy_checkpoint_without_hash_loads_with_a_warning(tmp_path):
+    torch.manual_seed(0)
+    atomic_save({"format": "dlc-ckpt-1", "model": Net().state_dict()}, tmp_path / "old.pt")
+    with pytest.warns(UserWarning, match="old.pt: checkpoint of format dlc-ckpt-1 without a"):
+        ck = load_checkpoint(tmp_path / "old.pt")
+    assert HASH_KEY not in ck and sorted(ck["model"]) == ["lin.bias", "lin.weight", "scale"]

@@ -15,10 +15,10 @@ import torch
 
 from dlc.checkpoint import (
     apply_state_dict,
-    atomic_save,
     export_weights,
     inference_checkpoint,
     load_checkpoint,
+    save_checkpoint,
 )
 from dlc.data.denoise_dataset import DenoisePatches, patch_config
 from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
@@ -70,10 +70,10 @@ def export_dnet(
     per_map: int = 8,
 ) -> dict:
     """Write a small inference checkpoint (fp32 weights of the network only, its config, the
-    run's config and metrics) from a ``train.py denoise`` checkpoint. With ``calibrate`` the
-    outlier threshold is set to the max-F1 one on :func:`calibration_patches` of the run's
-    ``calibration_split`` maps (validation by default; never test data). Returns what was
-    saved."""
+    run's config and metrics, a content hash) from a ``train.py denoise`` checkpoint. With
+    ``calibrate`` the outlier threshold is set to the max-F1 one on
+    :func:`calibration_patches` of the run's ``calibration_split`` maps (validation by
+    default; never test data). Returns what was saved."""
     ckpt = load_checkpoint(train_ckpt)
     small = inference_checkpoint({**ckpt, "model_name": "DenoiseNet"}, extra)
     model = DenoiseNet(DenoiseNetConfig.from_any(ckpt["model_config"]))
@@ -89,8 +89,7 @@ def export_dnet(
         small["calibration"] = {**calibrate_threshold(model.eval(), ds), "split": calibration_split,
                                 "samples": len(ds)}  # fmt: skip
         small["threshold"] = small["calibration"]["threshold"]
-    atomic_save(small, out_path)
-    return small
+    return save_checkpoint(small, out_path)
 
 
 def main(argv: list[str]) -> None:
