@@ -103,9 +103,10 @@ def test_checkpoints_weights_only_and_contents(tmp_path):
     _, summary = train(tmp_path, epochs=2, scheduler=partial(ExponentialLR, gamma=0.9))
     for name in ("last.ckpt", "best.ckpt"):
         ck = torch.load(tmp_path / name, weights_only=True)
-        assert {"model", "optimizer", "scheduler", "epoch", "rng", "config"} <= set(ck)
+        assert {"model", "optimizer", "scheduler", "epoch", "rng", "config", "sha256"} <= set(ck)
     ck = load_checkpoint(tmp_path / "last.ckpt")
     assert ck["epoch"] == 2 and ck["model_config"] == {"width": 8}
+    assert ck["best_epoch"] == load_checkpoint(tmp_path / "best.ckpt")["epoch"]
     assert ck["scheduler"]["_last_lr"] == pytest.approx([1e-2 * 0.9**2])  # stepped per epoch
     assert summary["best"] == pytest.approx(
         min(json.loads(x)["val/mse"] for x in (tmp_path / "metrics.jsonl").read_text().splitlines())

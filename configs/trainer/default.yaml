@@ -17,7 +17,8 @@ log_every: 10
 monitor: null            # default: the task's monitored validation metric
 monitor_mode: null
 progress: true
-resume: ${resume}        # the training config's top-level resume=true|false
+resume: ${resume}        # the training config's top-level resume=true|false|auto
+overwrite: ${overwrite}  # the training config's top-level overwrite=true|false
 threads: null
 device: auto             # auto | cpu | cuda
 tensorboard: true

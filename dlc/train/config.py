@@ -12,6 +12,7 @@ from torch.optim.lr_scheduler import StepLR
 
 from dlc.checkpoint import plain
 from dlc.errors import ConfigError
+from dlc.train.run_dir import check_resume_setting
 
 
 def _adam() -> Callable:
@@ -43,7 +44,8 @@ class TrainerConfig:
     monitor: str | None = None  # default: the task's
     monitor_mode: str | None = None
     progress: bool = True
-    resume: bool = False
+    resume: bool | str = False  # true | false | auto (dlc.train.run_dir)
+    overwrite: bool = False  # a fresh start replaces an earlier training in out_dir
     threads: int | None = None  # torch.set_num_threads when set
     device: str = "auto"  # auto | cpu | cuda
     tensorboard: bool = True
@@ -51,6 +53,7 @@ class TrainerConfig:
     def __post_init__(self) -> None:
         if self.precision not in ("fp32", "bf16"):
             raise ConfigError(f"trainer.precision must be fp32|bf16, got {self.precision!r}")
+        check_resume_setting(self.resume, self.overwrite)
 
     @classmethod
     def from_any(cls, cfg: Any) -> TrainerConfig:

@@ -8,6 +8,8 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from dlc.train.config import TrainerConfig
+from dlc.train.distributed import dist_env
+from dlc.train.run_dir import prepare_out_dir
 from dlc.train.trainer import Trainer
 
 
@@ -17,7 +19,8 @@ def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
     ``cfg.task`` names the task builder (``_target_``) and its arguments (the instantiated
     ``model``, ``loss``, ``data`` nodes, ...); ``cfg.trainer`` holds the trainer settings with
     ``_partial_`` optimizer and scheduler nodes. The run goes to ``out_dir`` (default: the Hydra
-    run directory). Returns the trainer's summary.
+    run directory), which is checked against ``resume`` / ``overwrite`` before the task and its
+    data are built (:func:`dlc.train.run_dir.prepare_out_dir`). Returns the trainer's summary.
     """
     from hydra.utils import instantiate
 
@@ -25,9 +28,11 @@ def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
         from hydra.core.hydra_config import HydraConfig
 
         out_dir = HydraConfig.get().runtime.output_dir
+    tcfg = TrainerConfig.from_any(cfg.trainer)
+    prepare_out_dir(out_dir, tcfg.resume, tcfg.overwrite, is_main=dist_env().rank == 0)
     setup = instantiate(cfg.task, _convert_="all")
     trainer = Trainer(
-        TrainerConfig.from_any(cfg.trainer),
+        tcfg,
         setup.task,
         setup.train_set,
         setup.val_set,

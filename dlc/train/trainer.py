@@ -3,8 +3,9 @@
 A network is trained through a :class:`~dlc.train.task.Task`. :class:`Trainer` builds the
 optimizer and the per-epoch lr scheduler from the config's factories, does gradient clipping,
 optional bf16 autocast, validation every epoch, TensorBoard, atomic ``last.ckpt`` /
-``best.ckpt`` (model, optimizer, scheduler, epoch, RNG state, resolved config; loadable with
-``torch.load(weights_only=True)``), bit-identical ``resume``, seeding, a progress bar and DDP
+``best.ckpt`` (model, optimizer, scheduler, epoch, RNG state, resolved config, content hash;
+loadable with ``torch.load(weights_only=True)``), bit-identical ``resume`` (``true|auto``, see
+:mod:`dlc.train.run_dir`; a damaged ``last.ckpt`` is refused), seeding, a progress bar and DDP
 when started by ``torchrun`` or as the tasks of a SLURM job (:mod:`dlc.train.distributed`; gloo
 on CPU, NCCL on GPU).
 """
@@ -22,11 +23,19 @@ import torch
 import torch.distributed as dist
 from torch.utils.data import DataLoader, Dataset, DistributedSampler
 
-from dlc.checkpoint import CKPT_FORMAT, atomic_save, load_model_weights, plain
-from dlc.errors import ConfigError
+from dlc.checkpoint import (
+    CKPT_FORMAT,
+    atomic_save,
+    load_checkpoint,
+    load_model_weights,
+    plain,
+    save_checkpoint,
+)
+from dlc.errors import ConfigError, DataError
 from dlc.train.config import TrainerConfig
 from dlc.train.distributed import dist_env, init_process_group
 from dlc.train.rng import rng_state, seed_everything, set_rng_state
+from dlc.train.run_dir import cut_history, prepare_out_dir
 from dlc.train.task import Task
 
 
@@ -78,6 +87,7 @@ class Trainer:
         self.epoch = 0
         self.global_step = 0
         self.best = math.inf if self.monitor_mode == "min" else -math.inf
+        self.best_epoch = 0
         self.history: list[dict] = []
 
     # -- setup
@@ -151,31 +161,40 @@ class Trainer:
             "epoch": self.epoch,
             "global_step": self.global_step,
             "best": float(self.best),
+            "best_epoch": self.best_epoch,
             "monitor": self.monitor,
             "metrics": {k: float(v) for k, v in (metrics or {}).items()},
             "rng": rng_state(),
             "config": self.config,
         }
 
-    def _resume(self) -> None:
-        path = self.out_dir / "last.ckpt"
-        if not path.is_file():
-            if self.is_main:
-                print(f"resume=true but {path} does not exist: starting from scratch")
-            return
+    def _resume(self, path: Path) -> None:
+        """Continue from the (checked) training checkpoint ``path``."""
         ckpt = load_model_weights(self.task, path, model_name=self.task.model_name)
         self.optimizer.load_state_dict(ckpt["optimizer"])
         self.scheduler.load_state_dict(ckpt["scheduler"])
         self.epoch = int(ckpt["epoch"])
         self.global_step = int(ckpt["global_step"])
         self.best = float(ckpt["best"])
+        self.best_epoch = int(ckpt.get("best_epoch", 0))
         set_rng_state(ckpt["rng"])
-        hist = self.out_dir / "metrics.jsonl"
-        if hist.is_file():
-            self.history = [json.loads(x) for x in hist.read_text().splitlines() if x.strip()]
-            self.history = [h for h in self.history if h["epoch"] <= self.epoch]
         if self.is_main:
             print(f"resumed from {path} at epoch {self.epoch}")
+            self._repair_best(path, ckpt)
+
+    def _repair_best(self, last: Path, ckpt: dict) -> None:
+        """After a stop between writing ``last.ckpt`` and ``best.ckpt`` of an improved epoch,
+        ``best.ckpt`` is rewritten from ``last.ckpt`` (both are that epoch)."""
+        best = self.out_dir / "best.ckpt"
+        if self.best_epoch != self.epoch:
+            return
+        try:
+            if load_checkpoint(best, hint=False).get("epoch") == self.epoch:
+                return
+        except DataError:
+            pass  # missing or damaged: it is rewritten
+        atomic_save(ckpt, best)
+        print(f"{best}: rewritten from {last.name}, whose epoch {self.epoch} is the best")
 
     # -- loops
     def _autocast(self):
@@ -282,7 +301,7 @@ class Trainer:
         record = {"epoch": self.epoch, "lr": lr, "time_s": time.time() - t0, **metrics}
         self.history.append(record)
         with open(self.out_dir / "metrics.jsonl", "a") as f:
-            f.write(json.dumps(record) + "\n")
+            f.write(json.dumps(record) + "\n")  # one write: a stop leaves whole lines
         if self.writer is not None:
             for k, v in val_stats.items():
                 self.writer.add_scalar(f"val/{k}", v, self.epoch)
@@ -290,10 +309,10 @@ class Trainer:
             if hasattr(self.task, "log_images"):
                 self.task.log_images(self.writer, self.epoch)
             self.writer.flush()
-        ckpt = self.checkpoint(metrics)
-        atomic_save(ckpt, self.out_dir / "last.ckpt")
+        # last.ckpt first: a stop before best.ckpt is repaired on resume (_repair_best)
+        ckpt = save_checkpoint(self.checkpoint(metrics), self.out_dir / "last.ckpt")
         if improved:
-            atomic_save(ckpt, self.out_dir / "best.ckpt")
+            atomic_save(ckpt, self.out_dir / "best.ckpt")  # the same, hash included
         shown = ", ".join(f"{k}={v:.4g}" for k, v in metrics.items())
         print(f"epoch {self.epoch}/{self.cfg.epochs} lr={lr:.3g} {shown}", flush=True)
 
@@ -301,10 +320,16 @@ class Trainer:
         """Train for ``cfg.epochs`` epochs (continuing from ``last.ckpt`` with ``resume``).
 
         Returns a summary: epochs, best monitored value, final metrics, checkpoint paths.
+        Before anything is written, raises :class:`ConfigError` when ``out_dir`` does not fit
+        ``resume`` / ``overwrite`` and :class:`DataError` for a damaged ``last.ckpt``
+        (:func:`dlc.train.run_dir.prepare_out_dir`); ``metrics.jsonl`` is cut back to the
+        epoch the run goes on from.
         """
+        start = prepare_out_dir(self.out_dir, self.cfg.resume, self.cfg.overwrite, self.is_main)
         self._setup()
-        if self.cfg.resume:
-            self._resume()
+        if start is not None:
+            self._resume(start)
+        self.history = cut_history(self.out_dir / "metrics.jsonl", self.epoch, self.is_main)
         train_loader = self._loader(self.train_set, train=True)
         val_loader = self._loader(self.val_set, train=False) if self.val_set is not None else None
         t0 = time.time()
@@ -322,7 +347,7 @@ class Trainer:
             monitored = self._monitored(train_stats, val_stats)
             improved = self._improved(monitored)
             if improved:
-                self.best = float(monitored)
+                self.best, self.best_epoch = float(monitored), self.epoch
             if self.is_main:
                 self._record_epoch(lr, t0, metrics, val_stats, improved)
         if self.writer is not None:

@@ -17,7 +17,11 @@ task:
   loss: ${loss}
   data: ${data}
   seed: ${trainer.seed}
+# resume: true = continue out_dir/last.ckpt (an error when there is none) | auto = continue it
+# when it exists, else start | false = start; out_dir must then hold no earlier training
+# (last/best.ckpt, metrics.jsonl, summary.json, tb/) unless overwrite=true, which removes it.
 resume: false
+overwrite: false
 out_dir: outputs/train/denoise/${now:%Y-%m-%d}/${now:%H-%M-%S}
 
 hydra:
@@ -30,4 +34,4 @@ hydra:
     chdir: false
     config:
       override_dirname:   # sweep subdirs name the swept choices, not paths
-        exclude_keys: [out_dir, resume, data.root, data.cache_dir, trainer.epochs, experiment]
+        exclude_keys: [out_dir, resume, overwrite, data.root, data.cache_dir, trainer.epochs, experiment]

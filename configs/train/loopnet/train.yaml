@@ -21,7 +21,11 @@ task:
   sensor: ${sensor}
   seed: ${trainer.seed}
 out_dir: outputs/train/loopnet/${now:%Y-%m-%d_%H-%M-%S}
+# resume: true = continue out_dir/last.ckpt (an error when there is none) | auto = continue it
+# when it exists, else start | false = start; out_dir must then hold no earlier training
+# (last/best.ckpt, metrics.jsonl, summary.json, tb/) unless overwrite=true, which removes it.
 resume: false
+overwrite: false
 
 trainer:
   epochs: 12               # x data.epoch_size 2048 pairs: ~770 steps, ~20 min on the shared 2 cores
