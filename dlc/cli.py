@@ -9,6 +9,7 @@ and exit status :data:`EXIT_USER_ERROR`. ``DLC_DEBUG=1`` shows the full tracebac
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import sys
@@ -51,6 +52,19 @@ def debug() -> bool:
 def choice(group: str) -> str | None:
     """The option of config ``group`` the running Hydra job composed (``dataset`` -> ``kitti``)."""
     return HydraConfig.get().runtime.choices.get(group)
+
+
+def deferred(target: str) -> Job:
+    """The job ``module:function`` (e.g. ``dlc.eval.denoise_benchmark:run``), imported only
+    when it runs, after ``OMP_NUM_THREADS`` is set from ``cfg.threads``: numpy and torch size
+    their thread pools when they load, so a benchmark's thread count must come first."""
+    module, _, name = target.partition(":")
+
+    def job(cfg: DictConfig) -> object:
+        os.environ.setdefault("OMP_NUM_THREADS", str(cfg.threads))
+        return getattr(importlib.import_module(module), name)(cfg)
+
+    return job
 
 
 def one_line(text: str) -> str:

@@ -88,41 +88,26 @@ def cloud_msg(
         )
         for name, o in zip(names, offsets[:-1], strict=False)
     ]
+    return types[PC2](header=ros_header(kind, stamp_ns, "lidar"), height=height, width=width,
+                      fields=fields, is_bigendian=bigendian, point_step=step,
+                      row_step=width * step + row_pad, data=data, is_dense=False)  # fmt: skip
+
+
+def ros_header(kind: str, stamp_ns: int, frame_id: str):
+    """A ``std_msgs/Header`` for the typestore of ``kind`` (ROS 1 headers have ``seq``)."""
+    types = STORES["ros1" if kind == "ros1" else "ros2"].types
     sec, nsec = divmod(stamp_ns, 10**9)
     stamp = types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
-    header = types["std_msgs/msg/Header"]
-    header = (
-        header(seq=0, stamp=stamp, frame_id="lidar")
-        if kind == "ros1"
-        else header(stamp=stamp, frame_id="lidar")
-    )
-    return types[PC2](
-        header=header,
-        height=height,
-        width=width,
-        fields=fields,
-        is_bigendian=bigendian,
-        point_step=step,
-        row_step=width * step + row_pad,
-        data=data,
-        is_dense=False,
-    )
+    extra = {"seq": 0} if kind == "ros1" else {}
+    return types["std_msgs/msg/Header"](**extra, stamp=stamp, frame_id=frame_id)
 
 
 def imu_msg(kind: str, stamp_ns: int):
     types = STORES["ros1" if kind == "ros1" else "ros2"].types
-    sec, nsec = divmod(stamp_ns, 10**9)
-    stamp = types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
-    header = types["std_msgs/msg/Header"]
-    header = (
-        header(seq=0, stamp=stamp, frame_id="imu")
-        if kind == "ros1"
-        else header(stamp=stamp, frame_id="imu")
-    )
     vec, quat = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Quaternion"]
     zeros = np.zeros(9)
     return types["sensor_msgs/msg/Imu"](
-        header=header,
+        header=ros_header(kind, stamp_ns, "imu"),
         orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
         orientation_covariance=zeros,
         angular_velocity=vec(x=0.0, y=0.0, z=0.0),

@@ -58,23 +58,15 @@ class KeyframeBank:
         return len(self.frame_ids)
 
 
-def build_bank(
-    root: str | Path,
-    sequence: str,
-    pre: Preprocessor,
-    gt_projection: RangeProjection,
-    min_distance: float = 2.0,
-    search_radius: float = 15.0,
-    pairs_per_query: int = 10,
-    near_radius: float = 6.0,
-    far_per_query: int = 4,
-    revisit_gap_s: float = 30.0,
-    max_keyframes: int | None = None,
-    cache_dir: str | Path | None = None,
-    seed: int = 0,
-    progress: bool = True,
-) -> KeyframeBank:
-    """Build (or load from ``cache_dir``) the bank of ``root/sequences/<sequence>``."""
+def build_bank(root: str | Path, sequence: str, pre: Preprocessor, gt_projection: RangeProjection,
+               min_distance: float = 2.0, search_radius: float = 15.0, pairs_per_query: int = 10,
+               near_radius: float = 6.0, far_per_query: int = 4, revisit_gap_s: float = 30.0,
+               max_keyframes: int | None = None, cache_dir: str | Path | None = None,
+               seed: int = 0, progress: bool = True) -> KeyframeBank:  # fmt: skip
+    """Build (or load from ``cache_dir``) the bank of ``root/sequences/<sequence>``: keyframes
+    every ``min_distance`` metres, per query ``pairs_per_query`` candidates within
+    ``search_radius`` metres (``far_per_query`` of them beyond ``near_radius``; revisits are
+    more than ``revisit_gap_s`` seconds apart)."""
     seq = KittiSequence(root, sequence)
     if seq.poses is None:
         from dlc.errors import DataError
@@ -168,23 +160,12 @@ class LoopPairDataset(Dataset):
     ``query``, ``cand`` (model inputs), ``label`` (1 = overlap > pos_threshold), ``yaw``
     (radians), ``overlap``."""
 
-    def __init__(
-        self,
-        banks: Sequence[KeyframeBank],
-        encoder: str,
-        yaw_cols: int,
-        epoch_size: int = 4096,
-        pos_fraction: float = 0.5,
-        hard_fraction: float = 0.25,
-        pos_threshold: float = 0.3,
-        neg_threshold: float = 0.15,
-        pos_max_distance: float = 4.0,
-        neg_min_distance: float = 8.0,
-        far_distance: float = 40.0,
-        yaw_augment: bool = True,
-        seed: int = 0,
-        fixed: bool = False,
-    ):
+    def __init__(self, banks: Sequence[KeyframeBank], encoder: str, yaw_cols: int,
+                 epoch_size: int = 4096, pos_fraction: float = 0.5, hard_fraction: float = 0.25,
+                 pos_threshold: float = 0.3, neg_threshold: float = 0.15,
+                 pos_max_distance: float = 4.0, neg_min_distance: float = 8.0,
+                 far_distance: float = 40.0, yaw_augment: bool = True, seed: int = 0,
+                 fixed: bool = False):  # fmt: skip
         self.banks = [b for b in banks if len(b) > 0]
         self.encoder, self.yaw_cols = encoder, int(yaw_cols)
         self.epoch_size = int(epoch_size)

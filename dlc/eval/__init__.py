@@ -3,23 +3,3 @@ truth and metrics, denoising metrics, and the functions the scripts call
 (:func:`dlc.eval.loop_closure.evaluate`, :func:`dlc.eval.denoising.evaluate`,
 :func:`dlc.eval.paper_tables.make_tables`, :func:`dlc.eval.trajectory_files.evaluate`,
 :func:`dlc.eval.demo.run`)."""
-
-from dlc.eval.odometry import (
-    ate_rmse,
-    kitti_metrics,
-    kitti_segment_errors,
-    path_length,
-    rpe,
-    trajectory_metrics,
-    umeyama_alignment,
-)
-
-__all__ = [
-    "ate_rmse",
-    "kitti_metrics",
-    "kitti_segment_errors",
-    "path_length",
-    "rpe",
-    "trajectory_metrics",
-    "umeyama_alignment",
-]

@@ -9,7 +9,7 @@ the candidate has relative yaw ``+yaw``. A revisit is *opposite-direction* when
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -125,15 +125,7 @@ def overlap_ground_truth(
             if ov > threshold:
                 keep.append(int(c))
         positives.append(np.asarray(sorted(keep), dtype=np.int64))
-    return LoopGroundTruth(
-        ids=gt.ids,
-        poses=gt.poses,
-        times=gt.times,
-        max_distance=gt.max_distance,
-        min_time_gap=gt.min_time_gap,
-        positives=positives,
-        overlaps=overlaps,
-    )
+    return replace(gt, positives=positives, overlaps=overlaps)
 
 
 def save_ground_truth(path: str | Path, gt: LoopGroundTruth) -> None:

@@ -12,7 +12,6 @@ ids by :data:`ID_STRIDE` so that only our ``exclude_recent`` window applies.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -30,21 +29,12 @@ class MapClosuresDetector(LoopDetector):
 
     name = "mapclosures"
 
-    def __init__(
-        self,
-        density_map_resolution: float = 0.5,
-        density_threshold: float = 0.05,
-        hamming_distance_threshold: int = 50,
-        inliers_threshold: int = 5,
-        num_candidates: int = 10,
-        exclude_recent: int = 50,
-        min_points: int = 100,
-        top_k: int = 1,
-        sensor: Mapping[str, Any] | None = None,
-    ):
-        super().__init__(
-            exclude_recent=exclude_recent, min_points=min_points, top_k=top_k, sensor=sensor
-        )
+    def __init__(self, density_map_resolution: float = 0.5, density_threshold: float = 0.05,
+                 hamming_distance_threshold: int = 50, inliers_threshold: int = 5,
+                 num_candidates: int = 10, **base: Any):  # fmt: skip
+        """``base``: :class:`~dlc.loop.base.LoopDetector`'s settings (``exclude_recent``,
+        ``min_points``, ``top_k``, ``sensor``)."""
+        super().__init__(**base)
         try:
             from map_closures.config import MapClosuresConfig
             from map_closures.map_closures import MapClosures

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -21,14 +22,7 @@ def network_projection(
     """The network's range-image grid: the sensor's vertical field of view, the model's
     ``rows x cols`` and ``max_range``."""
     base = projection_from_sensor(sensor, sample_points, cols=model_cfg.cols, rows=model_cfg.rows)
-    return RangeProjection(
-        rows=model_cfg.rows,
-        cols=model_cfg.cols,
-        fov_up_deg=base.fov_up_deg,
-        fov_down_deg=base.fov_down_deg,
-        max_range=model_cfg.max_range,
-        min_range=base.min_range,
-    )
+    return replace(base, rows=model_cfg.rows, cols=model_cfg.cols, max_range=model_cfg.max_range)
 
 
 def downsample_points(

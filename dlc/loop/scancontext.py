@@ -10,7 +10,6 @@ the column-shift search of the cosine distance, which also gives the yaw
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -88,21 +87,11 @@ class ScanContextDetector(LoopDetector):
 
     name = "scancontext"
 
-    def __init__(
-        self,
-        num_rings: int = 20,
-        num_sectors: int = 60,
-        max_range: float = 80.0,
-        lidar_height: float = 2.0,
-        num_candidates: int = 10,
-        exclude_recent: int = 50,
-        min_points: int = 100,
-        top_k: int = 1,
-        sensor: Mapping[str, Any] | None = None,
-    ):
-        super().__init__(
-            exclude_recent=exclude_recent, min_points=min_points, top_k=top_k, sensor=sensor
-        )
+    def __init__(self, num_rings: int = 20, num_sectors: int = 60, max_range: float = 80.0,
+                 lidar_height: float = 2.0, num_candidates: int = 10, **base: Any):  # fmt: skip
+        """Rings x sectors out to ``max_range`` metres, the sensor ``lidar_height`` metres above
+        the ground; ``base``: :class:`~dlc.loop.base.LoopDetector`'s settings."""
+        super().__init__(**base)
         self.num_rings, self.num_sectors = int(num_rings), int(num_sectors)
         self.max_range, self.lidar_height = float(max_range), float(lidar_height)
         self.num_candidates = int(num_candidates)

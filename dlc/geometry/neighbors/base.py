@@ -116,11 +116,13 @@ class NeighborIndex:
         rng: np.random.Generator | int | None = None,
         max_candidates: int = DEFAULT_MAX_CANDIDATES,
         return_counts: bool = False,
+        **options,
     ) -> list[np.ndarray] | tuple[list[np.ndarray], np.ndarray]:
         """Random neighbours at several radii from one search; ``int64 (Q, k_s)`` per radius.
 
         With ``return_counts`` also ``int64 (Q, len(radii))``: points inside each ball,
-        capped at ``max_candidates`` (a cheap density feature).
+        capped at ``max_candidates`` (a cheap density feature). ``options`` are the
+        backend's own (the octree's ``nearest_cap``).
 
         The search returns the ``max_candidates`` nearest points inside the largest ball.
         Where a ball holds more than that (dense regions), the candidates would only cover
@@ -130,10 +132,18 @@ class NeighborIndex:
         """
         if len(radii) != len(ks) or not radii:
             raise ValueError(f"radii {radii} and ks {ks} must be non-empty and equally long")
-        if any(r <= 0 for r in radii) or any(k < 1 for k in ks):
+        if any(not r > 0 for r in radii) or any(k < 1 for k in ks):
             raise ValueError(f"radii must be > 0 and ks >= 1, got {radii}, {ks}")
         if len(self) == 0:
             raise ValueError("cannot sample neighbours from an empty index")
+        out, counts = self._sample_radii(
+            queries, radii, ks, rng, max_candidates, return_counts, **options
+        )
+        return (out, counts) if return_counts else out
+
+    def _sample_radii(self, queries, radii, ks, rng, max_candidates, with_counts):
+        """The sampling behind :meth:`sample_two_radii` (validated arguments); returns the
+        samples per radius and the counts (computed either way here)."""
         q = _xyz(queries, "queries")
         gen = as_rng(rng)
         kk = int(min(max(max_candidates, max(ks)), len(self)))
@@ -163,9 +173,7 @@ class NeighborIndex:
                 rows = rows[enough & v2[:, -1]]  # still saturated: go sparser
                 level += 1
             out.append(picked)
-        if return_counts:
-            return out, np.stack(counts, axis=1).astype(np.int64)
-        return out
+        return out, np.stack(counts, axis=1).astype(np.int64)
 
     def _subset(self, level: int) -> tuple[NeighborIndex, np.ndarray] | None:
         """Index over a seeded random ``4**-level`` subset of the points, and its point ids."""

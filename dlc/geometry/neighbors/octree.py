@@ -14,12 +14,10 @@ results are the same index sets as a brute-force numpy check.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 
 from dlc.errors import ConfigError
-from dlc.geometry.neighbors.base import DEFAULT_MAX_CANDIDATES, NeighborIndex, _xyz, as_rng
+from dlc.geometry.neighbors.base import NeighborIndex, _xyz, as_rng
 
 try:
     from dlc import _octree
@@ -139,17 +137,8 @@ class OctreeIndex(NeighborIndex):
         q, same = self._queries(queries)
         return self.tree.knn(q, int(k), float(r), same, self.threads)
 
-    def sample_two_radii(
-        self,
-        queries: np.ndarray,
-        radii: Sequence[float],
-        ks: Sequence[int],
-        rng: np.random.Generator | int | None = None,
-        max_candidates: int = DEFAULT_MAX_CANDIDATES,
-        return_counts: bool = False,
-        *,
-        nearest_cap: int | None = None,
-    ) -> list[np.ndarray] | tuple[list[np.ndarray], np.ndarray]:
+    def _sample_radii(self, queries, radii, ks, rng, max_candidates, with_counts, *,
+                      nearest_cap: int | None = None):  # fmt: skip
         """Random neighbours at several radii from one native traversal per query.
 
         Same contract as :meth:`NeighborIndex.sample_two_radii`, but exact: draws are
@@ -162,18 +151,12 @@ class OctreeIndex(NeighborIndex):
         kd-tree's semantics before density levels). The draw depends on ``rng`` only, not on
         the thread count.
         """
-        if len(radii) != len(ks) or not radii:
-            raise ValueError(f"radii {radii} and ks {ks} must be non-empty and equally long")
-        if any(not r > 0 for r in radii) or any(k < 1 for k in ks):
-            raise ValueError(f"radii must be > 0 and ks >= 1, got {radii}, {ks}")
-        if len(self) == 0:
-            raise ValueError("cannot sample neighbours from an empty index")
         if nearest_cap is not None and nearest_cap < 1:
             raise ValueError(f"nearest_cap must be >= 1 or None, got {nearest_cap}")
         q, same = self._queries(queries)
         seed = int(as_rng(rng).integers(0, 2**63))
         cap = 0 if nearest_cap is None else int(nearest_cap)
-        count_cap = int(min(max(max_candidates, max(ks)), len(self))) if return_counts else 0
+        count_cap = int(min(max(max_candidates, max(ks)), len(self))) if with_counts else 0
         res = self.tree.sample(
             q,
             [float(r) for r in radii],
@@ -184,7 +167,7 @@ class OctreeIndex(NeighborIndex):
             self.threads,
             count_cap,
         )
-        if return_counts:
+        if with_counts:
             samples, counts = res
             return list(samples), counts
-        return res
+        return res, None
