@@ -52,11 +52,20 @@ def dnet_checkpoint(path: Path, **entries) -> dict:
     return save_checkpoint(ck, path)
 
 
+def storage_entry(path: Path, nth: int = 0) -> zipfile.ZipInfo:
+    """The zip entry of the ``nth`` tensor storage of more than 64 bytes."""
+    with zipfile.ZipFile(path) as z:
+        entries = [i for i in z.infolist() if "/data/" in i.filename and i.file_size > 64]
+    return sorted(entries, key=lambda i: i.filename)[nth]
+
+
+def tensor_name(path: Path, nth: int = 0) -> str:
+    return storage_entry(path, nth).filename
+
+
 def tensor_span(path: Path, nth: int = 0) -> tuple[int, int]:
     """(offset, size) in the file of the raw bytes of the zip entry of the ``nth`` storage."""
-    with zipfile.ZipFile(path) as z:
-        info = sorted((i for i in z.infolist() if "/data/" in i.filename and i.file_size > 64),
-                      key=lambda i: i.filename)[nth]  # fmt: skip
+    info = storage_entry(path, nth)
     raw = path.read_bytes()
     n, m = struct.unpack("<HH", raw[info.header_offset + 26 : info.header_offset + 30])
     return info.header_offset + 30 + n + m, info.file_size
@@ -194,6 +203,31 @@ def test_bad_checkpoint_in_config_fails_when_the_component_is_built(tmp_path):
     with pytest.raises(DataError) as exc:
         LCNetDetector(checkpoint=lc, sensor=PROJECTION)
     assert_one_line(exc, lc, "unusable weights")
+
+
+def test_nan_threshold_is_refused(tmp_path):
+    path = tmp_path / "dnet.pt"
+    dnet_checkpoint(path, threshold=float("nan"))  # intact file, hash over the NaN
+    with pytest.raises(DataError) as exc:
+        DNetDenoiser(path)
+    assert_one_line(exc, path, "stored threshold is NaN: set denoiser.threshold")
+    dnet_checkpoint(path)
+    with pytest.raises(ConfigError, match="denoiser.threshold=nan"):
+        DNetDenoiser(path, threshold=float("nan"))
+
+
+def test_export_of_a_damaged_checkpoint_is_one_error_line(two_epochs, tmp_path):
+    src = copy_run(two_epochs, tmp_path / "run") / "best.ckpt"
+    flip_file_bytes(src)
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "dlc.train.export", str(src), str(tmp_path / "out.pt")]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path)
+    assert p.returncode == 2 and not (tmp_path / "out.pt").exists(), p.stderr[-2000:]
+    assert p.stderr.strip() == (
+        f"error: {src}: damaged checkpoint: the bytes of {tensor_name(src)} do not match their "
+        f"checksum (changed after writing); {src.with_name('last.ckpt')} (epoch 2) is intact: "
+        "use it instead"
+    )
 
 
 def test_shipped_checkpoints_carry_a_verified_hash():

@@ -9,7 +9,7 @@ import torch
 
 from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weights
 from dlc.denoise.base import Denoiser
-from dlc.errors import DataError
+from dlc.errors import ConfigError, DataError
 from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
 
 
@@ -18,7 +18,9 @@ class DNetDenoiser(Denoiser):
     the rest are moved by the predicted displacement (``move=False`` keeps them in place).
 
     Args:
-        checkpoint: a training (``last/best.ckpt``) or exported (``denoise_net.pt``) checkpoint.
+        checkpoint: a training (``last/best.ckpt``) or exported (``denoise_net.pt``) checkpoint,
+            loaded and checked here, when the denoiser is built (content hash, finite weights
+            and threshold: :func:`dlc.checkpoint.load_checkpoint`).
         model: an already built model instead of a checkpoint.
         threshold: outlier-logit threshold; None: the checkpoint's calibrated ``threshold``
             (max F1 on the validation patches, see :func:`dlc.train.export.export_dnet`), else 0.
@@ -57,6 +59,10 @@ class DNetDenoiser(Denoiser):
             model.cfg.backend = default_backend() if backend == "auto" else backend
         self.model = model.to(device).eval()
         self.threshold = stored_threshold if threshold is None else float(threshold)
+        if np.isnan(self.threshold):  # every logit <= NaN is False: every point removed
+            if threshold is not None:
+                raise ConfigError("denoiser.threshold=nan: give a number, or null (calibrated)")
+            raise DataError(checkpoint, "stored threshold is NaN: set denoiser.threshold")
         self.move, self.chunk = bool(move), int(chunk)
         if precision not in ("fp32", "bf16"):
             raise ValueError(f"precision must be fp32|bf16, got {precision!r}")

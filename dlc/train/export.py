@@ -20,6 +20,7 @@ from dlc.checkpoint import (
     load_checkpoint,
     save_checkpoint,
 )
+from dlc.cli import fail, reported
 from dlc.data.denoise_dataset import DenoisePatches, patch_config
 from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
 from dlc.pr import max_f1_threshold
@@ -93,15 +94,17 @@ def export_dnet(
 
 
 def main(argv: list[str]) -> None:
-    """``TRAIN_CKPT OUT.pt [--no-calibrate]``."""
+    """``TRAIN_CKPT OUT.pt [--no-calibrate]``; a damaged or wrong input is one ``error:`` line
+    (exit status 2) and ``OUT.pt`` is not written."""
     args = [a for a in argv if not a.startswith("--")]
     if len(args) != 2:
-        sys.exit("usage: python -m dlc.train.export TRAIN_CKPT OUT.pt [--no-calibrate]")
+        fail("usage: python -m dlc.train.export TRAIN_CKPT OUT.pt [--no-calibrate]")
     src, dst = args
-    if load_checkpoint(src).get("model_name") == "DenoiseNet":
-        saved = export_dnet(src, dst, calibrate="--no-calibrate" not in argv)
-    else:
-        saved = export_weights(src, dst)
+    with reported():
+        if load_checkpoint(src).get("model_name") == "DenoiseNet":
+            saved = export_dnet(src, dst, calibrate="--no-calibrate" not in argv)
+        else:
+            saved = export_weights(src, dst)
     size = Path(dst).stat().st_size / 1e6
     print(f"wrote {dst} ({size:.2f} MB, {saved['model_name']}, epoch {saved['epoch']}, "
           f"calibration {saved.get('calibration')})")  # fmt: skip
