@@ -39,7 +39,7 @@ demo: setup
 
 test: setup
 	$(VENV)/bin/lint-imports --no-cache
-	OMP_NUM_THREADS=$(THREADS) $(PY) -m pytest -q
+	OMP_NUM_THREADS=$(THREADS) $(PY) -m pytest -q tests --nbmake notebooks
 
 lint: setup
 	$(VENV)/bin/lint-imports --no-cache
