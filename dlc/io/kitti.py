@@ -72,18 +72,28 @@ def write_scan(path: str | Path, points: np.ndarray) -> None:
     _atomic_write_bytes(Path(path), points.tobytes())
 
 
-def read_labels(path: str | Path, n_points: int | None = None) -> np.ndarray:
-    """Read a SemanticKITTI ``.label`` file (``uint32 (N,)``); checks the count if given."""
+def read_point_values(
+    path: str | Path, dtype: type, what: str, n_points: int | None = None
+) -> np.ndarray:
+    """Read one ``dtype`` value per point (``(N,)``) from a raw binary file; ``what`` names
+    them in errors (``labels``, ``timestamps``). Checks the size and, if given, the count."""
     path = Path(path)
     if not path.is_file():
-        raise DataError(path, "label file does not exist")
-    size = path.stat().st_size
-    if size % 4:
-        raise DataError(path, f"file size {size} B is not a multiple of 4 B (uint32 per point)")
-    labels = np.fromfile(path, dtype=np.uint32)
-    if n_points is not None and len(labels) != n_points:
-        raise DataError(path, f"has {len(labels)} labels but the scan has {n_points} points")
-    return labels
+        raise DataError(path, f"{what} file does not exist")
+    size, item = path.stat().st_size, np.dtype(dtype)
+    if size % item.itemsize:
+        raise DataError(
+            path, f"file size {size} B is not a multiple of {item.itemsize} B ({item} per point)"
+        )
+    values = np.fromfile(path, dtype=item)
+    if n_points is not None and len(values) != n_points:
+        raise DataError(path, f"has {len(values)} {what} but the scan has {n_points} points")
+    return values
+
+
+def read_labels(path: str | Path, n_points: int | None = None) -> np.ndarray:
+    """Read a SemanticKITTI ``.label`` file (``uint32 (N,)``); checks the count if given."""
+    return read_point_values(path, np.uint32, "labels", n_points)
 
 
 def write_labels(path: str | Path, labels: np.ndarray) -> None:
@@ -93,16 +103,7 @@ def write_labels(path: str | Path, labels: np.ndarray) -> None:
 
 def read_point_timestamps(path: str | Path, n_points: int | None = None) -> np.ndarray:
     """Read per-point timestamps (``float64 (N,)``, seconds relative to the frame time)."""
-    path = Path(path)
-    if not path.is_file():
-        raise DataError(path, "timestamp file does not exist")
-    size = path.stat().st_size
-    if size % 8:
-        raise DataError(path, f"file size {size} B is not a multiple of 8 B (float64 per point)")
-    stamps = np.fromfile(path, dtype=np.float64)
-    if n_points is not None and len(stamps) != n_points:
-        raise DataError(path, f"has {len(stamps)} timestamps but the scan has {n_points} points")
-    return stamps
+    return read_point_values(path, np.float64, "timestamps", n_points)
 
 
 def write_point_timestamps(path: str | Path, stamps: np.ndarray) -> None:
