@@ -46,7 +46,9 @@ from dlc.sim import base_config, generate_sequence
 
 # the checkout: the notebook runs from notebooks/ or from the repository root
 REPO = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "checkpoints").is_dir())
-WORK = Path(tempfile.mkdtemp(prefix="dlc_denoise_nb_"))
+# generated data and outputs, removed when the kernel exits
+TMP = tempfile.TemporaryDirectory(prefix="dlc_denoise_nb_")
+WORK = Path(TMP.name)
 
 # %% [markdown]
 # ## A tiny sequence

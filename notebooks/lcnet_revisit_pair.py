@@ -49,7 +49,9 @@ from dlc.sim import base_config, generate_sequence
 
 REPO = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "checkpoints").is_dir())
 CHECKPOINT = REPO / "checkpoints" / "lc_net.pt"
-WORK = Path(tempfile.mkdtemp(prefix="dlc_lcnet_nb_"))
+# generated data and outputs, removed when the kernel exits
+TMP = tempfile.TemporaryDirectory(prefix="dlc_lcnet_nb_")
+WORK = Path(TMP.name)
 
 # %% [markdown]
 # ## A tiny loop sequence

@@ -42,7 +42,9 @@ from dlc.slam.outputs import KEYFRAME_STEPS, read_keyframes, read_loops
 # %matplotlib inline
 
 REPO = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "checkpoints").is_dir())
-WORK = Path(tempfile.mkdtemp(prefix="dlc_quickstart_"))
+# generated data and outputs, removed when the kernel exits
+TMP = tempfile.TemporaryDirectory(prefix="dlc_quickstart_")
+WORK = Path(TMP.name)
 
 # %% [markdown]
 # ## 1. A tiny sequence
