@@ -15,13 +15,18 @@ Files (docs/architecture.md, "Runs and outputs"):
 - ``map.ply``: the voxelised keyframe local maps at their final poses (:func:`write_map`).
 - ``metrics.json`` (:func:`write_metrics`), ``trajectory.png``, ``error_vs_distance.png``.
 
-Rows are flushed as they come, so an interrupted run keeps every pose it computed; frames that
-wait for interpolation (skipped bad frames) are written once the next good pose is known.
+Streamed rows go out whole as they come (:class:`LineFile`: one write per line), so an
+interrupted run keeps every pose it computed and no file ends in half a line; frames that wait
+for interpolation (skipped bad frames) are written once the next good pose is known. Every write
+error (disk full, no permission) is the :class:`~dlc.errors.DataError` that names the file.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import errno
+import io
 import json
 import math
 import os
@@ -38,6 +43,7 @@ from dlc.geometry.se3 import lidar_to_cam, transform_points
 from dlc.geometry.voxel import voxel_downsample
 from dlc.io.kitti import write_pose_matrix_file, write_poses
 from dlc.io.ply import write_ply
+from dlc.slam.run_folder import write_error
 
 if TYPE_CHECKING:
     from dlc.keyframes import Keyframe
@@ -57,8 +63,66 @@ def tum_row(time: float, pose: np.ndarray) -> str:
 
 
 def write_tum(path: str | Path, times: np.ndarray, poses: np.ndarray) -> None:
-    """Write a TUM trajectory file."""
-    Path(path).write_text("".join(tum_row(t, p) for t, p in zip(times, poses, strict=True)))
+    """Write a TUM trajectory file (to a temporary file, then renamed)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(tum_row(t, p) for t, p in zip(times, poses, strict=True)))
+    os.replace(tmp, path)
+
+
+def open_stream(path: Path):
+    """The unbuffered binary file behind a :class:`LineFile` (one ``write``, one system call)."""
+    return open(path, "wb", buffering=0)  # noqa: SIM115 - closed by LineFile.close
+
+
+@contextlib.contextmanager
+def named_write_errors(path: str | Path):
+    """Turn an ``OSError`` inside the block into the :class:`DataError` naming ``path`` (its
+    ``.tmp`` twin, left by an atomic write that failed, is removed)."""
+    path = Path(path)
+    try:
+        yield
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            path.with_name(path.name + ".tmp").unlink(missing_ok=True)
+        raise write_error(path, err) from None
+
+
+class LineFile:
+    """A streamed text file written a whole line per ``write`` call (then flushed).
+
+    A write that fails or comes up short is cut back to the last whole line and raised as the
+    :class:`DataError` naming the file, so the file always parses.
+    """
+
+    def __init__(self, path: str | Path, header: str | None = None):
+        self.path = Path(path)
+        with named_write_errors(self.path):
+            self._file = open_stream(self.path)
+        self._size = 0
+        self.lines = 0  # lines written after the header
+        if header is not None:
+            self.write(header)
+            self.lines = 0
+
+    def write(self, line: str) -> None:
+        """Append one line (``line`` ends with a newline)."""
+        data = line.encode()
+        try:
+            written = self._file.write(data)
+            if written is not None and written < len(data):
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            self._file.flush()
+        except OSError as err:
+            with contextlib.suppress(OSError):
+                self._file.truncate(self._size)
+            raise write_error(self.path, err) from None
+        self._size += len(data)
+        self.lines += 1
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):  # nothing is buffered: every line is out already
+            self._file.close()
 
 
 def read_keyframes(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -83,16 +147,31 @@ class RunWriter:
 
     def __init__(self, out_dir: str | Path, tr: np.ndarray | None, stage_names: list[str]):
         self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
+        with named_write_errors(self.out_dir):
+            self.out_dir.mkdir(parents=True, exist_ok=True)
         self.tr = tr
         self.stage_names = list(stage_names)
-        self._kitti = open(self.out_dir / "poses_kitti.txt", "w")  # noqa: SIM115
-        self._tum = open(self.out_dir / "poses_tum.txt", "w")  # noqa: SIM115
-        self._keyframes = open(self.out_dir / "keyframes.txt", "w")  # noqa: SIM115
-        self._keyframes.write("# id frame_index time_s world_T_lidar(3x4 row-major)\n")
-        self._timing = open(self.out_dir / "timing.csv", "w")  # noqa: SIM115
-        self._timing.write(",".join(["frame", *self.stage_names, "total"]) + "\n")
         self.closed = False
+        self._files: list[LineFile] = []
+        self._kitti = self._open("poses_kitti.txt")
+        self._tum = self._open("poses_tum.txt")
+        self._keyframes = self._open(
+            "keyframes.txt", "# id frame_index time_s world_T_lidar(3x4 row-major)\n"
+        )
+        self._timing = self._open("timing.csv", ",".join(["frame", *stage_names, "total"]) + "\n")
+
+    def _open(self, name: str, header: str | None = None) -> LineFile:
+        try:
+            self._files.append(LineFile(self.out_dir / name, header))
+        except DataError:
+            self.close()
+            raise
+        return self._files[-1]
+
+    @property
+    def poses_written(self) -> int:
+        """Rows of ``poses_kitti.txt`` so far."""
+        return self._kitti.lines
 
     def _file_pose(self, pose: np.ndarray) -> np.ndarray:
         return pose if self.tr is None else lidar_to_cam(pose, self.tr)
@@ -101,34 +180,33 @@ class RunWriter:
         """Append the pose (world_T_lidar) of the next frame."""
         self._kitti.write(_pose_row(self._file_pose(pose)))
         self._tum.write(tum_row(time, pose))
-        self._kitti.flush()
-        self._tum.flush()
 
     def keyframe(self, keyframe) -> None:
         """Append one :class:`dlc.keyframes.Keyframe`."""
         row = " ".join(f"{v:.16e}" for v in keyframe.pose[:3, :].reshape(-1))
         self._keyframes.write(f"{keyframe.id} {keyframe.frame_index} {keyframe.time:.9f} {row}\n")
-        self._keyframes.flush()
 
     def timing(self, frame_index: int, stages_ms: dict[str, float]) -> None:
         """Append one row of per-stage times (ms); missing stages are written empty."""
         cells = [f"{stages_ms[s]:.3f}" if s in stages_ms else "" for s in self.stage_names]
         total = sum(stages_ms.values())
         self._timing.write(",".join([str(frame_index), *cells, f"{total:.3f}"]) + "\n")
-        self._timing.flush()
 
     def finalize(self, times: np.ndarray, poses: np.ndarray) -> None:
         """Rewrite the pose files whole (with the final poses, e.g. after a back end) and close."""
         self.close()
-        if self.tr is None:
-            write_pose_matrix_file(self.out_dir / "poses_kitti.txt", poses)
-        else:
-            write_poses(self.out_dir / "poses_kitti.txt", poses, self.tr)
-        write_tum(self.out_dir / "poses_tum.txt", times, poses)
+        kitti, tum = self.out_dir / "poses_kitti.txt", self.out_dir / "poses_tum.txt"
+        with named_write_errors(kitti):
+            if self.tr is None:
+                write_pose_matrix_file(kitti, poses)
+            else:
+                write_poses(kitti, poses, self.tr)
+        with named_write_errors(tum):
+            write_tum(tum, times, poses)
 
     def close(self) -> None:
         if not self.closed:
-            for f in (self._kitti, self._tum, self._keyframes, self._timing):
+            for f in self._files:
                 f.close()
             self.closed = True
 
@@ -226,18 +304,25 @@ def read_loops(path: str | Path) -> list[LoopRow]:
 
 
 class LoopWriter:
-    """Streams ``loops.csv``: the header at once, then the rows of each keyframe, flushed."""
+    """Streams ``loops.csv``: the header at once, then the rows of each keyframe, each row
+    whole (:class:`LineFile`)."""
 
     def __init__(self, path: str | Path):
-        self._file = open(path, "w", newline="")  # noqa: SIM115 - streamed, closed by close()
-        self._csv = csv.DictWriter(self._file, fieldnames=LOOP_COLUMNS)
+        self._row = io.StringIO()
+        self._csv = csv.DictWriter(self._row, fieldnames=LOOP_COLUMNS)
         self._csv.writeheader()
-        self._file.flush()
+        self._file = LineFile(path, self._take())
+
+    def _take(self) -> str:
+        text = self._row.getvalue()
+        self._row.seek(0)
+        self._row.truncate()
+        return text
 
     def write(self, records: Iterable[LoopRecord]) -> None:
         for record in records:
             self._csv.writerow(loop_cells(record))
-        self._file.flush()
+            self._file.write(self._take())
 
     def close(self) -> None:
         self._file.close()
@@ -254,8 +339,7 @@ class KeyframeTimingWriter:
     COLUMNS = ["keyframe", "frame", *KEYFRAME_STEPS, "total", "denoised", "latency_ms"]
 
     def __init__(self, path: str | Path):
-        self._file = open(path, "w")  # noqa: SIM115 - streamed, closed by close()
-        self._file.write(",".join(self.COLUMNS) + "\n")
+        self._file = LineFile(path, ",".join(self.COLUMNS) + "\n")
 
     def write(self, keyframe: Keyframe, ms: Mapping[str, float], denoised: bool,
               latency_ms: float) -> None:  # fmt: skip
@@ -264,7 +348,6 @@ class KeyframeTimingWriter:
         row = [str(keyframe.id), str(keyframe.frame_index), *cells, f"{total:.3f}",
                str(int(denoised)), f"{latency_ms:.1f}"]  # fmt: skip
         self._file.write(",".join(row) + "\n")
-        self._file.flush()
 
     def close(self) -> None:
         self._file.close()
@@ -282,8 +365,9 @@ def write_map(path: str | Path, keyframes: Iterable[Keyframe], poses: Mapping[in
     if not parts:
         return
     cloud = voxel_downsample(np.concatenate(parts), voxel_m)
-    write_ply(path, {"x": cloud[:, 0], "y": cloud[:, 1], "z": cloud[:, 2],
-                     "intensity": cloud[:, 3]})  # fmt: skip
+    with named_write_errors(path):
+        write_ply(path, {"x": cloud[:, 0], "y": cloud[:, 1], "z": cloud[:, 2],
+                         "intensity": cloud[:, 3]})  # fmt: skip
 
 
 def _clean(value):
@@ -299,11 +383,13 @@ def _clean(value):
 
 
 def write_metrics(path: str | Path, metrics: dict) -> None:
-    """Write ``metrics.json`` atomically (NaN/inf become null)."""
+    """Write ``metrics.json`` atomically (NaN/inf become null); a write error is the
+    :class:`DataError` naming it."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(_clean(metrics), indent=2) + "\n")
-    os.replace(tmp, path)
+    with named_write_errors(path):
+        tmp.write_text(json.dumps(_clean(metrics), indent=2) + "\n")
+        os.replace(tmp, path)
 
 
 def print_summary(metrics: dict, title: str = "run summary") -> None:
