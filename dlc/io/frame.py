@@ -7,6 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from dlc.errors import ConfigError
+from dlc.io.validation import NONFINITE, check_choice
+
 
 @dataclass
 class Frame:
@@ -72,6 +75,21 @@ class Sequence:
     def frame_path(self, index: int) -> Path:  # pragma: no cover - interface
         """Path of the file that holds frame ``index`` (for error messages)."""
         raise NotImplementedError
+
+    def _take_reading(
+        self, nonfinite: str = "raise", allow_empty: bool = False, skip_bad_frames: bool = False
+    ) -> None:
+        """Check (when the sequence is built, before the first frame) and keep how frames are
+        read, the ``dataset.*`` settings every reader takes: ``nonfinite`` ``raise`` on rows
+        with NaN/inf or ``drop`` them (a counted warning); ``allow_empty`` returns empty scans
+        instead of raising; ``skip_bad_frames`` lets the run skip unreadable frames (their
+        poses interpolated) instead of stopping."""
+        check_choice("dataset.nonfinite", nonfinite, NONFINITE)
+        for setting, value in (("allow_empty", allow_empty), ("skip_bad_frames", skip_bad_frames)):
+            if not isinstance(value, bool):
+                raise ConfigError(f"dataset.{setting}={value!r}: use true or false")
+        self.nonfinite, self.allow_empty = nonfinite, allow_empty
+        self.skip_bad_frames = skip_bad_frames
 
 
 class FirstFrames(Sequence):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from natsort import natsorted
@@ -14,7 +15,13 @@ from dlc.io.frame import Frame, Sequence
 from dlc.io.kitti import read_pose_matrix_file, read_scan, read_times
 from dlc.io.pcd import read_pcd_points
 from dlc.io.ply import read_ply_points
-from dlc.io.validation import check_count, check_scan, check_sequence_settings
+from dlc.io.validation import (
+    POSES_FORMATS,
+    check_choice,
+    check_count,
+    check_scan,
+    check_scan_period,
+)
 
 SCAN_SUFFIXES = (".bin", ".pcd", ".ply")
 
@@ -60,6 +67,8 @@ class GenericFolderSequence(Sequence):
         poses: optional pose file in the LiDAR frame: KITTI ``3x4`` rows or TUM (``.tum``
             suffix or ``poses_format="tum"``). world_T_lidar, no calibration applied.
         times: optional ``times.txt``; otherwise frames are ``scan_period_s`` apart.
+        reading: how frames are read, the keywords of
+            :meth:`dlc.io.frame.Sequence._take_reading` (``nonfinite=raise|drop``, ...).
     """
 
     def __init__(
@@ -69,23 +78,14 @@ class GenericFolderSequence(Sequence):
         times: str | Path | None = None,
         *,
         poses_format: str = "auto",
-        nonfinite: str = "raise",
-        allow_empty: bool = False,
-        skip_bad_frames: bool = False,
         scan_period_s: float = 0.1,
+        **reading: Any,
     ):
-        check_sequence_settings(
-            nonfinite=nonfinite,
-            allow_empty=allow_empty,
-            skip_bad_frames=skip_bad_frames,
-            poses_format=poses_format,
-            scan_period_s=scan_period_s,
-        )
+        self._take_reading(**reading)
+        check_choice("dataset.poses_format", poses_format, POSES_FORMATS)
+        check_scan_period(scan_period_s)
         self.path = Path(path).expanduser()
         self.name = self.path.name
-        self.nonfinite = nonfinite
-        self.allow_empty = allow_empty
-        self.skip_bad_frames = skip_bad_frames
         self.meta = {}
         self.imu = None
         if not self.path.is_dir():

@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -29,7 +30,7 @@ from natsort import natsorted
 from dlc.errors import DataError
 from dlc.geometry.se3 import cam_to_lidar, lidar_to_cam
 from dlc.io.frame import Frame, Sequence
-from dlc.io.validation import check_count, check_scan, check_sequence_settings
+from dlc.io.validation import check_count, check_scan, check_scan_period
 
 CALIB_KEYS = ("P0", "P1", "P2", "P3", "Tr")
 
@@ -326,10 +327,8 @@ class KittiSequence(Sequence):
     Args:
         root: dataset root holding ``sequences/`` and ``poses/``.
         sequence: sequence name or number (``0`` and ``"00"`` are the same).
-        nonfinite: ``"raise"`` on NaN/inf rows, or ``"drop"`` them with a counted warning.
-        allow_empty: return empty scans instead of raising (the pipeline decides what to do).
-        skip_bad_frames: tell the SLAM pipeline to skip unreadable frames (it interpolates
-            their poses) instead of stopping; the sequence itself still raises on them.
+        reading: how frames are read, the keywords of
+            :meth:`dlc.io.frame.Sequence._take_reading` (``nonfinite=raise|drop``, ...).
         scan_period_s: nominal scan period used when ``times.txt`` is missing.
     """
 
@@ -338,23 +337,14 @@ class KittiSequence(Sequence):
         root: str | Path,
         sequence: str | int = "00",
         *,
-        nonfinite: str = "raise",
-        allow_empty: bool = False,
-        skip_bad_frames: bool = False,
         scan_period_s: float = 0.1,
+        **reading: Any,
     ):
-        check_sequence_settings(
-            nonfinite=nonfinite,
-            allow_empty=allow_empty,
-            skip_bad_frames=skip_bad_frames,
-            scan_period_s=scan_period_s,
-        )
+        self._take_reading(**reading)
+        check_scan_period(scan_period_s)
         self.root = Path(root).expanduser()
         self.name = sequence_name(sequence)
         self.path = self.root / "sequences" / self.name
-        self.nonfinite = nonfinite
-        self.allow_empty = allow_empty
-        self.skip_bad_frames = skip_bad_frames
         if not self.path.is_dir():
             found = sorted(p.name for p in (self.root / "sequences").glob("*") if p.is_dir())
             hint = (

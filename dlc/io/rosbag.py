@@ -45,6 +45,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import apsw
 import numpy as np
@@ -58,7 +59,7 @@ from dlc.io.frame import Frame, Sequence
 from dlc.io.generic import read_tum_poses
 from dlc.io.intensity import normalise_intensity, resolve_intensity_scale
 from dlc.io.kitti import read_pose_matrix_file
-from dlc.io.validation import check_count, check_scan, check_sequence_settings, finite_rows
+from dlc.io.validation import POSES_FORMATS, check_choice, check_count, check_scan, finite_rows
 
 POINTCLOUD2 = ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
 #: per-point time fields of common drivers, in the order ``time_field=auto`` tries them
@@ -268,9 +269,10 @@ class RosbagSequence(Sequence):
         poses_max_dt_s: largest gap (s) between a frame's stamp and its TUM pose.
         intensity_scale: the sensor's raw intensity scale (1, 255, 65535) or ``auto``.
         time_field: per-point time field name, ``auto`` or ``none``.
-        nonfinite: ``"drop"`` rows with NaN/inf (with their times) or ``"raise"``.
-        allow_empty: return empty scans instead of raising.
-        skip_bad_frames: tell the SLAM pipeline to skip unreadable frames.
+        nonfinite: ``"drop"`` rows with NaN/inf (with their times, the default) or
+            ``"raise"``.
+        reading: the other reading settings, the keywords of
+            :meth:`dlc.io.frame.Sequence._take_reading` (``allow_empty``, ...).
     """
 
     def __init__(
@@ -284,19 +286,12 @@ class RosbagSequence(Sequence):
         intensity_scale: float | int | str = "auto",
         time_field: str | None = "auto",
         nonfinite: str = "drop",
-        allow_empty: bool = False,
-        skip_bad_frames: bool = False,
+        **reading: Any,
     ):
-        check_sequence_settings(
-            nonfinite=nonfinite,
-            allow_empty=allow_empty,
-            skip_bad_frames=skip_bad_frames,
-            poses_format=poses_format,
-        )
+        self._take_reading(nonfinite=nonfinite, **reading)
+        check_choice("dataset.poses_format", poses_format, POSES_FORMATS)
         self.path = bag_location(Path(path).expanduser())
         self.name = self.path.stem if self.path.suffix == ".bag" else self.path.name
-        self.nonfinite, self.allow_empty = nonfinite, allow_empty
-        self.skip_bad_frames = skip_bad_frames
         self.imu = self.gps = None
         self._reader: AnyReader | None = None
         with bag_errors(self.path, "cannot open"):

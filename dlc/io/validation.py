@@ -21,23 +21,9 @@ def check_choice(setting: str, value: object, choices: tuple[str, ...]) -> None:
         raise ConfigError(f"{setting}={value!r}: use {' or '.join(choices)}")
 
 
-def check_sequence_settings(
-    *,
-    nonfinite: str,
-    allow_empty: bool,
-    skip_bad_frames: bool,
-    poses_format: str = "auto",
-    scan_period_s: float | None = None,
-) -> None:
-    """The enumerated, boolean and period ``dataset.*`` settings of a sequence, checked when
-    it is built (before the first frame is read); ``scan_period_s`` in seconds (None: the
-    sequence has none)."""
-    check_choice("dataset.nonfinite", nonfinite, NONFINITE)
-    check_choice("dataset.poses_format", poses_format, POSES_FORMATS)
-    for setting, value in (("allow_empty", allow_empty), ("skip_bad_frames", skip_bad_frames)):
-        if not isinstance(value, bool):
-            raise ConfigError(f"dataset.{setting}={value!r}: use true or false")
-    if scan_period_s is not None and not scan_period_s > 0:
+def check_scan_period(scan_period_s: float) -> None:
+    """``dataset.scan_period_s``: the nominal time between scans (seconds), positive."""
+    if not scan_period_s > 0:
         raise ConfigError(f"dataset.scan_period_s={scan_period_s!r}: use a period > 0 s")
 
 
