@@ -7,6 +7,7 @@ defaults:
   - _self_
 
 out_dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+overwrite: false         # true: remove an earlier run's files in out_dir first (else it is refused)
 scan_correction: auto    # as in run_slam.yaml: the same input points for every method
 progress: true
 plots: true

@@ -12,6 +12,7 @@ defaults:
   - _self_
 
 out_dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+overwrite: false         # true: remove an earlier run's files in out_dir first (else it is refused)
 # Sensor-specific scan correction, applied to the input of every method alike:
 #   auto: kitti_hdl64 for dataset=kitti recordings (no simulator meta.yaml), none otherwise
 #   kitti_hdl64: KISS-ICP's vertical-angle fix of KITTI's HDL-64E calibration; none: off

@@ -258,6 +258,7 @@ def test_worker_budget_skips_denoising_when_keyframes_pile_up(tmp_path):
         tmp_path, ISAM2Backend(), denoiser=SlowDenoiser(), max_backlog=1, map_voxel_m=None
     )
     state = RunState(sequence=None)
+    stage.start(state)
     rng = np.random.default_rng(0)
     for k in range(10):
         pose = make_pose(np.eye(3), [2.0 * k, 0.0, 0.0])

@@ -3,7 +3,9 @@
 :class:`AsyncStage` owns the worker thread. What it hands across is a copy (``copy=``), so
 the worker may change its item (e.g. replace a keyframe's local map by the denoised one)
 while the per-scan path keeps its own object untouched. A worker error is re-raised on the
-calling thread at the next :meth:`submit` or at :meth:`close`.
+calling thread at the next :meth:`submit` or at :meth:`close`. :meth:`cancel` stops a run that
+ended early: the item at hand finishes, the rest is dropped, the thread is joined (a process
+must not exit with the worker inside native code: that aborts it).
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ class AsyncStage(Generic[T]):
         self.asynchronous = bool(asynchronous)
         self._queue: queue.Queue[Handover[T] | None] = queue.Queue()
         self._error: BaseException | None = None
+        self._cancelled = False
         self._thread: threading.Thread | None = None
         if self.asynchronous:
             self._thread = threading.Thread(target=self._run, name=name, daemon=True)
@@ -75,6 +78,16 @@ class AsyncStage(Generic[T]):
             self._thread = None
         self.raise_error()
 
+    def cancel(self) -> None:
+        """Drop what is queued, let the item at hand finish, join the thread; a worker error
+        is dropped too (the run already stops for another reason)."""
+        self._cancelled = True
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
+        self._error = None
+
     def raise_error(self) -> None:
         """Re-raise (once) an error the worker met, as ``RuntimeError`` from it."""
         if self._error is not None:
@@ -86,8 +99,8 @@ class AsyncStage(Generic[T]):
             handover = self._queue.get()
             if handover is None:
                 return
-            if self._error is not None:
-                continue  # drain after a failure; the calling thread re-raises it
+            if self._error is not None or self._cancelled:
+                continue  # drain after a failure (the calling thread re-raises it) or cancel
             handover.waiting = self._queue.qsize()
             try:
                 self.work(handover)

@@ -17,10 +17,11 @@ For keyframe ``k`` the worker:
    accepted loops become robust loop factors;
 4. inserts ``k`` into the detector database.
 
-Outputs (streamed, :mod:`dlc.slam.outputs`): ``loops.csv`` (one row per verified candidate)
-and ``keyframe_timing.csv`` (ms per keyframe step). At the end the trajectory is replaced:
-each frame's pose = its keyframe's optimised pose x the frame's odometry offset from that
-keyframe; ``map.ply`` holds the voxelised denoised local maps at the optimised poses.
+Outputs (streamed from :meth:`KeyframeSlam.start` on, :mod:`dlc.slam.outputs`): ``loops.csv``
+(one row per verified candidate) and ``keyframe_timing.csv`` (ms per keyframe step). At the
+end the trajectory is replaced: each frame's pose = its keyframe's optimised pose x the frame's
+odometry offset from that keyframe; ``map.ply`` holds the voxelised denoised local maps at the
+optimised poses.
 """
 
 from __future__ import annotations
@@ -82,7 +83,6 @@ class KeyframeSlam(Stage):
         map_voxel_m: float | None = 0.2,
     ):
         self.out_dir = Path(out_dir)
-        self.out_dir.mkdir(parents=True, exist_ok=True)
         self.backend = backend
         self.denoiser = denoiser if denoiser is not None else NoDenoiser()
         self.loop_closer = loop_closer
@@ -92,16 +92,21 @@ class KeyframeSlam(Stage):
         self.map_voxel_m = None if map_voxel_m is None else float(map_voxel_m)
         self.history = KeyframeHistory()  # the worker's keyframes (denoised copies)
         self.loops: list[LoopRecord] = []
-        self._loops_log = LoopWriter(self.out_dir / "loops.csv")
-        self._timing_log = KeyframeTimingWriter(self.out_dir / "keyframe_timing.csv")
-        self.worker: AsyncStage[tuple[Keyframe, SensorData]] = AsyncStage(
-            self.process, copy.deepcopy, asynchronous, name="dlc-keyframes"
-        )
+        self.asynchronous = bool(asynchronous)
+        self._loops_log: LoopWriter | None = None  # opened by start()
+        self._timing_log: KeyframeTimingWriter | None = None
+        self.worker: AsyncStage[tuple[Keyframe, SensorData]] | None = None
 
     # -- Stage hooks (per-scan path) --------------------------------------------------------
     def start(self, state: RunState) -> None:
+        """Open ``loops.csv`` / ``keyframe_timing.csv`` and start the worker."""
         if self.loop_closer is not None:
             self.loop_closer.start(state.sequence)
+        self._loops_log = LoopWriter(self.out_dir / "loops.csv")
+        self._timing_log = KeyframeTimingWriter(self.out_dir / "keyframe_timing.csv")
+        self.worker = AsyncStage(
+            self.process, copy.deepcopy, self.asynchronous, name="dlc-keyframes"
+        )
 
     def on_keyframe(self, state: RunState, keyframe: Keyframe) -> None:
         sensors = self.sensors.collect(state.sequence, state.poses, keyframe)
@@ -110,8 +115,7 @@ class KeyframeSlam(Stage):
     def finish(self, state: RunState) -> None:
         self.worker.close()
         self.backend.finish()
-        self._loops_log.close()
-        self._timing_log.close()
+        self.close()
         if not len(self.history):
             return
         optimised = self.backend.poses()
@@ -128,6 +132,14 @@ class KeyframeSlam(Stage):
         if self.map_voxel_m is not None:
             keyframes = self.history.keyframes.values()
             write_map(self.out_dir / "map.ply", keyframes, optimised, self.map_voxel_m)
+
+    def close(self) -> None:
+        """Join the worker (queued keyframes dropped when the run stopped early), close logs."""
+        if self.worker is not None:
+            self.worker.cancel()
+        for log in (self._loops_log, self._timing_log):
+            if log is not None:
+                log.close()
 
     # -- keyframe work (worker) ---------------------------------------------------------------
     def process(self, handover: Handover[tuple[Keyframe, SensorData]]) -> None:

@@ -50,4 +50,8 @@ class Stage:
         """Called for each new keyframe (its local map is filled when local maps are on)."""
 
     def finish(self, state: RunState) -> None:
-        """Called once at the end; a back end may overwrite ``state.poses``."""
+        """Called once after the last frame; a back end may overwrite ``state.poses``."""
+
+    def close(self) -> None:
+        """Called once when the run ends, finished or not (error, interrupt): stop threads and
+        close files; must not raise for a run that stopped early."""
