@@ -7,4 +7,5 @@ poses_format: auto      # auto | kitti | tum
 nonfinite: raise
 allow_empty: false
 skip_bad_frames: false
+max_bad_frames: 0.05    # skipping: the run fails past this fraction of unreadable frames
 scan_period_s: 0.1

@@ -5,3 +5,4 @@ sequence: "00"
 nonfinite: raise        # raise | drop (NaN/inf rows dropped with a counted warning)
 allow_empty: false
 skip_bad_frames: false  # the SLAM pipeline skips unreadable frames and interpolates their poses
+max_bad_frames: 0.05    # skipping: the run fails past this fraction of unreadable frames

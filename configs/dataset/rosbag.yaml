@@ -11,3 +11,4 @@ time_field: auto        # per-point time: auto (t, time, timestamp, offset_time)
 nonfinite: drop         # drop (organised clouds mark missing returns with NaN) | raise
 allow_empty: false
 skip_bad_frames: false  # the SLAM pipeline skips unreadable frames and interpolates their poses
+max_bad_frames: 0.05    # skipping: the run fails past this fraction of unreadable frames

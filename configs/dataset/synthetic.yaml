@@ -5,3 +5,4 @@ sequence: "00"
 nonfinite: raise
 allow_empty: false
 skip_bad_frames: false
+max_bad_frames: 0.05    # skipping: the run fails past this fraction of unreadable frames

@@ -42,7 +42,8 @@ class Sequence:
     Subclasses set ``name``, ``times`` (``float64 (T,)`` seconds), ``poses``
     (``float64 (T, 4, 4)`` world_T_lidar or None), ``imu`` (``(M, 7)`` t, gyro xyz rad/s,
     accel xyz m/s², or None), ``gps`` (``(M, 4)`` t, x y z metres in the poses' world frame, or
-    None) and ``path``, and implement :meth:`load_frame`.
+    None) and ``path``, and implement :meth:`load_frame`. ``skip_bad_frames`` lets a run skip
+    unreadable frames, up to the fraction ``max_bad_frames`` of them (``dataset.*``).
     """
 
     name: str = ""
@@ -53,6 +54,7 @@ class Sequence:
     gps: np.ndarray | None = None
     meta: dict
     skip_bad_frames: bool = False
+    max_bad_frames: float = 0.05
 
     def __len__(self) -> int:
         return len(self.times)
@@ -77,19 +79,25 @@ class Sequence:
         raise NotImplementedError
 
     def _take_reading(
-        self, nonfinite: str = "raise", allow_empty: bool = False, skip_bad_frames: bool = False
+        self,
+        nonfinite: str = "raise",
+        allow_empty: bool = False,
+        skip_bad_frames: bool = False,
+        max_bad_frames: float = 0.05,
     ) -> None:
         """Check (when the sequence is built, before the first frame) and keep how frames are
         read, the ``dataset.*`` settings every reader takes: ``nonfinite`` ``raise`` on rows
         with NaN/inf or ``drop`` them (a counted warning); ``allow_empty`` returns empty scans
         instead of raising; ``skip_bad_frames`` lets the run skip unreadable frames (their
-        poses interpolated) instead of stopping."""
+        poses interpolated) instead of stopping, up to the fraction
+        ``max_bad_frames`` of them."""
         check_choice("dataset.nonfinite", nonfinite, NONFINITE)
         for setting, value in (("allow_empty", allow_empty), ("skip_bad_frames", skip_bad_frames)):
             if not isinstance(value, bool):
                 raise ConfigError(f"dataset.{setting}={value!r}: use true or false")
         self.nonfinite, self.allow_empty = nonfinite, allow_empty
         self.skip_bad_frames = skip_bad_frames
+        self.max_bad_frames = check_max_bad_frames(max_bad_frames)
 
 
 class FirstFrames(Sequence):
@@ -103,6 +111,7 @@ class FirstFrames(Sequence):
         self.times = sequence.times[:n]
         self.poses = None if sequence.poses is None else sequence.poses[:n]
         self.imu, self.skip_bad_frames = sequence.imu, sequence.skip_bad_frames
+        self.max_bad_frames = sequence.max_bad_frames
         self.gps = sequence.gps
         if hasattr(sequence, "tr"):
             self.tr = sequence.tr
@@ -112,3 +121,13 @@ class FirstFrames(Sequence):
 
     def frame_path(self, index: int) -> Path:
         return self.inner.frame_path(index)
+
+
+def check_max_bad_frames(value: float) -> float:
+    """``dataset.max_bad_frames``: a fraction of the frames in ``[0, 1]``."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value <= 1:
+        raise ConfigError(
+            f"dataset.max_bad_frames={value!r}: use a fraction of the frames from 0 to 1"
+            " (0.05: up to 5 % unreadable frames are skipped)"
+        )
+    return float(value)

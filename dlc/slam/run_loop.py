@@ -4,11 +4,12 @@ A :class:`Pipeline` is a front end (:class:`~dlc.slam.frontend.FrontEnd`: the ha
 KISS-ICP odometry, bare KISS-ICP or KISS-SLAM), an optional keyframe selection and the later
 stages (:class:`~dlc.slam.stage.Stage`, in order). :class:`RunLoop` drives it over a
 sequence: it reads each frame, applies the scan correction, skips unreadable frames (with
-``sequence.skip_bad_frames``) and interpolates their poses
-(:func:`~dlc.slam.trajectory.fill_skipped`), streams poses, keyframes and per-stage timing
+``sequence.skip_bad_frames``, up to ``sequence.max_bad_frames`` of them) and interpolates their
+poses (:func:`~dlc.slam.trajectory.fill_skipped`), counts all-zero and repeated scans
+(:class:`~dlc.slam.scan_checks.ScanChecks`), streams poses, keyframes and per-stage timing
 (``timing.csv``) with :class:`~dlc.slam.outputs.RunWriter`, and rewrites the pose files with
-the final trajectory. Scoring the run folder (``metrics.json``, plots) is the evaluation's
-job: :func:`dlc.eval.run.run_and_score`.
+the final trajectory. Claiming the run folder and scoring it (``metrics.json``, plots) is the
+evaluation's job: :func:`dlc.eval.run.run_and_score`.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from dlc.keyframes import Keyframe, KeyframeBuilder
 from dlc.slam.frontend import FrontEnd, OdometryResult
 from dlc.slam.odometry import correct_scan
 from dlc.slam.outputs import RunWriter
+from dlc.slam.scan_checks import ScanChecks
 from dlc.slam.stage import RunState, Stage
 from dlc.slam.trajectory import fill_skipped, refill_skipped
 
@@ -83,8 +85,9 @@ class RunLoop:
     """One run of a :class:`Pipeline` over a sequence, driven frame by frame.
 
     :meth:`drive` (every frame, then finish and close), or ``step(i)`` for ``i = 0 .. len - 1``
-    in order, then :meth:`finish` and :meth:`close`. ``close()`` without ``finish()`` keeps the
-    streamed poses and records ``status`` (failed, or interrupted when set so).
+    in order, then :meth:`finish` and :meth:`close`. ``status`` is ``running`` until then:
+    ``ok`` after ``finish()``; ``close()`` without ``finish()`` keeps the streamed poses and
+    records ``failed`` (or ``interrupted`` when set so). The run folder is expected to exist.
     """
 
     def __init__(self, pipeline: Pipeline, sequence: Sequence, out_dir: Path, *,
@@ -98,9 +101,11 @@ class RunLoop:
         self.started = False  # front end and stages started (at the first step)
         self.frame_ms: list[float] = []
         self.pending: list[int] = []  # skipped frames waiting for the next good pose
+        self.first_bad: str | None = None  # the error of the first unreadable frame
+        self.checks = ScanChecks()
         self.last_good: int | None = None
         self.front_end_loops = 0
-        self.status, self.error = "failed", None
+        self.status, self.error = "running", None
         self.result: RunResult | None = None  # set by close()
         self.bar = _progress(len(sequence), progress, f"{pipeline.name} {_name(sequence)}")
 
@@ -110,8 +115,8 @@ class RunLoop:
 
         ``realtime`` plays the sequence back like a live sensor: frame ``i`` is not processed
         before ``times[i] - times[0]`` seconds have passed since the start (a slower frame
-        makes the next ones late, never early). Errors and Ctrl-C propagate after the poses
-        so far are written.
+        makes the next ones late, never early). Errors and Ctrl-C (status ``interrupted``)
+        propagate after the poses so far are written and every stage is closed.
         """
         t_start = time.perf_counter()
         try:
@@ -126,6 +131,7 @@ class RunLoop:
             self.status = "interrupted"
             raise
         except Exception as err:
+            self.status = "failed"
             self.error = f"{type(err).__name__}: {err}"
             raise
         finally:
@@ -149,6 +155,7 @@ class RunLoop:
         except DataError as err:
             self._skip(i, err)
             return
+        self.checks.check(i, frame.points)
         t1 = time.perf_counter()
         points = correct_scan(frame.points, pipe.scan_correction)
         t2 = time.perf_counter()
@@ -184,10 +191,14 @@ class RunLoop:
 
     def finish(self) -> None:
         """After the last frame: trailing unreadable frames (extrapolated at constant
-        velocity), the front end's final trajectory, then every stage's ``finish``."""
+        velocity), the front end's final trajectory, then every stage's ``finish``. A sequence
+        none of whose frames could be read raises :class:`DataError`."""
         state = self.state
         if not self.started:
             self._start()
+        if state.skipped and len(state.skipped) == len(state.poses):
+            problem = f"none of its {len(state.poses)} frames could be read; the first: "
+            raise DataError(self.sequence.path, problem + str(self.first_bad))
         if self.pending:
             self._fill_pending(None)
         final = self.pipeline.front_end.finish()
@@ -203,10 +214,16 @@ class RunLoop:
         self.status = "ok"
 
     def close(self) -> RunResult:
-        """Close the streamed files; with a finished run, rewrite the pose files whole."""
+        """Close every stage (threads joined) and the streamed files; with a finished run,
+        rewrite the pose files whole. Warns once per kind of suspicious scan."""
         state = self.state
+        if self.status == "running":
+            self.status = "failed"
         self.bar.close()
+        for stage in self.pipeline.stages:
+            stage.close()
         self.writer.close()
+        self.checks.warn()
         poses = None
         if self.status == "ok":
             poses = np.stack(state.poses)
@@ -230,10 +247,11 @@ class RunLoop:
             "pipeline": self.pipeline.name,
             "sequence": _name(self.sequence),
             "frames": len(self.sequence),
-            "frames_done": len(state.poses),
+            "frames_done": self.writer.poses_written,
             "skipped_frames": len(state.skipped),
             "skipped_frame_indices": state.skipped,
             "degenerate_frames": len(state.degenerate),
+            **self.checks.summary(),
             "keyframes": len(state.keyframes) if self.pipeline.keyframes is not None else None,
             "loops": len(state.loops) + self.front_end_loops,
             "scan_correction": self.pipeline.scan_correction,
@@ -253,14 +271,25 @@ class RunLoop:
         self.started = True
 
     def _skip(self, i: int, err: DataError) -> None:
-        if not getattr(self.sequence, "skip_bad_frames", False):
+        """Skip unreadable frame ``i``, or raise: without ``skip_bad_frames``, or once more
+        than ``max_bad_frames`` (a fraction) of the sequence's frames were unreadable."""
+        seq, skipped = self.sequence, self.state.skipped
+        if not seq.skip_bad_frames:
             raise DataError(
                 err.path,
                 f"{err.problem} (frame {i}; the poses of frames 0..{i - 1} are saved in"
                 f" {self.out_dir}; set dataset.skip_bad_frames=true to skip bad frames)",
             ) from err
+        self.first_bad = self.first_bad or str(err)
+        if len(skipped) + 1 > seq.max_bad_frames * len(seq):
+            raise DataError(
+                seq.path,
+                f"{len(skipped) + 1} of its {len(seq)} frames could not be read by frame {i},"
+                f" more than dataset.max_bad_frames={seq.max_bad_frames:g} of them; the"
+                f" first: {self.first_bad}; repair those scans or raise dataset.max_bad_frames",
+            ) from err
         warnings.warn(f"skipping frame {i}: {err}", stacklevel=4)
-        self.state.skipped.append(i)
+        skipped.append(i)
         self.state.poses.append(self.pipeline.front_end.skip(float(self.sequence.times[i])))
         self.pending.append(i)
         self.bar.update(1)
