@@ -32,10 +32,18 @@ console = Console()
 RUN_SCRIPTS = {"run_slam": "run_slam.py", "run_baseline": "run_baseline.py"}
 
 
-def finished(path: Path) -> bool:
-    """Whether ``path`` holds a run whose ``metrics.json`` says ``status: ok``."""
-    metrics = path / "metrics.json"
-    return metrics.is_file() and json.loads(metrics.read_text()).get("status") == "ok"
+def finished(path: Path, frames: int) -> bool:
+    """Whether ``path`` holds a finished run to reuse: its ``metrics.json`` says ``status: ok``
+    and ``poses_kitti.txt`` has one pose per frame of the sequence (``frames``)."""
+    metrics, poses = path / "metrics.json", path / "poses_kitti.txt"
+    if not (metrics.is_file() and poses.is_file()):
+        return False
+    try:
+        status = json.loads(metrics.read_text()).get("status")
+    except json.JSONDecodeError:
+        return False
+    with open(poses) as f:
+        return status == "ok" and sum(1 for line in f if line.strip()) == frames
 
 
 def run_configuration(
@@ -45,7 +53,7 @@ def run_configuration(
     repo = scripts.parent
     spec = cfg.configs[name]
     out = Path(cfg.runs_dir) / sequence / name
-    if finished(out) and cfg.run != "all":
+    if finished(out, len(KittiSequence(cfg.dataset_root, sequence))) and cfg.run != "all":
         return out, None
     if cfg.run == "none":
         return out, "not run (run=none)"
@@ -64,6 +72,7 @@ def run_configuration(
         f"dataset.root={Path(cfg.dataset_root).resolve()}",
         f"dataset.sequence='{sequence}'",
         f"out_dir={out.resolve()}",
+        "overwrite=true",  # the folder holds no run to reuse: replace what an earlier one left
         *spec.overrides,
         *cfg.common_overrides,
     ]
