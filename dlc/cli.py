@@ -77,7 +77,7 @@ def user_error(err: BaseException) -> str | None:
 
     Walks ``__cause__`` / ``__context__`` (Hydra raises ``InstantiationException`` from the
     target's error): a :class:`DlcError` wins, then an ``OSError`` naming a file, then a
-    target called with arguments it does not take (an override added a key).
+    target given a keyword it does not take (an override added a key).
     """
     chain, seen, e = [], set(), err
     while e is not None and id(e) not in seen:
@@ -91,18 +91,15 @@ def user_error(err: BaseException) -> str | None:
         if isinstance(e, OSError) and e.filename is not None:
             return f"{e.filename}: {e.strerror or e}"
     for outer, inner in zip(chain, chain[1:], strict=False):
-        if isinstance(outer, InstantiationException) and _bad_call(inner):
-            return one_line(outer)
+        if isinstance(outer, InstantiationException) and _bad_keyword(inner):
+            key = re.search(r"full_key: (\S+)", str(outer))
+            return f"{key[1] if key else 'config'}: {inner}; remove that setting or fix its name"
     return None
 
 
-def _bad_call(err: BaseException) -> bool:
-    """A TypeError raised by the call itself (wrong keywords), not from inside the target."""
-    tb = err.__traceback__
-    while tb is not None and tb.tb_next is not None:
-        tb = tb.tb_next
-    in_hydra = tb is not None and "hydra" in Path(tb.tb_frame.f_code.co_filename).parts
-    return isinstance(err, TypeError) and in_hydra
+def _bad_keyword(err: BaseException) -> bool:
+    """A target given a keyword it does not take (``+dataset.foo=1``)."""
+    return isinstance(err, TypeError) and "unexpected keyword argument" in str(err)
 
 
 def fail(message: str) -> None:
