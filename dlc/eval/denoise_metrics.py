@@ -1,14 +1,61 @@
-"""Denoising metrics: outlier precision/recall/F1, Chamfer to the clean cloud, point-to-mesh
-distance, runtime; and their Markdown table. Distances in metres."""
+"""Denoising metrics: outlier precision/recall/F1 and the kept fraction of real points (against
+labels turned into noise / real by a :class:`LabelMap`), Chamfer to the clean cloud,
+point-to-mesh distance, runtime; and their Markdown table. Distances in metres."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
+from dlc.errors import ConfigError
 from dlc.geometry.neighbors import build
+from dlc.io.labels import noise_label
 from dlc.markdown import markdown_table
+
+#: metrics that need the clean returns (``clean/``) or a mesh; None in a summary without them
+DISTANCE_KEYS = ("chamfer", "to_clean", "from_clean", "mesh_dist")
+
+
+@dataclass(frozen=True)
+class LabelMap:
+    """Which classes of SemanticKITTI-style labels (lower 16 bits) are noise to remove
+    (``configs/label_map/*.yaml``); every other class is a real surface.
+
+    Attributes:
+        name: the option's name (``dlc``: the simulator's ghost / outlier / mixed labels;
+            ``wads``: 110 falling snow).
+        noise: noise class -> its name (the figure's legend).
+    """
+
+    name: str
+    noise: Mapping[int, str]
+
+    def __post_init__(self):
+        if not self.noise:
+            raise ConfigError(f"label_map={self.name}: list at least one noise class")
+
+    @classmethod
+    def from_config(cls, cfg: Mapping) -> LabelMap:
+        """From a ``configs/label_map`` node (``name``, ``noise: {class: name}``)."""
+        return cls(str(cfg["name"]), {int(k): str(v) for k, v in dict(cfg["noise"]).items()})
+
+    def is_noise(self, labels: np.ndarray) -> np.ndarray:
+        """``bool (N,)``: the points whose class is one of the noise classes."""
+        return np.isin(noise_label(labels), np.fromiter(self.noise, np.int64))
+
+    def display(self, labels: np.ndarray) -> np.ndarray:
+        """``int (N,)``: 0 for real points, ``1 + i`` for the ``i``-th noise class."""
+        out = np.zeros(len(labels), np.int64)
+        classes = noise_label(labels)
+        for i, c in enumerate(self.noise):
+            out[classes == c] = i + 1
+        return out
+
+    def display_names(self) -> list[str]:
+        """Legend of :meth:`display`: ``real``, then the noise classes' names."""
+        return ["real", *self.noise.values()]
 
 
 def removal_counts(kept: np.ndarray, noise: np.ndarray) -> dict[str, int]:
@@ -63,13 +110,20 @@ class MeshDistance:
         return self.scene.compute_distance(q).numpy()
 
 
+def real_kept(counts: Mapping[str, int]) -> float | None:
+    """Fraction of the real (non-noise) points kept, ``tn / (tn + fp)``; None without any."""
+    real = counts["tn"] + counts["fp"]
+    return counts["tn"] / real if real else None
+
+
 def summarize(records: Sequence[Mapping]) -> dict:
-    """Aggregate per-map records of one method: pooled P/R/F1, mean distances, ms/10k."""
+    """Aggregate per-map records of one method: pooled P/R/F1 and real-kept fraction, mean
+    distances (None where no record has one: no ``clean/`` or mesh), ms/10k."""
     counts = {k: sum(r[k] for r in records) for k in ("tp", "fp", "fn", "tn")}
-    out = {**prf(counts), **counts, "maps": len(records)}
-    for k in ("chamfer", "to_clean", "from_clean", "mesh_dist"):
-        vals = [r[k] for r in records if k in r and np.isfinite(r[k])]
-        out[k] = float(np.mean(vals)) if vals else float("nan")
+    out = {**prf(counts), **counts, "real_kept": real_kept(counts), "maps": len(records)}
+    for k in DISTANCE_KEYS:
+        vals = [r[k] for r in records if r.get(k) is not None and np.isfinite(r[k])]
+        out[k] = float(np.mean(vals)) if vals else None
     pts = sum(r["n_points"] for r in records)
     secs = sum(r["seconds"] for r in records)
     out["ms_per_10k"] = 1e3 * secs / max(pts, 1) * 1e4
@@ -77,10 +131,16 @@ def summarize(records: Sequence[Mapping]) -> dict:
     return out
 
 
+def _cell(value: float | None, scale: float, digits: int) -> str:
+    """A table cell: ``value * scale`` with ``digits`` decimals, ``n/a`` when absent."""
+    return "n/a" if value is None else f"{scale * value:.{digits}f}"
+
+
 def summary_table(summary: Mapping[str, Mapping]) -> str:
-    """One row per method: precision, recall, F1, Chamfer (cm), point-to-mesh (cm), kept
-    fraction (%), ms per 10 k points."""
-    header = ["method", "precision", "recall", "F1", "Chamfer to clean [cm]",
+    """One row per method: precision, recall, F1, real points kept (%), Chamfer (cm),
+    point-to-mesh (cm), kept fraction (%), ms per 10 k points; ``n/a`` where a metric has no
+    data (no clean returns, no mesh, no real points)."""
+    header = ["method", "precision", "recall", "F1", "real kept [%]", "Chamfer to clean [cm]",
               "point-to-mesh [cm]", "kept [%]", "ms / 10k pts"]  # fmt: skip
     rows = [
         [
@@ -88,8 +148,9 @@ def summary_table(summary: Mapping[str, Mapping]) -> str:
             f"{s['precision']:.3f}",
             f"{s['recall']:.3f}",
             f"{s['f1']:.3f}",
-            f"{100 * s['chamfer']:.2f}",
-            f"{100 * s['mesh_dist']:.2f}",
+            _cell(s["real_kept"], 100, 1),
+            _cell(s["chamfer"], 100, 2),
+            _cell(s["mesh_dist"], 100, 2),
             f"{100 * s['kept_frac']:.1f}",
             f"{s['ms_per_10k']:.1f}",
         ]  # fmt: skip
