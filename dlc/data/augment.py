@@ -1,4 +1,5 @@
-"""Augmentation and noise injection for denoising samples (metres, sensor at the origin)."""
+"""Augmentation and noise injection for denoising samples (metres, sensor at the origin), and
+intensity augmentation (:func:`augment_intensity`: gain, gamma, dropout, patches)."""
 
 from __future__ import annotations
 
@@ -87,3 +88,90 @@ def inject_noise(
         out.append(np.c_[dirs[i] * r[:, None], pts[i, 3]])
         labels.append(np.full(k, MIXED, np.uint32))
     return np.concatenate(out).astype(np.float32), np.concatenate(labels)
+
+
+@dataclass
+class IntensityAugmentConfig:
+    """Random changes of the intensity channel (column 3, in ``[0, 1]``) so that a network
+    cannot lean on one sensor's intensity semantics (calibrated reflectivity, raw return
+    strength, another gain or response curve, no intensity at all). Per augmented view, in
+    order: with ``dropout_prob`` the whole channel becomes one constant (0 with
+    ``dropout_zero_prob``, else uniform in ``[0, 1]``) and nothing else is done; otherwise a
+    global gain (log-uniform in ``gain``), a gamma ``i -> i ** gamma`` (log-uniform in
+    ``gamma``), then ``patches`` balls (count uniform in the range, radius uniform in
+    ``patch_radius_m`` metres around random points) with their own gain (log-uniform in
+    ``patch_gain``). Results are clipped to ``[0, 1]``. ``prob``: chance that a view is
+    augmented at all."""
+
+    prob: float = 0.8
+    gain: tuple[float, float] = (0.5, 2.0)
+    gamma: tuple[float, float] = (0.5, 2.0)
+    dropout_prob: float = 0.1
+    dropout_zero_prob: float = 0.5
+    patches: tuple[int, int] = (0, 4)
+    patch_radius_m: tuple[float, float] = (0.5, 3.0)
+    patch_gain: tuple[float, float] = (0.3, 3.0)
+
+
+def _with_intensity(points: np.ndarray, intensity: np.ndarray) -> np.ndarray:
+    """A float32 copy of ``points`` ``(N, 4)`` whose intensity is ``intensity`` clipped to
+    ``[0, 1]``."""
+    out = np.array(points, dtype=np.float32, copy=True)
+    out[:, 3] = np.clip(intensity, 0.0, 1.0)
+    return out
+
+
+def scale_intensity(points: np.ndarray, gain: float) -> np.ndarray:
+    """Intensities multiplied by ``gain``, clipped to ``[0, 1]`` (a copy)."""
+    return _with_intensity(points, np.asarray(points)[:, 3] * gain)
+
+
+def gamma_intensity(points: np.ndarray, gamma: float) -> np.ndarray:
+    """Intensities ``i -> i ** gamma`` (``gamma > 0``; 0 and 1 stay), clipped (a copy)."""
+    if not gamma > 0:
+        raise ValueError(f"gamma must be > 0, got {gamma}")
+    return _with_intensity(points, np.clip(np.asarray(points)[:, 3], 0.0, 1.0) ** gamma)
+
+
+def constant_intensity(points: np.ndarray, value: float = 0.0) -> np.ndarray:
+    """Every intensity set to ``value`` (a sensor or driver without intensity; a copy)."""
+    return _with_intensity(points, np.full(len(points), value, np.float32))
+
+
+def patch_intensity(
+    points: np.ndarray, centres: np.ndarray, radii: np.ndarray, gains: np.ndarray
+) -> np.ndarray:
+    """Intensities of the points within ``radii[j]`` metres of ``centres[j]`` ``(K, 3)``
+    multiplied by ``gains[j]`` (overlapping balls multiply), clipped (a copy)."""
+    pts = np.asarray(points)
+    factor = np.ones(len(pts), np.float64)
+    for c, r, g in zip(np.asarray(centres), np.asarray(radii), np.asarray(gains), strict=True):
+        inside = np.sum((pts[:, :3] - c[:3]) ** 2, axis=1) <= r * r
+        factor[inside] *= g
+    return _with_intensity(pts, pts[:, 3] * factor)
+
+
+def _log_uniform(rng: np.random.Generator, bounds: tuple[float, float], size=None):
+    lo, hi = np.log(bounds[0]), np.log(bounds[1])
+    return np.exp(rng.uniform(lo, hi, size))
+
+
+def augment_intensity(
+    points: np.ndarray, rng: np.random.Generator, cfg: IntensityAugmentConfig
+) -> np.ndarray:
+    """One random intensity augmentation of ``points`` ``(N, 4)`` per ``cfg`` (a copy; x, y, z
+    unchanged). See :class:`IntensityAugmentConfig` for the steps."""
+    pts = np.asarray(points, dtype=np.float32)
+    if len(pts) == 0 or rng.uniform() >= cfg.prob:
+        return pts.copy()
+    if rng.uniform() < cfg.dropout_prob:
+        value = 0.0 if rng.uniform() < cfg.dropout_zero_prob else float(rng.uniform())
+        return constant_intensity(pts, value)
+    out = scale_intensity(pts, float(_log_uniform(rng, cfg.gain)))
+    out = gamma_intensity(out, float(_log_uniform(rng, cfg.gamma)))
+    k = int(rng.integers(cfg.patches[0], cfg.patches[1] + 1))
+    if k:
+        centres = out[rng.integers(0, len(out), k), :3]
+        radii = rng.uniform(*cfg.patch_radius_m, k)
+        out = patch_intensity(out, centres, radii, _log_uniform(rng, cfg.patch_gain, k))
+    return out
