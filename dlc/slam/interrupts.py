@@ -4,7 +4,8 @@ Inside :func:`stop_on_signals` the first SIGINT (Ctrl-C) or SIGTERM raises
 :class:`RunInterrupted`, a ``KeyboardInterrupt``, on the main thread: the run loop stops, every
 stage is closed (the keyframe worker joined) and the run's status becomes ``interrupted``.
 Signals after the first are ignored until the block ends, so a second Ctrl-C cannot cut the
-cleanup short. ``exit_code`` follows the shell convention 128 + signal number: 130 for SIGINT,
+cleanup short. A signal the process was started to ignore (``nohup``, a background job) stays
+ignored. ``exit_code`` follows the shell convention 128 + signal number: 130 for SIGINT,
 143 for SIGTERM.
 """
 
@@ -44,7 +45,9 @@ def stop_on_signals() -> Iterator[None]:
             fired.append(signum)
             raise RunInterrupted(signum)
 
-    previous = {s: signal.signal(s, handler) for s in SIGNALS}
+    previous = {
+        s: signal.signal(s, handler) for s in SIGNALS if signal.getsignal(s) != signal.SIG_IGN
+    }
     try:
         yield
     finally:
