@@ -30,16 +30,11 @@ from dlc.slam.run_loop import Pipeline
 from dlc.slam.stage import Stage
 
 REPO = Path(__file__).resolve().parents[1]
-METRIC_KEYS = {
-    "frames",
-    "path_length_m",
-    "ate_rmse_m",
-    "rpe_trans_m",
-    "t_err_pct",
-    "r_err_deg_per_100m",
-    "ms_per_frame_median",
-    "hz",
-}
+# the metrics every run reports (besides the run's identity)
+METRIC_KEYS = set(
+    "frames path_length_m ate_rmse_m rpe_trans_m t_err_pct r_err_deg_per_100m"
+    " ms_per_frame_median hz".split()
+)
 # The tiny sequence: VLP-16, 3 cm range noise, ~15 % ghosts, 24 frames (~22 m). KISS-ICP's
 # frame-to-frame error on such scans is ~1 cm; over 24 frames the drift stays well under 1 % of
 # the path, so 0.1 m ATE is a bound that catches a broken frame convention or registration.

@@ -17,7 +17,8 @@ from dlc.keyframes import Keyframe
 from dlc.loop.base import LoopCandidate
 from dlc.slam.async_stage import AsyncStage
 from dlc.slam.keyframe_history import KeyframeHistory
-from dlc.slam.loop_closer import LoopCloser, LoopRecord
+from dlc.slam.loop_closer import LoopCloser
+from dlc.slam.loop_record import LoopRecord
 from dlc.slam.outputs import LOOP_COLUMNS, LoopRow, LoopWriter, read_loops
 from dlc.slam.sensor_factors import SensorFactors
 from dlc.slam.trajectory import corrected_trajectory, fill_skipped, refill_skipped

@@ -38,7 +38,8 @@ from dlc.keyframes import Keyframe
 from dlc.slam.async_stage import AsyncStage, Handover
 from dlc.slam.backend import Backend
 from dlc.slam.keyframe_history import KeyframeHistory
-from dlc.slam.loop_closer import LoopCloser, LoopRecord
+from dlc.slam.loop_closer import LoopCloser
+from dlc.slam.loop_record import LoopRecord
 from dlc.slam.outputs import KEYFRAME_STEPS, KeyframeTimingWriter, LoopWriter, write_map
 from dlc.slam.sensor_factors import SensorData, SensorFactors, add_gps_factors
 from dlc.slam.stage import RunState, Stage

@@ -12,7 +12,6 @@ odometry), seeded with the detector's yaw. Every verified candidate becomes a
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -23,35 +22,12 @@ from dlc.io.frame import Sequence
 from dlc.keyframes import Keyframe
 from dlc.loop.base import LoopCandidate, LoopDetector
 from dlc.loop.range_image import sequence_sensor
-from dlc.slam.backend import LoopConstraint
 from dlc.slam.keyframe_history import KeyframeHistory
+from dlc.slam.loop_record import LoopRecord
 from dlc.slam.verification import LoopVerifier
 
 #: current world_T_lidar estimate of a keyframe id (the back end's)
 PoseEstimate = Callable[[int], np.ndarray]
-
-
-@dataclass
-class LoopRecord:
-    """One verified loop candidate (a row of ``loops.csv``, :mod:`dlc.slam.outputs`)."""
-
-    query: int
-    candidate: int
-    query_frame: int
-    candidate_frame: int
-    score: float
-    yaw_deg: float
-    accepted: bool
-    fitness: float
-    structure_fitness: float
-    rmse_m: float
-    reason: str
-    query_T_candidate: np.ndarray | None = None
-    gt_distance_m: float | None = None
-
-    def constraint(self) -> LoopConstraint:
-        """The back-end factor of an accepted loop."""
-        return LoopConstraint(self.query, self.candidate, self.query_T_candidate)
 
 
 class LoopCloser:

@@ -43,11 +43,11 @@ from dlc.geometry.se3 import lidar_to_cam, transform_points
 from dlc.geometry.voxel import voxel_downsample
 from dlc.io.kitti import write_pose_matrix_file, write_poses
 from dlc.io.ply import write_ply
+from dlc.slam.loop_record import LoopPair, LoopRecord
 from dlc.slam.run_folder import write_error
 
 if TYPE_CHECKING:
     from dlc.keyframes import Keyframe
-    from dlc.slam.loop_closer import LoopRecord
 
 
 def _pose_row(pose: np.ndarray) -> str:
@@ -235,24 +235,12 @@ _LOOP_DIGITS = {"score": 6, "yaw_deg": 3, "fitness": 4, "structure_fitness": 4, 
 
 
 @dataclass(frozen=True)
-class LoopRow:
-    """One row of ``loops.csv``: keyframe ids and frame indices of the query and candidate,
-    the detector's score and yaw (degrees), whether verification accepted the loop, its
-    fitness / structure fitness / RMSE (metres; NaN when rejected before registration),
-    the measured query_T_candidate translation (metres; NaN without registration), the
-    ground-truth distance of the two keyframes (metres; None without ground truth) and why
-    a candidate was rejected."""
+class LoopRow(LoopPair):
+    """One row of ``loops.csv`` (:class:`~dlc.slam.loop_record.LoopPair`'s fields, then): the
+    measured query_T_candidate translation (metres; NaN without registration), the
+    ground-truth distance of the two keyframes (metres; None without ground truth) and why a
+    candidate was rejected."""
 
-    query: int
-    candidate: int
-    query_frame: int
-    candidate_frame: int
-    score: float
-    yaw_deg: float
-    accepted: bool
-    fitness: float
-    structure_fitness: float
-    rmse_m: float
     tx_m: float
     ty_m: float
     tz_m: float
