@@ -199,3 +199,32 @@ def test_paris_tiles_with_noise(tmp_path):
     lm = ds.cache.get(*maps[0])[0]
     assert abs(np.median(lm.clean[:, 2]) + 2.0) < 0.1  # virtual sensor 2 m above the street
     assert (lm.labels != CLEAN).any()
+
+
+def test_pooled_maps_take_each_root_with_its_own_caps(tmp_path):
+    """data=sensors pools several synthetic roots: each source's sequences, stride and caps,
+    with the shared values where a source sets none; keys name each source's own files."""
+    from dlc.train.denoise_data import PooledSyntheticMaps
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    write_tiny_sequence(a, "10", seed=0)
+    write_tiny_sequence(b, "20", seed=2)
+    write_tiny_sequence(b, "35", seed=3)
+    shared = dict(voxel_m=0.2, sigma_floor=0.2, patches_per_map=1, val_patches_per_map=1,
+                  cache_dir=str(tmp_path / "cache"), prepare=False, patch={})  # fmt: skip
+    pooled = PooledSyntheticMaps(
+        **shared,
+        sources=[
+            {"root": str(a), "train_sequences": ["10"], "val_sequences": []},
+            {"root": str(b), "train_sequences": ["20"], "val_sequences": ["35"],
+             "max_maps_per_sequence_train": 2},
+        ],  # fmt: skip
+        keyframe_distance_m=None, window=3, stride=1,
+        max_maps_per_sequence_train=None, max_maps_per_sequence_val=None,
+    )  # fmt: skip
+    n_a = len(synthetic_maps(a, ["10"], window=3, stride=1, voxel_m=0.2))
+    train = pooled.maps("train")
+    assert len(train) == n_a + 2  # all of a's windows, b capped at 2
+    assert [k.split("_")[1] for k, _ in train] == ["10"] * n_a + ["20"] * 2
+    n_val = len(synthetic_maps(b, ["35"], window=3, stride=1, voxel_m=0.2))
+    assert [k.split("_")[1] for k, _ in pooled.maps("val")] == ["35"] * n_val  # uncapped

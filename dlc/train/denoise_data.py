@@ -90,6 +90,39 @@ class SyntheticMaps(DenoiseData):
 
 
 @dataclass
+class PooledSyntheticMaps(DenoiseData):
+    """Keyframe local maps pooled over several synthetic roots (e.g. the HDL-64 loop sequences
+    and the multi-sensor suite), each with its own sequences and caps.
+
+    Args:
+        sources: one mapping per root: ``root``, ``train_sequences``, ``val_sequences`` and
+            optionally ``stride`` / ``max_maps_per_sequence_train`` / ``_val`` overriding the
+            shared values below.
+        keyframe_distance_m, window, stride, max_maps_per_sequence_train,
+            max_maps_per_sequence_val: as :class:`SyntheticMaps`, shared by the sources.
+    """
+
+    sources: list
+    keyframe_distance_m: float | None
+    window: int | None
+    stride: int
+    max_maps_per_sequence_train: int | None
+    max_maps_per_sequence_val: int | None
+
+    def maps(self, split: str) -> list:
+        _check_split(split)
+        out = []
+        for src in self.sources:
+            cap = src.get(f"max_maps_per_sequence_{split}", None)
+            cap = getattr(self, f"max_maps_per_sequence_{split}") if cap is None else cap
+            seqs = [str(s) for s in src[f"{split}_sequences"]]
+            out += synthetic_maps(src["root"], seqs, self.window, src.get("stride") or self.stride,
+                                  self.voxel_m, cap, self.sigma_floor,
+                                  self.keyframe_distance_m)  # fmt: skip
+        return out
+
+
+@dataclass
 class ParisMaps(DenoiseData):
     """Paris-rue-Madame tiles with injected noise (the paper's training set).
 
