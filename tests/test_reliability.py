@@ -287,6 +287,7 @@ def left_counted(out, ctx, stderr):
     left_ok(out, ctx, stderr)
     m = metrics(out)
     assert (m["zero_frames"], m["zero_frame_indices"]) == (2, [5, 15])
+    assert m["degenerate_frames"] == 2  # not registered: the pose coasts over them
     assert (m["repeated_frames"], m["repeated_frame_indices"]) == (4, [10, 11, 12, 13])
     warned = [line for line in stderr.splitlines() if "UserWarning" in line]
     assert len(warned) == 2  # one line per kind, not one per frame

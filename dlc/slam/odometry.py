@@ -223,9 +223,7 @@ class KissOdometry:
             if self.gyro.covers(self._prev_ref_time, ref_time):
                 rot = self.gyro.rotation(self._prev_ref_time, ref_time)
                 kiss.last_delta = make_pose(rot, kiss.last_delta[:3, 3])
-        if len(xyz) < self.min_points or (
-            len(xyz) < 50 * self.min_points and self._in_range(xyz).sum() < self.min_points
-        ):
+        if self._too_few_in_range(xyz):
             # coast: constant-velocity prediction, map and threshold untouched
             previous = kiss.last_pose
             kiss.last_pose = previous @ kiss.last_delta
@@ -245,6 +243,17 @@ class KissOdometry:
             keep = self._recover_keep(keep, xyz, norm_stamps, prior, len(deskewed))
         pose = sweep_to_frame_time(sweep_pose, prior, fraction)
         return OdometryResult(self._reference(pose, sweep_pose), sweep_pose, deskewed, keep)
+
+    def _too_few_in_range(self, xyz: np.ndarray) -> bool:
+        """Whether fewer than ``min_points`` returns lie inside the range crop (an empty or
+        all-zero scan, a blocked sensor): counted exactly for small scans, estimated from an
+        even subsample of ``10 x min_points`` points for large ones (cheap on every scan)."""
+        if len(xyz) < self.min_points:
+            return True
+        if len(xyz) < 50 * self.min_points:
+            return int(self._in_range(xyz).sum()) < self.min_points
+        step = len(xyz) // (10 * self.min_points)
+        return int(self._in_range(xyz[::step]).sum()) * step < self.min_points
 
     def _in_range(self, xyz: np.ndarray) -> np.ndarray:
         r = np.linalg.norm(xyz, axis=1)
