@@ -300,6 +300,39 @@ def left_whole_timing_rows(out, ctx, stderr):
     assert [int(r[0]) for r in csv_rows(out / "timing.csv")] == list(range(5))
 
 
+def unpadded_names(tmp, root):
+    """Scan names 0.bin .. N.bin (labels and point times alike): read in natural order."""
+    data = copy_sequence(root, tmp / "data")
+    seq = data / "sequences" / "00"
+    for folder in ("velodyne", "labels", "timestamps", "clean"):
+        for f in sorted((seq / folder).glob("*")) if (seq / folder).is_dir() else []:
+            f.rename(f.with_name(f"{int(f.stem)}{f.suffix}"))
+    return tmp / "run", [f"dataset.root={data}"], fresh(tmp, root)
+
+
+def left_same_poses_as_padded(out, ctx, stderr):
+    left_ok(out, ctx, stderr)
+    assert "not zero-padded" in stderr
+    reference = out.parent / "padded"  # the same scans with zero-padded names
+    proc = run_slam(*ODOMETRY, f"out_dir={reference}", *ctx[1])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    np.testing.assert_allclose(
+        read_pose_matrix_file(out / "poses_kitti.txt"),
+        read_pose_matrix_file(reference / "poses_kitti.txt"), atol=1e-6,
+    )  # fmt: skip
+
+
+def scaled_rotation_in_ground_truth(tmp, root):
+    data = copy_sequence(root, tmp / "data")
+    path = data / "poses" / "00.txt"
+    lines = path.read_text().splitlines()
+    values = np.array(lines[3].split(), float).reshape(3, 4)
+    values[:, :3] *= 1.5  # not a rotation any more
+    lines[3] = " ".join(f"{v:.9e}" for v in values.ravel())
+    path.write_text("\n".join(lines) + "\n")
+    return tmp / "run", [f"dataset.root={data}"], None
+
+
 def under_a_file(tmp, root):
     (tmp / "file").write_text("not a folder\n")
     return tmp / "file" / "run", [f"dataset.root={root}"], None
@@ -369,6 +402,10 @@ CASES = [
          r" writable or choose another out_dir",
          left_failed(0, r"keyframes\.txt: cannot write"),
          faulty=["keyframes.txt", "-1", "EACCES"]),
+    Case("unpadded-scan-names-natural-order", unpadded_names, 0, None,
+         left_same_poses_as_padded),
+    Case("ground-truth-rotation-not-rigid", scaled_rotation_in_ground_truth, 2,
+         r"error: \S+/poses/00\.txt: line 4: the rotation block is not a rotation", left_nothing),
     Case("out_dir-under-a-file", under_a_file, 2, r"error: out_dir=\S+/file/run: \S+/file is a"
          r" file, not a folder", left_file_alone),
     Case("out_dir-read-only", read_only_folder, 2, r"error: out_dir=\S+/run: cannot write in"
