@@ -15,10 +15,10 @@ from omegaconf import OmegaConf
 from rerun.chunk import RrdReader
 
 from dlc.errors import ConfigError
-from dlc.eval.viewer import keyframe_points_path, view_run
+from dlc.eval.viewer import read_keyframe_points, view_run
 from dlc.io.kitti import write_pose_matrix_file, write_scan
 from dlc.io.ply import write_ply
-from dlc.slam.outputs import LOOP_COLUMNS
+from dlc.slam.outputs import LOOP_COLUMNS, keyframe_points_path
 
 REPO = Path(__file__).resolve().parents[1]
 FRAMES, MAP_POINTS = 6, 50
@@ -172,3 +172,33 @@ def test_dnet_training_logs_validation_point_clouds(tmp_path):
         rgb = make_ndarray(colors.tensor_proto)
         assert rgb.shape == (1, 64, 3)  # the smoke patches' 64 query points
         assert {tuple(c) for c in rgb[0]} <= set(MESH_COLORS.values())
+
+
+def test_a_full_run_writes_the_points_the_viewer_shows(tmp_path):
+    """pipeline=full with save_keyframe_points=true: every denoised keyframe's kept and removed
+    points land in keyframes/, they split one local map (SOR on their union keeps exactly the
+    kept ones), and view_run logs them instead of noting their absence."""
+    from slam_fixtures import tiny_synthetic
+
+    from dlc.denoise import SOR
+
+    root = tiny_synthetic(tmp_path)
+    out = tmp_path / "run"
+    cmd = [sys.executable, str(REPO / "scripts" / "run_slam.py"), "dataset=synthetic",
+           f"dataset.root={root}", "pipeline=full", "denoiser=sor", "loop=none",
+           "pipeline.stages.0.asynchronous=false", "pipeline.stages.0.save_keyframe_points=true",
+           "progress=false", "plots=false", f"out_dir={out}"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"}, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = (out / "keyframes.txt").read_text().splitlines()
+    n_keyframes = sum(1 for line in lines if line and not line.startswith("#"))
+    assert n_keyframes > 3
+    for k in range(n_keyframes):
+        pts = read_keyframe_points(out, k)
+        assert pts is not None, f"keyframe {k} has no kept/removed points"
+        union = np.concatenate([pts["kept"], pts["removed"]])
+        again = SOR()(union)
+        assert again.kept.sum() == len(pts["kept"]) and again.kept[: len(pts["kept"])].all()
+    result = view_run(cfg(out, save=str(tmp_path / "run.rrd")))
+    assert not any("kept/removed" in note for note in result["notes"])

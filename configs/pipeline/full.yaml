@@ -27,3 +27,4 @@ stages:
     max_backlog: null        # worker budget: skip denoising while more keyframes wait (null: never)
     asynchronous: true
     map_voxel_m: 0.2         # map.ply voxel size (null: no map.ply)
+    save_keyframe_points: false   # keyframes/NNNNNN_{kept,removed}.npy per denoised keyframe (view_run.py)

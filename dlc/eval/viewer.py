@@ -37,11 +37,13 @@ from dlc.geometry.se3 import transform_points
 from dlc.io.generic import read_tum_poses
 from dlc.io.ply import read_ply_points
 from dlc.markdown import markdown_table
-from dlc.slam.outputs import LoopRow, read_loops
+from dlc.slam.outputs import (
+    KEYFRAME_POINT_KINDS,
+    LoopRow,
+    keyframe_points_path,
+    read_loops,
+)
 
-#: per-keyframe points: ``keyframes/NNNNNN_kept.npy`` / ``NNNNNN_removed.npy``
-KEYFRAME_POINTS_DIR = "keyframes"
-KEYFRAME_POINT_KINDS = ("kept", "removed")
 TIMELINE = "frame"
 COLORS = {
     "estimate": (31, 119, 180),
@@ -74,14 +76,6 @@ class RunContents:
     metrics: dict
     frame_ms: np.ndarray | None
     notes: list[str] = field(default_factory=list)
-
-
-def keyframe_points_path(out_dir: str | Path, keyframe_id: int, kind: str) -> Path:
-    """``out_dir/keyframes/{id:06d}_{kind}.npy`` (``kind``: ``kept`` or ``removed``): a
-    ``float32 (N, 4)`` x y z intensity array in the keyframe's LiDAR frame."""
-    if kind not in KEYFRAME_POINT_KINDS:
-        raise ValueError(f"kind must be one of {KEYFRAME_POINT_KINDS}, got {kind!r}")
-    return Path(out_dir) / KEYFRAME_POINTS_DIR / f"{int(keyframe_id):06d}_{kind}.npy"
 
 
 def read_keyframe_points(out_dir: str | Path, keyframe_id: int) -> dict[str, np.ndarray] | None:

@@ -40,7 +40,13 @@ from dlc.slam.backend import Backend
 from dlc.slam.keyframe_history import KeyframeHistory
 from dlc.slam.loop_closer import LoopCloser
 from dlc.slam.loop_record import LoopRecord
-from dlc.slam.outputs import KEYFRAME_STEPS, KeyframeTimingWriter, LoopWriter, write_map
+from dlc.slam.outputs import (
+    KEYFRAME_STEPS,
+    KeyframeTimingWriter,
+    LoopWriter,
+    write_keyframe_points,
+    write_map,
+)
 from dlc.slam.sensor_factors import SensorData, SensorFactors, add_gps_factors
 from dlc.slam.stage import RunState, Stage
 from dlc.slam.trajectory import corrected_trajectory
@@ -66,6 +72,8 @@ class KeyframeSlam(Stage):
             further behind a live sensor. None: denoise every keyframe.
         asynchronous: run the keyframe work on a background thread.
         map_voxel_m: voxel size of ``map.ply`` (metres); None: no map.
+        save_keyframe_points: write each denoised keyframe's kept and removed local-map points
+            (``keyframes/NNNNNN_{kept,removed}.npy``, LiDAR frame) for ``view_run.py``.
     """
 
     name = "slam"
@@ -82,6 +90,7 @@ class KeyframeSlam(Stage):
         max_backlog: int | None = None,
         asynchronous: bool = True,
         map_voxel_m: float | None = 0.2,
+        save_keyframe_points: bool = False,
     ):
         self.out_dir = Path(out_dir)
         self.backend = backend
@@ -91,6 +100,7 @@ class KeyframeSlam(Stage):
         self.sensors = SensorFactors(gps, gps_max_dt_s, backend.imu)
         self.max_backlog = None if max_backlog is None else int(max_backlog)
         self.map_voxel_m = None if map_voxel_m is None else float(map_voxel_m)
+        self.save_keyframe_points = bool(save_keyframe_points)
         self.history = KeyframeHistory()  # the worker's keyframes (denoised copies)
         self.loops: list[LoopRecord] = []
         self.asynchronous = bool(asynchronous)
@@ -152,6 +162,9 @@ class KeyframeSlam(Stage):
         denoised = kf.local_map is not None and len(kf.local_map) > 0 and not over_budget
         if denoised:
             result = self.denoiser(kf.local_map)
+            if self.save_keyframe_points:
+                removed = kf.local_map[~result.kept]
+                write_keyframe_points(self.out_dir, kf.id, result.points, removed)
             if kf.local_map_labels is not None:
                 kf.local_map_labels = kf.local_map_labels[result.kept]
             kf.local_map = result.points

@@ -234,6 +234,34 @@ _LOOP_DIGITS = {"score": 6, "yaw_deg": 3, "fitness": 4, "structure_fitness": 4, 
                 "tx_m": 3, "ty_m": 3, "tz_m": 3}  # fmt: skip
 
 
+#: per-keyframe denoising result (``save_keyframe_points``): ``keyframes/NNNNNN_kept.npy`` and
+#: ``NNNNNN_removed.npy``, ``float32 (N, 4)`` x y z intensity in the keyframe's LiDAR frame
+KEYFRAME_POINTS_DIR = "keyframes"
+KEYFRAME_POINT_KINDS = ("kept", "removed")
+
+
+def keyframe_points_path(out_dir: str | Path, keyframe_id: int, kind: str) -> Path:
+    """``out_dir/keyframes/{id:06d}_{kind}.npy`` (``kind``: ``kept`` or ``removed``)."""
+    if kind not in KEYFRAME_POINT_KINDS:
+        raise ValueError(f"kind must be one of {KEYFRAME_POINT_KINDS}, got {kind!r}")
+    return Path(out_dir) / KEYFRAME_POINTS_DIR / f"{int(keyframe_id):06d}_{kind}.npy"
+
+
+def write_keyframe_points(
+    out_dir: str | Path, keyframe_id: int, kept: np.ndarray, removed: np.ndarray
+) -> None:
+    """Write a keyframe's kept and removed local-map points (atomic per file)."""
+    for kind, points in (("kept", kept), ("removed", removed)):
+        path = keyframe_points_path(out_dir, keyframe_id, kind)
+        tmp = path.with_name(path.name + ".tmp.npy")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            np.save(tmp, np.ascontiguousarray(points, dtype=np.float32))
+            os.replace(tmp, path)
+        except OSError as err:
+            raise write_error(path, err) from None
+
+
 @dataclass(frozen=True)
 class LoopRow(LoopPair):
     """One row of ``loops.csv`` (:class:`~dlc.slam.loop_record.LoopPair`'s fields, then): the

@@ -21,6 +21,7 @@ import contextlib
 import errno
 import fcntl
 import os
+import shutil
 import socket
 import warnings
 from collections.abc import Collection
@@ -42,6 +43,8 @@ RUN_FILES = (
     "trajectory.png",
     "error_vs_distance.png",
 )
+#: folders a run writes (``save_keyframe_points``), removed whole by ``overwrite=true``
+RUN_DIRS = ("keyframes",)
 _FULL = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 _DENIED = (errno.EACCES, errno.EPERM, errno.EROFS)
 
@@ -176,6 +179,8 @@ def _clear(path: Path, overwrite: bool, keep: Collection[str]) -> None:
         problem = (f"is not empty ({shown}); pass overwrite=true to replace the earlier run's "
                    "files, or choose another out_dir (SLAM runs cannot be resumed)")  # fmt: skip
         raise DataError(path, problem)
+    if (path / RUN_DIRS[0]).is_dir():
+        shutil.rmtree(path / RUN_DIRS[0], ignore_errors=True)
     for name in RUN_FILES:
         for victim in (path / name, path / f"{name}.tmp"):
             try:
