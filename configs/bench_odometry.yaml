@@ -2,6 +2,7 @@
 # Bare KissICP.register_frame vs the harness (pipeline=odometry), same process, same frames.
 defaults:
   - dataset: kitti
+  - sensor: hdl64       # the sensor's scan correction and odometry defaults, as in run_slam.yaml
   - odometry: kiss_icp
   - pipeline: odometry
   - _self_

@@ -2,6 +2,7 @@
 #     dataset.sequence=00 out_dir=DIR          (method=kiss_icp: bare KISS-ICP)
 defaults:
   - dataset: kitti
+  - sensor: hdl64        # as in run_slam.yaml: the sensor's scan correction and odometry defaults
   - method: kiss_slam
   - odometry: kiss_icp   # KISS-ICP settings shared by every method
   - _self_

@@ -14,7 +14,7 @@ defaults:
 out_dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
 overwrite: false         # true: remove an earlier run's files in out_dir first (else it is refused)
 # Sensor-specific scan correction, applied to the input of every method alike:
-#   auto: kitti_hdl64 for dataset=kitti recordings (no simulator meta.yaml), none otherwise
+#   auto: kitti_hdl64 for dataset=kitti sensor=hdl64 recordings (not the simulator's), else none
 #   kitti_hdl64: KISS-ICP's vertical-angle fix of KITTI's HDL-64E calibration; none: off
 scan_correction: auto
 progress: true

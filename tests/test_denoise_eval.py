@@ -174,7 +174,7 @@ def test_eval_maps_intensity_and_missing_labels(tmp_path):
     from dlc.io import GenericFolderSequence
 
     pts, labels = write_snow_scan(tmp_path / "snow")
-    seq = GenericFolderSequence(tmp_path / "snow")
+    seq = GenericFolderSequence(tmp_path / "snow", intensity_scale="raw")  # the eval scales
     assert map_windows(seq, None, 2.0) == [(0, 1)]  # no poses: each scan alone
     scale = intensity_scale("auto", seq[0].points)
     got, lab, clean = labelled_local_map(seq, 0, 1, scale)

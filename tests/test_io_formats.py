@@ -94,7 +94,12 @@ def test_bad_ply_and_pcd(tmp_path):
 
 
 def test_generic_folder_natural_sort_mixed_types(tmp_path):
-    scans = [RNG.normal(size=(20 + i, 4)).astype(np.float32) for i in range(12)]
+    """Natural order over .bin / .pcd / .ply; their 0-255 intensities divided by the inferred
+    255 (dlc.io.intensity) whatever the file type."""
+    scans = [
+        np.c_[RNG.normal(size=(20 + i, 3)), RNG.integers(0, 256, 20 + i)].astype(np.float32)
+        for i in range(12)
+    ]
     for i, scan in enumerate(scans):
         name = f"scan{i}"
         if i % 3 == 0:
@@ -114,8 +119,10 @@ def test_generic_folder_natural_sort_mixed_types(tmp_path):
     assert len(seq) == 12
     assert [p.name for p in seq.scan_paths[:3]] == ["scan0.bin", "scan1.pcd", "scan2.ply"]
     assert seq.scan_paths[10].name == "scan10.pcd"  # natural order, not scan1, scan10, scan11
+    assert seq.meta["intensity_scale"] == 255.0
     for i in (0, 1, 2, 10):
-        np.testing.assert_array_equal(seq[i].points, scans[i])
+        np.testing.assert_array_equal(seq[i].points[:, :3], scans[i][:, :3])
+        np.testing.assert_allclose(seq[i].points[:, 3], scans[i][:, 3] / 255, rtol=1e-6)
     np.testing.assert_array_equal(seq.poses, poses)
     assert seq[3].time == pytest.approx(0.3)
 

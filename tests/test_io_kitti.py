@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from dlc.errors import DataError
+from dlc.errors import ConfigError, DataError
 from dlc.geometry.se3 import cam_to_lidar, inverse, lidar_to_cam, make_pose
 from dlc.io import KittiSequence
 from dlc.io import kitti as K
@@ -31,7 +31,10 @@ def random_poses(n: int, rng=RNG) -> np.ndarray:
 
 def write_sequence(root, name="00", frames=5, poses=True, labels=True, tr=KITTI_TR):
     seq = root / "sequences" / name
-    scans = [RNG.normal(size=(100 + i, 4)).astype(np.float32) for i in range(frames)]
+    scans = [
+        np.c_[RNG.normal(size=(100 + i, 3)), RNG.uniform(0, 1, 100 + i)].astype(np.float32)
+        for i in range(frames)
+    ]  # intensities in [0, 1], as KITTI stores them
     for i, scan in enumerate(scans):
         K.write_scan(seq / "velodyne" / f"{i:06d}.bin", scan)
         if labels:
@@ -276,3 +279,78 @@ def test_pose_file_with_a_non_rigid_rotation_names_the_line(tmp_path, scale, fli
     with pytest.raises(DataError, match=r"line 4: the rotation block is not a rotation") as err:
         K.read_pose_matrix_file(path)
     assert str(path) in str(err.value)
+
+
+# --- the intensity contract (dlc.io.intensity): [0, 1] out of every reader ----------------------
+
+
+def write_intensity_sequence(root, intensities: list[np.ndarray], clean: bool = False) -> None:
+    """One KITTI-layout sequence whose scan ``i`` has the intensities ``intensities[i]``
+    (x = the point's index, so rows can be matched), optional ``clean/`` copies."""
+    seq = root / "sequences" / "00"
+    for i, values in enumerate(intensities):
+        pts = np.c_[np.arange(len(values)), np.zeros((len(values), 2)), values].astype(np.float32)
+        K.write_scan(seq / "velodyne" / f"{i:06d}.bin", pts)
+        if clean:
+            K.write_scan(seq / "clean" / f"{i:06d}.bin", pts)
+    K.write_times(seq / "times.txt", np.arange(len(intensities)) * 0.1)
+
+
+def test_raw_0_255_intensities_come_out_in_0_1(tmp_path, recwarn):
+    values = [np.array([0, 17, 255, 128], np.float32), np.array([3, 250], np.float32)]
+    write_intensity_sequence(tmp_path, values, clean=True)
+    seq = KittiSequence(tmp_path, "00")
+    assert seq.meta["intensity_scale"] == 255.0  # inferred from the first scan, recorded
+    frame = seq[0]
+    np.testing.assert_allclose(frame.points[:, 3], values[0] / 255, rtol=1e-6)
+    np.testing.assert_allclose(frame.clean[:, 3], values[0] / 255, rtol=1e-6)
+    np.testing.assert_array_equal(frame.points[:, 0], np.arange(4))  # geometry untouched
+    assert seq.intensity.clipped == 0 and not recwarn.list
+    ouster = KittiSequence(tmp_path, "00", intensity_scale=65535)
+    np.testing.assert_allclose(ouster[1].points[:, 3], values[1] / 65535, rtol=1e-6)
+    raw = KittiSequence(tmp_path, "00", intensity_scale="raw")
+    assert raw.meta["intensity_scale"] == "raw"
+    np.testing.assert_array_equal(raw[0].points[:, 3], values[0])  # the file's values
+    with pytest.raises(ConfigError, match="intensity_scale='bright'"):
+        KittiSequence(tmp_path, "00", intensity_scale="bright")
+    with pytest.raises(ConfigError, match="positive"):
+        KittiSequence(tmp_path, "00", intensity_scale=0)
+
+
+def test_unit_intensities_pass_bit_for_bit(tmp_path):
+    """KITTI / the simulator (0-1): auto and 1 hand the file's scans through unchanged."""
+    values = [np.linspace(0, 1, 7, dtype=np.float32), np.array([0.25, 1.0], np.float32)]
+    write_intensity_sequence(tmp_path, values)
+    for setting in ("auto", 1):
+        seq = KittiSequence(tmp_path, "00", intensity_scale=setting)
+        assert seq.meta["intensity_scale"] == 1.0
+        assert seq[0].points.tobytes() == K.read_scan(seq.scan_paths[0]).tobytes()
+
+
+def test_out_of_range_values_are_clipped_counted_and_warned_once(tmp_path):
+    """A first scan in 0-1 sets scale 1; later values above 1 (or below 0) are clipped to
+    [0, 1], counted, and only the first scan with any warns."""
+    values = [np.array([0.2, 0.9], np.float32), np.array([0.5, 7.0, -1.0], np.float32),
+              np.array([30.0, 0.1], np.float32)]  # fmt: skip
+    write_intensity_sequence(tmp_path, values)
+    seq = KittiSequence(tmp_path, "00")
+    assert seq.meta["intensity_scale"] == 1.0
+    with pytest.warns(UserWarning, match=r"2 of 3 intensities lie outside \[0, 1\].*"
+                      r"sensor\.intensity_scale=255") as caught:  # fmt: skip
+        np.testing.assert_array_equal(seq[1].points[:, 3], np.float32([0.5, 1.0, 0.0]))
+        np.testing.assert_array_equal(seq[2].points[:, 3], np.float32([1.0, 0.1]))
+    assert len([w for w in caught if "outside" in str(w.message)]) == 1
+    assert seq.intensity.clipped == 3
+
+
+def test_scale_inferred_past_an_unreadable_or_dark_first_scan(tmp_path):
+    """auto skips a first scan that cannot be read (the run reports it later) or has no
+    positive intensity; building the sequence does not fail on it."""
+    values = [np.zeros(3, np.float32), np.zeros(3, np.float32), np.array([9, 200], np.float32)]
+    write_intensity_sequence(tmp_path, values)
+    first = tmp_path / "sequences/00/velodyne/000000.bin"
+    first.write_bytes(first.read_bytes()[:-6])  # truncated: not a multiple of 16 bytes
+    seq = KittiSequence(tmp_path, "00")
+    assert seq.meta["intensity_scale"] == 255.0
+    with pytest.raises(DataError, match="not a multiple of 16"):
+        seq[0]

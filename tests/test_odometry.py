@@ -96,12 +96,12 @@ def test_kitti_correction_only_on_request_and_tied_to_real_kitti():
         meta: dict = {}
 
     real, simulated = Seq(), Seq()
-    simulated.meta = {"sensor": "hdl64"}
-    assert resolve_scan_correction("auto", "kitti", real) == "kitti_hdl64"
-    assert resolve_scan_correction("auto", "kitti", simulated) == "none"
-    assert resolve_scan_correction("auto", "synthetic", simulated) == "none"
-    assert resolve_scan_correction("auto", "generic", real) == "none"
-    assert resolve_scan_correction("none", "kitti", real) == "none"
+    simulated.meta = {"generator": "dlc.sim", "sensor": "hdl64"}
+    assert resolve_scan_correction("auto", "kitti", real, "hdl64") == "kitti_hdl64"
+    assert resolve_scan_correction("auto", "kitti", simulated, "hdl64") == "none"
+    assert resolve_scan_correction("auto", "synthetic", simulated, "hdl64") == "none"
+    assert resolve_scan_correction("auto", "generic", real, "hdl64") == "none"
+    assert resolve_scan_correction("none", "kitti", real, "hdl64") == "none"
 
 
 def test_config_maps_to_kiss_icp():

@@ -4,6 +4,9 @@ path: ???
 poses: null
 times: null
 poses_format: auto      # auto | kitti | tum
+# the scans' raw intensity scale, divided out to [0, 1] (dlc.io.intensity): the sensor group's
+# (auto without one) | auto | 1 | 255 | 65535 | raw (the file's values, no contract)
+intensity_scale: ${oc.select:sensor.intensity_scale,auto}
 nonfinite: raise
 allow_empty: false
 skip_bad_frames: false

@@ -2,6 +2,7 @@
 _target_: dlc.io.KittiSequence
 root: datasets/synthetic
 sequence: "00"
+intensity_scale: 1      # dlc's simulator writes 0-1 intensities for every sensor (dlc.io.intensity)
 nonfinite: raise
 allow_empty: false
 skip_bad_frames: false

@@ -1,6 +1,7 @@
-# KISS-ICP scan-to-map odometry (dlc.slam.odometry.KissOdometry). Defaults = KISS-ICP's own.
+# KISS-ICP scan-to-map odometry (dlc.slam.odometry.KissOdometry). Defaults = KISS-ICP's own,
+# unless the sensor group sets its own under sensor.odometry (configs/sensor/livox_avia.yaml).
 _target_: dlc.slam.odometry.KissOdometry
-max_range_m: 100.0
+max_range_m: ${oc.select:sensor.odometry.max_range_m,100.0}   # KISS-ICP's 100 m
 min_range_m: 0.0
 voxel_size_m: null          # null: max_range_m / 100 (KISS-ICP's rule)
 max_points_per_voxel: 20

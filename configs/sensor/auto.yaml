@@ -4,3 +4,7 @@
 name: auto
 auto: true
 max_range_m: 100.0
+# Intensity: readers divide the raw values by this scale into [0, 1] (dlc.io.intensity), here
+# inferred from the first readable scan (max <= 1: 1, <= 255: 255, else 65535) and logged; a
+# number fixes it (most Velodyne, Hesai and Livox drivers: 255, Ouster: 65535).
+intensity_scale: auto

@@ -10,6 +10,10 @@ columns: 1024
 min_range_m: 1.0
 max_range_m: 100.0
 rate_hz: 10.0
+# Intensity: readers divide the raw values by this scale into [0, 1] (dlc.io.intensity). auto
+# infers it from the first readable scan (max <= 1: 1, <= 255: 255, else 65535) and logs it; a
+# number fixes it: most Velodyne, Hesai and Livox drivers publish 0-255, Ouster 16-bit (65535).
+intensity_scale: auto
 # simulator only
 azimuth_jitter: true
 range_sigma_m: 0.03

@@ -10,6 +10,19 @@ columns: 4000           # samples per beam per sweep (6 x 4000 = 24k points per 
 min_range_m: 1.0
 max_range_m: 200.0
 rate_hz: 10.0
+# Intensity: readers divide the raw values by this scale into [0, 1] (dlc.io.intensity). auto
+# infers it from the first readable scan (max <= 1: 1, <= 255: 255, else 65535) and logs it; a
+# number fixes it. The Livox driver publishes 0-255 reflectivity: a real recording whose first
+# scans may all be dark reads right with sensor.intensity_scale=255. dlc's simulator writes 0-1
+# for every sensor, whatever this says (dataset=synthetic reads it with 1).
+intensity_scale: auto
+# Odometry defaults for this sensor: configs/odometry/kiss_icp.yaml takes sensor.odometry.*
+# over KISS-ICP's own (which the other sensors keep). KISS-ICP's 100 m range gives 1 m map
+# voxels (max_range / 100), too coarse for the few returns of this sparse 70 deg field of view.
+# On a real Livox Avia recording (issue 15) the ATE was 1.54 m at 100 m and 0.15 m at 60 m
+# (0.6 m voxels); the KITTI HDL-64E scan correction is never applied to it (3.39 m).
+odometry:
+  max_range_m: 60.0
 # simulator only
 rosette_hz: [73.1, -49.7]   # rotation rates of the two prisms (incommensurate: never repeats)
 range_sigma_m: 0.02

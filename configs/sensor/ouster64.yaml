@@ -9,6 +9,13 @@ columns: 1024
 min_range_m: 0.8
 max_range_m: 120.0
 rate_hz: 10.0
+# Intensity: readers divide the raw values by this scale into [0, 1] (dlc.io.intensity). auto
+# infers it from the first readable scan (max <= 1: 1, <= 255: 255, else 65535) and logs it; a
+# number fixes it. The Ouster driver publishes 16-bit intensity / reflectivity: set
+# sensor.intensity_scale=65535 for a real recording (a dim first scan under 256 would make auto
+# pick 255). dlc's simulator writes 0-1 for every sensor, whatever this says (dataset=synthetic
+# reads it with 1).
+intensity_scale: auto
 # simulator only
 azimuth_jitter: true
 range_sigma_m: 0.03

@@ -15,6 +15,12 @@ columns: 600            # azimuth samples per sweep, 0.6 deg (real VLP-32C at 10
 min_range_m: 1.0
 max_range_m: 200.0
 rate_hz: 10.0
+# Intensity: readers divide the raw values by this scale into [0, 1] (dlc.io.intensity). auto
+# infers it from the first readable scan (max <= 1: 1, <= 255: 255, else 65535) and logs it; a
+# number fixes it. The Velodyne ROS driver publishes 0-255: a real recording whose first scans
+# may all be dark reads right with sensor.intensity_scale=255. dlc's simulator writes 0-1 for
+# every sensor, whatever this says (dataset=synthetic reads it with 1).
+intensity_scale: auto
 # simulator only
 azimuth_jitter: true    # each sweep starts at a random fraction of a column
 range_sigma_m: 0.03     # 1-sigma range noise (VLP-32C: +-3 cm typical accuracy)

@@ -82,7 +82,9 @@ def bench_odometry(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
     sequence = FirstFrames(instantiate(cfg.dataset), cfg.frames)
     n = len(sequence)
     settings = kiss_settings(OmegaConf.to_container(cfg.odometry, resolve=True), sequence)
-    correction = resolve_scan_correction(cfg.scan_correction, dataset_choice, sequence)
+    correction = resolve_scan_correction(
+        cfg.scan_correction, dataset_choice, sequence, OmegaConf.select(cfg, "sensor.name")
+    )
     console = Console()
     console.print(
         f"bench_odometry: {n} frames of {sequence.path}, {cfg.threads} thread(s), "

@@ -8,9 +8,9 @@ reader (``labels/`` of the KITTI layout) or from a SemanticKITTI ``.label`` file
 scan (``scan.bin`` + ``scan.label``).
 
 Intensities follow the contract of :mod:`dlc.io.intensity` (``[0, 1]``): the scale is resolved
-once per sequence from its first scan (``auto`` infers 1 / 255 / 65535) and divided out here,
-because the KITTI and folder readers hand the file's values through as they are. ``raw`` keeps
-the file's values (the old behaviour, for comparison).
+once per sequence from its first scan (``auto`` infers 1 / 255 / 65535) and divided out here;
+the readers are opened with ``intensity_scale=raw`` so that this setting alone decides. ``raw``
+keeps the file's values (the old behaviour, for comparison).
 """
 
 from __future__ import annotations
@@ -77,10 +77,11 @@ class EvalMap:
 
 def open_sequences(dataset: Mapping, sequences) -> list[Sequence]:
     """The sequences to score: one per name in ``sequences`` when the ``dataset`` node has a
-    ``sequence`` field (KITTI layout), else the one sequence it describes (a folder)."""
+    ``sequence`` field (KITTI layout), else the one sequence it describes (a folder); their
+    intensities as the files hold them (the evaluation applies its own ``intensity_scale``)."""
     if "sequence" in dataset:
-        return [instantiate(dataset, sequence=str(name)) for name in sequences]
-    return [instantiate(dataset)]
+        return [instantiate(dataset, sequence=str(name), intensity_scale=RAW) for name in sequences]
+    return [instantiate(dataset, intensity_scale=RAW)]
 
 
 def map_windows(

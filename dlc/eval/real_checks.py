@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dlc.denoise.base import Denoiser
 from dlc.errors import ConfigError, DataError
-from dlc.eval.denoise_maps import apply_intensity, frame_labels, intensity_scale
+from dlc.eval.denoise_maps import RAW, apply_intensity, frame_labels, intensity_scale
 from dlc.eval.denoise_metrics import LabelMap, prf, real_kept, removal_counts
 from dlc.eval.denoising import build_denoisers
 from dlc.eval.script_config import compose_option
@@ -91,7 +91,7 @@ def kitti_clouds(
     from dlc.keyframes import keyframe_windows, merge_local_map
     from dlc.slam.odometry import correct_scan
 
-    seq = FirstFrames(KittiSequence(folder, str(cfg.sequence)), cfg.frames)
+    seq = FirstFrames(KittiSequence(folder, str(cfg.sequence), intensity_scale=RAW), cfg.frames)
     if seq.poses is None:
         raise DataError(seq.path, "the KITTI check needs ground-truth poses (poses/XX.txt)")
     scans = [correct_scan(f.points, str(cfg.scan_correction)) for f in seq]
@@ -118,7 +118,7 @@ def wads_clouds(folder: Path, cfg: DictConfig) -> dict[tuple[str, float], tuple]
     first scan."""
     from dlc.io import GenericFolderSequence
 
-    seq = GenericFolderSequence(folder)
+    seq = GenericFolderSequence(folder, intensity_scale=RAW)  # scaled per cfg.intensity below
     label_map = LabelMap.from_config(compose_option("label_map", str(cfg.label_map)))
     scans = []
     for i, frame in enumerate(seq):

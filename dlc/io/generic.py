@@ -12,7 +12,8 @@ from natsort import natsorted
 from dlc.errors import DataError
 from dlc.geometry.se3 import make_pose
 from dlc.io.frame import Frame, Sequence
-from dlc.io.kitti import read_pose_matrix_file, read_scan, read_times
+from dlc.io.intensity import IntensityScale, first_intensities
+from dlc.io.kitti import read_bin_rows, read_pose_matrix_file, read_times
 from dlc.io.pcd import read_pcd_points
 from dlc.io.ply import read_ply_points
 from dlc.io.validation import (
@@ -26,19 +27,23 @@ from dlc.io.validation import (
 SCAN_SUFFIXES = (".bin", ".pcd", ".ply")
 
 
-def read_any_scan(path: str | Path, *, nonfinite: str = "raise", allow_empty: bool = False):
-    """Read one scan from ``.bin`` (KITTI float32 x4), ``.pcd`` or ``.ply`` as ``(N, 4)``."""
-    path = Path(path)
+def _read_points(path: Path) -> np.ndarray:
+    """The ``(N, 4)`` rows of a ``.bin`` / ``.pcd`` / ``.ply`` scan, unchecked."""
     suffix = path.suffix.lower()
     if suffix == ".bin":
-        return read_scan(path, nonfinite=nonfinite, allow_empty=allow_empty)
+        return read_bin_rows(path)
     if suffix == ".pcd":
-        points = read_pcd_points(path)
-    elif suffix == ".ply":
-        points = read_ply_points(path)
-    else:
-        raise DataError(path, f"unsupported scan type {suffix!r}; use one of {SCAN_SUFFIXES}")
-    return check_scan(points, path, nonfinite=nonfinite, allow_empty=allow_empty)
+        return read_pcd_points(path)
+    if suffix == ".ply":
+        return read_ply_points(path)
+    raise DataError(path, f"unsupported scan type {suffix!r}; use one of {SCAN_SUFFIXES}")
+
+
+def read_any_scan(path: str | Path, *, nonfinite: str = "raise", allow_empty: bool = False):
+    """Read one scan from ``.bin`` (KITTI float32 x4), ``.pcd`` or ``.ply`` as ``(N, 4)``
+    (intensity as the file holds it); validates NaN/inf and emptiness."""
+    path = Path(path)
+    return check_scan(_read_points(path), path, nonfinite=nonfinite, allow_empty=allow_empty)
 
 
 def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
@@ -60,13 +65,16 @@ def read_tum_poses(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 class GenericFolderSequence(Sequence):
-    """Scans in one folder, naturally sorted (``scan2`` before ``scan10``).
+    """Scans in one folder, naturally sorted (``scan2`` before ``scan10``). Intensities follow
+    :mod:`dlc.io.intensity` (``[0, 1]``; the scale is kept in ``meta["intensity_scale"]``).
 
     Args:
         path: folder holding ``.bin`` / ``.pcd`` / ``.ply`` scans (one type or mixed).
         poses: optional pose file in the LiDAR frame: KITTI ``3x4`` rows or TUM (``.tum``
             suffix or ``poses_format="tum"``). world_T_lidar, no calibration applied.
         times: optional ``times.txt``; otherwise frames are ``scan_period_s`` apart.
+        intensity_scale: the scans' raw intensity scale (1, 255, 65535), ``auto`` (inferred
+            from the first readable scan) or ``raw`` (the file's values as they are).
         reading: how frames are read, the keywords of
             :meth:`dlc.io.frame.Sequence._take_reading` (``nonfinite=raise|drop``, ...).
     """
@@ -79,6 +87,7 @@ class GenericFolderSequence(Sequence):
         *,
         poses_format: str = "auto",
         scan_period_s: float = 0.1,
+        intensity_scale: float | int | str = "auto",
         **reading: Any,
     ):
         self._take_reading(**reading)
@@ -95,6 +104,10 @@ class GenericFolderSequence(Sequence):
         )
         if not self.scan_paths:
             raise DataError(self.path, f"no scans with suffix {SCAN_SUFFIXES} found")
+        self.intensity = IntensityScale(
+            intensity_scale, lambda: first_intensities(self.scan_paths, _read_points), self.path
+        )
+        self.meta["intensity_scale"] = self.intensity.describe()
         n = len(self.scan_paths)
         if times is not None:
             self.times = read_times(times)
@@ -121,7 +134,7 @@ class GenericFolderSequence(Sequence):
         return self.scan_paths[index]
 
     def load_frame(self, index: int) -> Frame:
-        points = read_any_scan(
-            self.scan_paths[index], nonfinite=self.nonfinite, allow_empty=self.allow_empty
-        )
+        path = self.scan_paths[index]
+        points = read_any_scan(path, nonfinite=self.nonfinite, allow_empty=self.allow_empty)
+        points = self.intensity(points, path)
         return Frame(index=index, time=float(self.times[index]), points=points)

@@ -30,6 +30,7 @@ from natsort import natsorted
 from dlc.errors import DataError
 from dlc.geometry.se3 import cam_to_lidar, lidar_to_cam
 from dlc.io.frame import Frame, Sequence
+from dlc.io.intensity import IntensityScale, first_intensities, normalise_intensity
 from dlc.io.validation import check_count, check_scan, check_scan_period
 
 CALIB_KEYS = ("P0", "P1", "P2", "P3", "Tr")
@@ -42,7 +43,7 @@ def _atomic_write_bytes(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _load_bin(path: Path) -> np.ndarray:
+def read_bin_rows(path: Path) -> np.ndarray:
     """Raw ``float32 (N, 4)`` from a ``.bin``; checks existence and size only."""
     if not path.is_file():
         raise DataError(path, "scan file does not exist")
@@ -62,7 +63,7 @@ def read_scan(
     ``nonfinite="drop"`` drops NaN/inf rows with a counted warning instead of raising.
     """
     path = Path(path)
-    return check_scan(_load_bin(path), path, nonfinite=nonfinite, allow_empty=allow_empty)
+    return check_scan(read_bin_rows(path), path, nonfinite=nonfinite, allow_empty=allow_empty)
 
 
 def write_scan(path: str | Path, points: np.ndarray) -> None:
@@ -322,7 +323,8 @@ class KittiSequence(Sequence):
     """A sequence in KITTI odometry layout (real KITTI, SemanticKITTI, or dlc's simulator).
 
     Scans are read lazily on indexing. ``poses`` is world_T_lidar (converted from the camera
-    frame with ``Tr``), or None when ``ROOT/poses/XX.txt`` does not exist.
+    frame with ``Tr``), or None when ``ROOT/poses/XX.txt`` does not exist. Intensities follow
+    :mod:`dlc.io.intensity` (``[0, 1]``; the scale is kept in ``meta["intensity_scale"]``).
 
     Args:
         root: dataset root holding ``sequences/`` and ``poses/``.
@@ -330,6 +332,8 @@ class KittiSequence(Sequence):
         reading: how frames are read, the keywords of
             :meth:`dlc.io.frame.Sequence._take_reading` (``nonfinite=raise|drop``, ...).
         scan_period_s: nominal scan period used when ``times.txt`` is missing.
+        intensity_scale: the scans' raw intensity scale (KITTI and dlc's simulator: 1), ``auto``
+            (inferred from the first readable scan) or ``raw`` (the file's values as they are).
     """
 
     def __init__(
@@ -338,6 +342,7 @@ class KittiSequence(Sequence):
         sequence: str | int = "00",
         *,
         scan_period_s: float = 0.1,
+        intensity_scale: float | int | str = "auto",
         **reading: Any,
     ):
         self._take_reading(**reading)
@@ -372,10 +377,7 @@ class KittiSequence(Sequence):
             self.times = np.arange(n, dtype=np.float64) * scan_period_s
 
         calib_path = self.path / "calib.txt"
-        if calib_path.is_file():
-            self.calib = read_calib(calib_path)
-        else:
-            self.calib = {"Tr": np.eye(4)}
+        self.calib = read_calib(calib_path) if calib_path.is_file() else {"Tr": np.eye(4)}
         self.tr = self.calib["Tr"]
 
         poses_path = self.root / "poses" / f"{self.name}.txt"
@@ -393,6 +395,10 @@ class KittiSequence(Sequence):
         self.gps = read_gps(gps_path) if gps_path.is_file() else None
         meta_path = self.path / "meta.yaml"
         self.meta = read_meta(meta_path) if meta_path.is_file() else {}
+        self.intensity = IntensityScale(
+            intensity_scale, lambda: first_intensities(self.scan_paths, read_bin_rows), self.path
+        )
+        self.meta["intensity_scale"] = self.intensity.describe()
         self.has_labels = (self.path / "labels").is_dir()
         self.has_clean = (self.path / "clean").is_dir()
         self.has_timestamps = (self.path / "timestamps").is_dir()
@@ -403,9 +409,10 @@ class KittiSequence(Sequence):
     def load_frame(self, index: int) -> Frame:
         scan_path = self.scan_paths[index]
         stem = scan_path.stem
-        raw = _load_bin(scan_path)
+        raw = read_bin_rows(scan_path)
         finite = np.isfinite(raw).all(axis=1)
         points = check_scan(raw, scan_path, nonfinite=self.nonfinite, allow_empty=self.allow_empty)
+        points = self.intensity(points, scan_path)
 
         def per_point(values: np.ndarray | None) -> np.ndarray | None:
             if values is None or finite.all():
@@ -421,14 +428,8 @@ class KittiSequence(Sequence):
             )
         if self.has_clean:
             clean = read_scan(self.path / "clean" / f"{stem}.bin", allow_empty=True)
-        return Frame(
-            index=index,
-            time=float(self.times[index]),
-            points=points,
-            timestamps=stamps,
-            labels=labels,
-            clean=clean,
-        )
+            clean = normalise_intensity(clean, self.intensity.scale)
+        return Frame(index, float(self.times[index]), points, stamps, labels, clean)
 
     def __repr__(self) -> str:
         gt = "with" if self.poses is not None else "without"

@@ -55,11 +55,19 @@ def sequence_config(base: dict, entry: dict) -> dict:
     return deep_merge(cfg, entry)
 
 
+#: keys of a sensor config for reading real recordings of that sensor (the intensity scale,
+#: odometry defaults): they change nothing the simulator writes, so no fingerprint holds them
+NOT_SIMULATED = ("intensity_scale", "odometry")
+
+
 def fingerprint(cfg: dict) -> str:
     """Stable hash of everything that determines a sequence's files."""
     keys = ("scene", "sensor", "noise", "frames", "seed", "route", "motion_distortion", "imu",
             "gps")  # fmt: skip
-    text = json.dumps({k: cfg.get(k) for k in keys}, sort_keys=True, default=str)
+    parts = {k: cfg.get(k) for k in keys}
+    if isinstance(parts["sensor"], dict):
+        parts["sensor"] = {k: v for k, v in parts["sensor"].items() if k not in NOT_SIMULATED}
+    text = json.dumps(parts, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

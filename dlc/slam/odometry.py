@@ -296,11 +296,17 @@ class KissOdometry:
         return frame_time_pose if self.pose_reference == "frame_time" else sweep_pose.copy()
 
 
-def resolve_scan_correction(setting: str, dataset_choice: str | None, sequence) -> str:
-    """``scan_correction=auto`` -> ``kitti_hdl64`` for real KITTI recordings, else ``none``.
+def resolve_scan_correction(
+    setting: str, dataset_choice: str | None, sequence, sensor: str | None
+) -> str:
+    """``scan_correction=auto`` -> ``kitti_hdl64`` for KITTI's own recordings, else ``none``.
 
-    Real KITTI = the ``dataset=kitti`` config group with no simulator ``meta.yaml`` (simulated
-    HDL-64 scans do not have the calibration defect the correction undoes).
+    KITTI's own: the ``dataset=kitti`` config group, read with ``sensor=hdl64`` (``sensor`` is
+    the sensor group's name, None without one) and not dlc's simulator output (its
+    ``meta.yaml`` says ``generator: dlc.sim``; simulated HDL-64 scans do not have the
+    calibration defect the correction undoes). Another sensor's recording in KITTI layout gets
+    ``none``: the fix tilts every ray by 0.205 deg (a real Livox Avia recording: ATE 3.39 m with
+    it, 1.54 m without, issue 15).
     """
     if setting != "auto":
         if setting not in SCAN_CORRECTIONS:
@@ -308,5 +314,6 @@ def resolve_scan_correction(setting: str, dataset_choice: str | None, sequence) 
                 f"scan_correction={setting!r}: choose auto or one of {SCAN_CORRECTIONS}"
             )
         return setting
-    simulated = bool(getattr(sequence, "meta", None))
-    return "kitti_hdl64" if dataset_choice == "kitti" and not simulated else "none"
+    meta = getattr(sequence, "meta", None) or {}
+    kitti_hdl64 = dataset_choice == "kitti" and sensor == "hdl64"
+    return "kitti_hdl64" if kitti_hdl64 and meta.get("generator") != "dlc.sim" else "none"

@@ -21,11 +21,14 @@ def build_pipeline(
     cfg: DictConfig, sequence: Sequence, dataset_choice: str | None = None
 ) -> Pipeline:
     """The harness :class:`Pipeline` of a ``run_slam`` config (groups odometry, pipeline):
-    ``odometry.deskew: auto`` and ``scan_correction: auto`` resolved for ``sequence``."""
+    ``odometry.deskew: auto`` and ``scan_correction: auto`` resolved for ``sequence`` (and
+    the ``sensor`` group)."""
     odometry = instantiate(cfg.odometry, deskew=resolve_deskew(cfg.odometry.deskew, sequence))
     keyframes = KeyframeBuilder(**cfg.pipeline.keyframes)
     stages = [instantiate(stage) for stage in cfg.pipeline.stages]
-    correction = resolve_scan_correction(cfg.scan_correction, dataset_choice, sequence)
+    correction = resolve_scan_correction(
+        cfg.scan_correction, dataset_choice, sequence, OmegaConf.select(cfg, "sensor.name")
+    )
     return Pipeline(odometry, keyframes, stages, correction, name=cfg.pipeline.name)
 
 
@@ -37,5 +40,7 @@ def build_baseline(
     keyframes, no stages."""
     settings = kiss_settings(OmegaConf.to_container(cfg.odometry, resolve=True), sequence)
     front_end = instantiate(cfg.method)(settings)
-    correction = resolve_scan_correction(cfg.scan_correction, dataset_choice, sequence)
+    correction = resolve_scan_correction(
+        cfg.scan_correction, dataset_choice, sequence, OmegaConf.select(cfg, "sensor.name")
+    )
     return Pipeline(front_end, None, [], correction, name=front_end.name)
