@@ -173,7 +173,8 @@ def _check_run_dir(cfg: DictConfig, multirun: bool) -> None:
         check_folder(setting, Path(folder))
 
 
-def check_command_line(config_path: str, config_name: str, argv: list[str]) -> None:
+def check_command_line(config_path: str, config_name: str, argv: list[str],
+                       check_cfg: Callable[[DictConfig], None] | None = None) -> None:  # fmt: skip
     """Compose ``config_name`` with the overrides of ``argv`` and check the output folder
     before Hydra runs the job, so that a bad override or folder is one :class:`ConfigError`.
 
@@ -191,6 +192,8 @@ def check_command_line(config_path: str, config_name: str, argv: list[str]) -> N
             with initialize_config_dir(config_path, version_base="1.3"):
                 cfg = compose(args.config_name or config_name, overrides, return_hydra_config=True)
             _check_run_dir(cfg, args.multirun)
+            if check_cfg is not None and not args.multirun:
+                check_cfg(cfg)
     except HydraException as err:  # composition, override parsing, a missing option
         raise ConfigError(composition_message(err)) from err
 
@@ -217,13 +220,16 @@ def composition_message(err: HydraException) -> str:
 
 def script_main(config_name: str, job: Job, *, config_path: Path | None = None,
                 argv: list[str] | None = None,
-                check_argv: Callable[[list[str]], None] | None = None) -> None:  # fmt: skip
+                check_argv: Callable[[list[str]], None] | None = None,
+                check_cfg: Callable[[DictConfig], None] | None = None) -> None:  # fmt: skip
     """Run ``job(cfg)`` as the Hydra main of ``<config_path>/<config_name>.yaml`` (default: the
     configs folder, :func:`dlc.config_path.config_dir`) with the overrides ``argv`` (default:
     ``sys.argv[1:]``), ``-m`` sweeps and launchers included. The command line is checked first
     (:func:`check_command_line`, after ``check_argv(argv)`` when given: a script's own
-    rule, raising :class:`DlcError`); user-caused errors end as one ``error:`` line with exit
-    status 2, ``DLC_DEBUG=1`` gives tracebacks. The Hydra job is named after the script.
+    rule, raising :class:`DlcError`; and ``check_cfg(cfg)`` on the composed config of a
+    single run, before Hydra writes into its folder); user-caused errors end as one
+    ``error:`` line with exit status 2, ``DLC_DEBUG=1`` gives tracebacks. The Hydra job is
+    named after the script.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     if debug():
@@ -232,7 +238,7 @@ def script_main(config_name: str, job: Job, *, config_path: Path | None = None,
         if check_argv is not None:
             check_argv(argv)
         path = str(config_path or config_dir())
-        check_command_line(path, config_name, argv)
+        check_command_line(path, config_name, argv, check_cfg)
 
     def task(cfg: DictConfig) -> None:
         with reported():

@@ -9,7 +9,9 @@ The job is dlc.eval.run.run_baseline (the same run loop and scoring as run_slam)
 from __future__ import annotations
 
 from dlc.cli import choice, script_main
-from dlc.eval.run import run_baseline
+from dlc.eval.run import check_out_dir, run_baseline
 
 if __name__ == "__main__":
-    script_main("run_baseline", lambda cfg: run_baseline(cfg, choice("dataset")))
+    script_main(
+        "run_baseline", lambda cfg: run_baseline(cfg, choice("dataset")), check_cfg=check_out_dir
+    )

@@ -11,7 +11,7 @@ dlc.eval.run.run_slam.
 from __future__ import annotations
 
 from dlc.cli import choice, script_main
-from dlc.eval.run import run_slam
+from dlc.eval.run import check_out_dir, run_slam
 
 if __name__ == "__main__":
-    script_main("run_slam", lambda cfg: run_slam(cfg, choice("dataset")))
+    script_main("run_slam", lambda cfg: run_slam(cfg, choice("dataset")), check_cfg=check_out_dir)

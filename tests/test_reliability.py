@@ -169,13 +169,16 @@ def left_ok(out, ctx, stderr):
 
 def finished_earlier(tmp, root):
     out = tmp / "run"
-    return out, [f"dataset.root={root}"], earlier_run(out, "ok", FRAMES)
+    files = earlier_run(out, "ok", FRAMES)
+    (out / ".hydra").mkdir()
+    (out / ".hydra" / "config.yaml").write_text("earlier: run\n")  # the earlier run's config
+    return out, [f"dataset.root={root}"], files
 
 
 def left_untouched(out, ctx, stderr):
     after = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
-    assert after.pop("run_slam.log") == b""  # Hydra's job log, made before the job starts
-    assert after == ctx  # refused: the earlier run's files as they were
+    assert after == ctx  # refused before Hydra started: the earlier run's files as they were,
+    assert (out / ".hydra" / "config.yaml").read_text() == "earlier: run\n"  # its config too
     assert not (out / "run.lock").exists()
 
 
@@ -211,7 +214,9 @@ def left_replaced_stale_lock(out, pid, stderr):
 def left_killed_run_as_is(out, pid, stderr):
     assert metrics(out)["status"] == "running" and pose_rows(out) == 10  # as the kill left it
     assert not finished(out, FRAMES)  # make_tables does not take it for a finished run
-    assert not (out / "run.lock").exists()  # the stale lock went with the refused run
+    # refused before anything ran: the folder as the kill left it, stale lock included (the
+    # next run with overwrite=true replaces it: killed-run-stale-lock-replaced)
+    assert (out / "run.lock").read_text() == f"{pid} {HOST}\n"
 
 
 def lock_of_live_process(tmp, root):

@@ -31,7 +31,7 @@ from dlc.io.frame import Sequence
 from dlc.slam.interrupts import RunInterrupted, stop_on_signals
 from dlc.slam.outputs import named_write_errors, print_summary, write_metrics
 from dlc.slam.pipeline import build_baseline, build_pipeline
-from dlc.slam.run_folder import claim_run_folder
+from dlc.slam.run_folder import check_run_folder, claim_run_folder
 from dlc.slam.run_loop import Pipeline, RunLoop, RunResult
 
 #: trajectory metrics of ``metrics.json`` (None until scored, or without ground truth)
@@ -148,6 +148,12 @@ def run_and_score(
         except BaseException as err:
             _record_stop(run, err, sequence, out_dir, info)
             raise
+
+
+def check_out_dir(cfg: DictConfig) -> None:
+    """Before Hydra starts a ``run_slam`` / ``run_baseline`` job: refuse an ``out_dir`` that
+    holds an earlier run unless ``overwrite=true`` (:func:`check_run_folder`)."""
+    check_run_folder(cfg.out_dir, overwrite=bool(cfg.overwrite))
 
 
 def hydra_entries(out_dir: Path) -> set[str]:

@@ -169,6 +169,19 @@ def _alive_elsewhere(owner: list[str]) -> bool:
     return True
 
 
+def check_run_folder(out_dir: str | Path, *, overwrite: bool = False) -> None:
+    """Refuse, before anything is written into it (Hydra writes ``.hydra/`` and its job log
+    before the job starts), an ``out_dir`` that holds an earlier run's files, unless
+    ``overwrite``: so a refused rerun leaves the earlier run's folder as it was, its
+    ``.hydra/config.yaml`` included. The run itself claims the folder later."""
+    path = Path(out_dir)
+    if overwrite or not path.is_dir():
+        return
+    if any((path / name).exists() for name in (*RUN_FILES, *RUN_DIRS)):
+        hydra = {p.name for p in path.iterdir() if p.name.startswith(".") or p.suffix == ".log"}
+        _clear(path, False, {LOCK_NAME, *hydra})
+
+
 def _clear(path: Path, overwrite: bool, keep: Collection[str]) -> None:
     """Refuse a folder holding more than ``keep``; with ``overwrite``, remove the run files."""
     others = sorted(p.name for p in path.iterdir() if p.name not in keep)
