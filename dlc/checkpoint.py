@@ -43,6 +43,12 @@ TASK_PREFIX = "model."
 #: a training run's two checkpoints, each the other's alternative when one is damaged
 TRAINING_CKPTS = ("last.ckpt", "best.ckpt")
 
+#: the entry recording the intensity convention a network was trained with
+INTENSITY_KEY = "intensity"
+#: intensities in ``[0, 1]``, what dlc's readers hand the pipeline (:mod:`dlc.io.intensity`);
+#: checkpoints from before the record were trained on it too
+INTENSITY_UNIT = "unit"
+
 _ZIP_MAGIC = b"PK\x03\x04"
 
 
@@ -246,6 +252,19 @@ def check_model_name(ckpt: Mapping, model_name: str | None, path: str | Path) ->
     stored = ckpt.get("model_name")
     if model_name is not None and stored is not None and stored != model_name:
         raise DataError(path, f"checkpoint is for model {stored!r}, not {model_name!r}")
+
+
+def intensity_convention(ckpt: Mapping, path: str | Path) -> str:
+    """The intensity convention ``ckpt`` was trained with: its ``intensity`` entry, or
+    ``unit`` when it predates the record. Any other is refused: dlc's readers give ``unit``."""
+    convention = ckpt.get(INTENSITY_KEY) or INTENSITY_UNIT
+    if convention != INTENSITY_UNIT:
+        raise DataError(
+            path,
+            f"trained on intensities of convention {convention!r}, but dlc's readers hand the"
+            f" network {INTENSITY_UNIT!r} ones (0-1, dlc.io.intensity): retrain it on them",
+        )
+    return convention
 
 
 def network_state(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weights
+from dlc.checkpoint import (
+    INTENSITY_UNIT,
+    check_model_name,
+    intensity_convention,
+    load_checkpoint,
+    load_network_weights,
+)
 from dlc.denoise.base import Denoiser
 from dlc.errors import ConfigError, DataError
 from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
@@ -16,6 +23,12 @@ from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
 class DNetDenoiser(Denoiser):
     """Runs :class:`DenoiseNet` on a cloud: points with ``logit > threshold`` are removed,
     the rest are moved by the predicted displacement (``move=False`` keeps them in place).
+
+    Intensities: the network was trained on ``[0, 1]`` (the checkpoint's ``intensity: unit``,
+    assumed for checkpoints without the record; another convention is refused), what dlc's
+    readers give. A model that reads intensity (``intensity_feature``) warns once when a cloud
+    has values outside ``[0, 1]`` (data of another convention: the sensor's ``intensity_scale``
+    is not set right).
 
     Args:
         checkpoint: a training (``last/best.ckpt``) or exported (``denoise_net.pt``) checkpoint,
@@ -37,11 +50,13 @@ class DNetDenoiser(Denoiser):
                  precision: str = "fp32", seed: int = 0, threads: int | None = None,
                  device: str = "cpu", backend: str | None = None):  # fmt: skip
         stored_threshold = 0.0
+        self.intensity = INTENSITY_UNIT
         if model is None:
             if checkpoint is None:
                 raise ValueError("DNetDenoiser needs a checkpoint or a model")
             ckpt = load_checkpoint(checkpoint)
             check_model_name(ckpt, "DenoiseNet", checkpoint)
+            self.intensity = intensity_convention(ckpt, checkpoint)
             stored_threshold = float(ckpt.get("threshold", 0.0))
             cfg = ckpt.get("model_config")
             if cfg is None:
@@ -68,13 +83,31 @@ class DNetDenoiser(Denoiser):
             raise ValueError(f"precision must be fp32|bf16, got {precision!r}")
         self.dtype = torch.bfloat16 if precision == "bf16" else torch.float32
         self.seed = seed
+        self.source = checkpoint or "the given model"
+        self._warned = False
         if threads:
             torch.set_num_threads(int(threads))
+
+    def _check_intensity(self, points: np.ndarray) -> None:
+        """Warn once when an intensity-reading model gets intensities outside ``[0, 1]``."""
+        if self._warned or not self.model.cfg.intensity_feature or points.shape[1] < 4:
+            return
+        lo, hi = float(points[:, 3].min()), float(points[:, 3].max())
+        if lo < 0.0 or hi > 1.0:
+            self._warned = True
+            warnings.warn(
+                f"dnet: intensities span [{lo:.3g}, {hi:.3g}], but {self.source} was trained on"
+                " 0-1 ones (intensity: unit, dlc.io.intensity) and reads them: its outlier"
+                " scores do not hold on data of another convention. Set the sensor's raw scale,"
+                " sensor.intensity_scale=255 (or 65535), or dataset.intensity_scale",
+                stacklevel=3,
+            )
 
     def filter(self, points):
         n = len(points)
         if n == 0:
             return np.zeros(0, dtype=bool), None, None
+        self._check_intensity(points)
         out = self.model.predict(points, chunk=self.chunk, seed=self.seed, dtype=self.dtype)
         keep = out["logit"] <= self.threshold
         moved = out["points"] if self.move else None

@@ -14,6 +14,8 @@ from pathlib import Path
 import torch
 
 from dlc.checkpoint import (
+    INTENSITY_KEY,
+    INTENSITY_UNIT,
     apply_state_dict,
     export_weights,
     inference_checkpoint,
@@ -71,12 +73,16 @@ def export_dnet(
     per_map: int = 8,
 ) -> dict:
     """Write a small inference checkpoint (fp32 weights of the network only, its config, the
-    run's config and metrics, a content hash) from a ``train.py denoise`` checkpoint. With
+    run's config and metrics, a content hash, the intensity convention it was trained with:
+    ``unit``, as the readers give it; ``model_config.intensity_feature`` says whether the
+    network reads intensity at all) from a ``train.py denoise`` checkpoint. With
     ``calibrate`` the outlier threshold is set to the max-F1 one on
     :func:`calibration_patches` of the run's ``calibration_split`` maps (validation by
     default; never test data). Returns what was saved."""
     ckpt = load_checkpoint(train_ckpt)
-    small = inference_checkpoint({**ckpt, "model_name": "DenoiseNet"}, extra)
+    small = inference_checkpoint(
+        {**ckpt, "model_name": "DenoiseNet"}, {INTENSITY_KEY: INTENSITY_UNIT, **(extra or {})}
+    )
     model = DenoiseNet(DenoiseNetConfig.from_any(ckpt["model_config"]))
     apply_state_dict(model, small["model"], train_ckpt)
     loss_cfg = (ckpt.get("config") or {}).get("loss")
