@@ -138,6 +138,42 @@ def test_patches_two_views_and_targets(tiny_root, tmp_path):
     assert not torch.equal(ds[0]["xyz"], s["xyz"])
 
 
+def test_intensity_augmentation_per_view_and_off_by_default(tiny_root, tmp_path):
+    """Off (patches.yaml's default) nothing changes or is drawn, whatever its other settings:
+    the map's own intensities (0.5 surfaces, 0.1 noise). On: only the intensities change,
+    each view its own, in [0, 1] and reproducibly; the geometry stays that of the off patches."""
+    from dataclasses import replace
+
+    from omegaconf import OmegaConf
+
+    from dlc.config_path import config_dir
+    from dlc.data.augment import IntensityAugmentConfig
+    from dlc.data.denoise_dataset import patch_config
+
+    shipped = OmegaConf.load(config_dir() / "train/denoise/data/patches.yaml").patch
+    assert patch_config(shipped).intensity_augment == IntensityAugmentConfig(enabled=False)
+    maps = synthetic_maps(tiny_root, ["10"], window=3, stride=2)
+
+    def samples(intensity: IntensityAugmentConfig) -> list[dict]:
+        pcfg = replace(PCFG, intensity_augment=intensity)
+        ds = DenoisePatches(maps, MCFG, pcfg, patches_per_map=2, cache_dir=tmp_path / "cache")
+        return [ds[i] for i in range(len(ds))]
+
+    plain = samples(IntensityAugmentConfig())
+    off = samples(IntensityAugmentConfig(enabled=False, prob=1.0, dropout_prob=1.0))
+    on_cfg = IntensityAugmentConfig(enabled=True, prob=1.0, dropout_prob=0.0)
+    on = samples(on_cfg)
+    for p, o, a in zip(plain, off, on, strict=True):
+        assert set(np.unique(p["intensity"].numpy())) <= {np.float32(0.5), np.float32(0.1)}
+        assert all(torch.equal(p[k], o[k]) for k in p)
+        assert all(torch.equal(p[k], a[k]) for k in p if k != "intensity")
+        assert not torch.equal(a["intensity"][0], a["intensity"][1])  # per view
+        assert not torch.equal(p["intensity"], a["intensity"])
+        assert 0.0 <= float(a["intensity"].min()) and float(a["intensity"].max()) <= 1.0
+    again = samples(on_cfg)
+    assert all(torch.equal(x["intensity"], y["intensity"]) for x, y in zip(on, again, strict=True))
+
+
 def test_cache_written_and_reused(tiny_root, tmp_path):
     calls = []
     maps = synthetic_maps(tiny_root, ["10"], window=3, stride=2)

@@ -45,22 +45,26 @@ def test_patch_intensity_balls_multiply():
 def test_augment_intensity_steps_from_the_config():
     pts = cloud()
     rng = np.random.default_rng(0)
-    off = IntensityAugmentConfig(prob=0.0)
+    off = IntensityAugmentConfig(enabled=True, prob=0.0)
     np.testing.assert_array_equal(augment_intensity(pts, rng, off), pts)
-    drop = IntensityAugmentConfig(prob=1.0, dropout_prob=1.0, dropout_zero_prob=1.0)
+    disabled = IntensityAugmentConfig(prob=1.0, dropout_prob=1.0)  # enabled: false by default
+    state = rng.bit_generator.state
+    np.testing.assert_array_equal(augment_intensity(pts, rng, disabled), pts)
+    assert rng.bit_generator.state == state  # nothing drawn: the caller's stream is untouched
+    drop = IntensityAugmentConfig(enabled=True, prob=1.0, dropout_prob=1.0, dropout_zero_prob=1.0)
     assert (augment_intensity(pts, rng, drop)[:, 3] == 0).all()
-    const = IntensityAugmentConfig(prob=1.0, dropout_prob=1.0, dropout_zero_prob=0.0)
+    const = IntensityAugmentConfig(enabled=True, prob=1.0, dropout_prob=1.0, dropout_zero_prob=0.0)
     values = augment_intensity(pts, rng, const)[:, 3]
     assert len(set(values.tolist())) == 1 and 0 < values[0] < 1
-    fixed = IntensityAugmentConfig(prob=1.0, gain=(2.0, 2.0), gamma=(2.0, 2.0), dropout_prob=0.0,
-                                   patches=(0, 0))  # fmt: skip
+    fixed = IntensityAugmentConfig(enabled=True, prob=1.0, gain=(2.0, 2.0), gamma=(2.0, 2.0),
+                                   dropout_prob=0.0, patches=(0, 0))  # fmt: skip
     np.testing.assert_allclose(augment_intensity(pts, rng, fixed)[:, 3], [0, 0.25, 1, 1, 1])
 
 
 def test_augment_intensity_random_but_reproducible():
     rng = np.random.default_rng(1)
     pts = np.c_[rng.uniform(-10, 10, (2000, 3)), rng.uniform(0, 1, 2000)].astype(np.float32)
-    cfg = IntensityAugmentConfig(prob=1.0, dropout_prob=0.0)
+    cfg = IntensityAugmentConfig(enabled=True, prob=1.0, dropout_prob=0.0)
     a = augment_intensity(pts, np.random.default_rng(7), cfg)
     b = augment_intensity(pts, np.random.default_rng(7), cfg)
     c = augment_intensity(pts, np.random.default_rng(8), cfg)
@@ -70,7 +74,7 @@ def test_augment_intensity_random_but_reproducible():
     assert a[:, 3].min() >= 0 and a[:, 3].max() <= 1 and a.dtype == np.float32
     # the intensities change but keep their order within the view (gain and gamma are monotone)
     out = augment_intensity(pts, np.random.default_rng(3), IntensityAugmentConfig(
-        prob=1.0, dropout_prob=0.0, patches=(0, 0)))  # fmt: skip
+        enabled=True, prob=1.0, dropout_prob=0.0, patches=(0, 0)))  # fmt: skip
     inside = (out[:, 3] > 0) & (out[:, 3] < 1)
     order = np.argsort(pts[inside, 3])
     assert (np.diff(out[inside, 3][order]) >= 0).all()

@@ -101,8 +101,10 @@ class IntensityAugmentConfig:
     ``gamma``), then ``patches`` balls (count uniform in the range, radius uniform in
     ``patch_radius_m`` metres around random points) with their own gain (log-uniform in
     ``patch_gain``). Results are clipped to ``[0, 1]``. ``prob``: chance that a view is
-    augmented at all."""
+    augmented at all. ``enabled``: off, nothing is changed and nothing drawn (D-Net training's
+    default, ``data.patch.intensity_augment.enabled``)."""
 
+    enabled: bool = False
     prob: float = 0.8
     gain: tuple[float, float] = (0.5, 2.0)
     gamma: tuple[float, float] = (0.5, 2.0)
@@ -160,9 +162,10 @@ def augment_intensity(
     points: np.ndarray, rng: np.random.Generator, cfg: IntensityAugmentConfig
 ) -> np.ndarray:
     """One random intensity augmentation of ``points`` ``(N, 4)`` per ``cfg`` (a copy; x, y, z
-    unchanged). See :class:`IntensityAugmentConfig` for the steps."""
+    unchanged; without drawing from ``rng`` when ``cfg.enabled`` is off). See
+    :class:`IntensityAugmentConfig` for the steps."""
     pts = np.asarray(points, dtype=np.float32)
-    if len(pts) == 0 or rng.uniform() >= cfg.prob:
+    if not cfg.enabled or len(pts) == 0 or rng.uniform() >= cfg.prob:
         return pts.copy()
     if rng.uniform() < cfg.dropout_prob:
         value = 0.0 if rng.uniform() < cfg.dropout_zero_prob else float(rng.uniform())

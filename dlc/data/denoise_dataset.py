@@ -9,8 +9,11 @@ so epochs after the first only draw patches.
 A **sample** is a patch around a random centre: the ``n_context`` nearest noisy points
 (the first ``n_query`` of them are the queries), their two-scale neighbour indices, the clean
 points within the query radius (``n_gt``, padded, with a mask), per-query noise targets and
-ground-truth normals; two independently augmented views (rotation, scaling, jitter).
-Randomness comes from ``(seed, epoch, index)`` only, so runs and resumes are reproducible.
+ground-truth normals; two independently augmented views (rotation, scaling, jitter, and with
+``patch.intensity_augment.enabled`` the intensity augmentation of
+:func:`dlc.data.augment.augment_intensity`, per view, drawn from a child generator so the
+geometry of the views is the same with it on or off). Randomness comes from
+``(seed, epoch, index)`` only, so runs and resumes are reproducible.
 """
 
 from __future__ import annotations
@@ -25,7 +28,13 @@ import torch
 from torch.utils.data import Dataset
 
 from dlc.cache import cache_key
-from dlc.data.augment import AugmentConfig, inject_noise, random_similarity
+from dlc.data.augment import (
+    AugmentConfig,
+    IntensityAugmentConfig,
+    augment_intensity,
+    inject_noise,
+    random_similarity,
+)
 from dlc.errors import DataError
 from dlc.geometry.curvature import curvature_weights, normal_section_curvature
 from dlc.geometry.neighbors import build
@@ -144,6 +153,7 @@ class PatchConfig:
     noise_centre_prob: float = 0.3  # centre a patch on a noise point this often
     views: int = 2
     augment: AugmentConfig = field(default_factory=AugmentConfig)
+    intensity_augment: IntensityAugmentConfig = field(default_factory=IntensityAugmentConfig)
 
 
 class LocalMapCache:
@@ -243,6 +253,8 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
     gt_ids = np.resize(gt_ids, pcfg.n_gt)
     _, nn_clean = clean_idx.knn(q, 1)
     normal_gt = lm.clean_normals[nn_clean[:, 0]]
+    intensity_cfg = pcfg.intensity_augment
+    intensity_rng = rng.spawn(1)[0] if intensity_cfg.enabled else None  # rng's stream untouched
     views = []
     for _ in range(pcfg.views):
         rot, scale = random_similarity(rng, pcfg.augment)
@@ -257,9 +269,12 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
             mcfg.max_candidates,
             return_counts=True,
         )
+        intensity = pts[:, 3]
+        if intensity_cfg.enabled:
+            intensity = augment_intensity(pts, intensity_rng, intensity_cfg)[:, 3]
         views.append({
             "xyz": xyz,
-            "intensity": pts[:, 3].astype(np.float32),
+            "intensity": intensity.astype(np.float32),
             "nbr_small": small,
             "nbr_large": large,
             "counts": counts,
@@ -345,12 +360,14 @@ def paris_maps(path: str | Path, tile_size_m: float = 20.0, sensor_height_m: flo
 
 
 def patch_config(cfg) -> PatchConfig:
-    """A :class:`PatchConfig` from a plain/OmegaConf mapping."""
+    """A :class:`PatchConfig` from a plain/OmegaConf mapping (ranges given as lists)."""
     d = dict(cfg or {})
-    aug = dict(d.pop("augment", {}) or {})
-    if "scale" in aug:
-        aug["scale"] = tuple(aug["scale"])
-    return PatchConfig(**d, augment=AugmentConfig(**aug))
+    aug = {k: tuple(v) if k == "scale" else v for k, v in dict(d.pop("augment", {}) or {}).items()}
+    ranges = ("gain", "gamma", "patches", "patch_radius_m", "patch_gain")
+    intensity = dict(d.pop("intensity_augment", {}) or {})
+    intensity = {k: tuple(v) if k in ranges else v for k, v in intensity.items()}
+    return PatchConfig(**d, augment=AugmentConfig(**aug),
+                       intensity_augment=IntensityAugmentConfig(**intensity))  # fmt: skip
 
 
 __all__ = ["LocalMap", "DenoisePatches", "PatchConfig", "local_map_windows", "make_local_map",

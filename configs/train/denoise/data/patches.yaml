@@ -13,3 +13,17 @@ patch:
   noise_centre_prob: 0.3
   views: 2                 # two augmented copies of each patch
   augment: {yaw: true, tilt_deg: 5.0, scale: [0.9, 1.1], jitter_m: 0.005}
+  # Intensity augmentation per view (dlc.data.augment.IntensityAugmentConfig), so that D-Net
+  # cannot lean on one sensor's intensity semantics (issue 15): off by default (the patches are
+  # then the same, bit for bit, as without it); on: data.patch.intensity_augment.enabled=true.
+  # The geometry of the views does not change with it (drawn from a child generator).
+  intensity_augment:
+    enabled: false
+    prob: 0.8                  # chance that a view is augmented at all
+    dropout_prob: 0.1          # the whole channel one constant (a sensor without intensity):
+    dropout_zero_prob: 0.5     #   0 this often, else uniform in [0, 1]; nothing else then
+    gain: [0.5, 2.0]           # else a global gain (log-uniform) ...
+    gamma: [0.5, 2.0]          # ... then i -> i ** gamma (log-uniform) ...
+    patches: [0, 4]            # ... then this many balls (count uniform) ...
+    patch_radius_m: [0.5, 3.0] # ... of this radius (m, uniform) ...
+    patch_gain: [0.3, 3.0]     # ... with their own gain (log-uniform); all clipped to [0, 1]
