@@ -4,6 +4,7 @@ one ``_target_`` per source) and the patch datasets cut from them."""
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from dlc.data.denoise_dataset import DenoisePatches, paris_maps, patch_config, synthetic_maps
@@ -60,66 +61,69 @@ def _check_split(split: str) -> None:
 
 
 @dataclass
-class SyntheticMaps(DenoiseData):
-    """Keyframe local maps of dlc's synthetic sequences (KITTI layout with labels/ and clean/).
+class KeyframeMaps(DenoiseData):
+    """The keyframe-map rule shared by the synthetic sources.
 
     Args:
-        root: dataset folder (``sequences/``, ``poses/``).
-        train_sequences, val_sequences: sequence names.
         keyframe_distance_m: the pipeline's keyframe rule (the scans since the last keyframe);
             None: a fixed ``window`` of scans ending at each frame.
         stride: every ``stride``-th local map.
         max_maps_per_sequence_train, max_maps_per_sequence_val: caps (None: all).
     """
 
-    root: str
-    train_sequences: list
-    val_sequences: list
     keyframe_distance_m: float | None
     window: int | None
     stride: int
     max_maps_per_sequence_train: int | None
     max_maps_per_sequence_val: int | None
 
-    def maps(self, split: str) -> list:
+    def maps_of(self, source: Mapping, split: str) -> list:
+        """``(key, build_fn)`` maps of one ``source`` (``root``, ``<split>_sequences``;
+        ``stride`` / ``max_maps_per_sequence_<split>`` override the shared values)."""
         _check_split(split)
-        seqs = [str(s) for s in getattr(self, f"{split}_sequences")]
-        return synthetic_maps(self.root, seqs, self.window, self.stride, self.voxel_m,
-                              getattr(self, f"max_maps_per_sequence_{split}"), self.sigma_floor,
-                              self.keyframe_distance_m)  # fmt: skip
+        cap = source.get(f"max_maps_per_sequence_{split}")
+        cap = getattr(self, f"max_maps_per_sequence_{split}") if cap is None else cap
+        seqs = [str(s) for s in source[f"{split}_sequences"]]
+        return synthetic_maps(source["root"], seqs, self.window,
+                              source.get("stride") or self.stride, self.voxel_m, cap,
+                              self.sigma_floor, self.keyframe_distance_m)  # fmt: skip
 
 
 @dataclass
-class PooledSyntheticMaps(DenoiseData):
+class SyntheticMaps(KeyframeMaps):
+    """Keyframe local maps of dlc's synthetic sequences (KITTI layout with labels/ and clean/).
+
+    Args:
+        root: dataset folder (``sequences/``, ``poses/``).
+        train_sequences, val_sequences: sequence names.
+    """
+
+    root: str
+    train_sequences: list
+    val_sequences: list
+
+    def maps(self, split: str) -> list:
+        _check_split(split)
+        return self.maps_of(
+            {"root": self.root, f"{split}_sequences": getattr(self, f"{split}_sequences")}, split
+        )
+
+
+@dataclass
+class PooledSyntheticMaps(KeyframeMaps):
     """Keyframe local maps pooled over several synthetic roots (e.g. the HDL-64 loop sequences
     and the multi-sensor suite), each with its own sequences and caps.
 
     Args:
         sources: one mapping per root: ``root``, ``train_sequences``, ``val_sequences`` and
             optionally ``stride`` / ``max_maps_per_sequence_train`` / ``_val`` overriding the
-            shared values below.
-        keyframe_distance_m, window, stride, max_maps_per_sequence_train,
-            max_maps_per_sequence_val: as :class:`SyntheticMaps`, shared by the sources.
+            shared values.
     """
 
     sources: list
-    keyframe_distance_m: float | None
-    window: int | None
-    stride: int
-    max_maps_per_sequence_train: int | None
-    max_maps_per_sequence_val: int | None
 
     def maps(self, split: str) -> list:
-        _check_split(split)
-        out = []
-        for src in self.sources:
-            cap = src.get(f"max_maps_per_sequence_{split}", None)
-            cap = getattr(self, f"max_maps_per_sequence_{split}") if cap is None else cap
-            seqs = [str(s) for s in src[f"{split}_sequences"]]
-            out += synthetic_maps(src["root"], seqs, self.window, src.get("stride") or self.stride,
-                                  self.voxel_m, cap, self.sigma_floor,
-                                  self.keyframe_distance_m)  # fmt: skip
-        return out
+        return [m for source in self.sources for m in self.maps_of(source, split)]
 
 
 @dataclass
