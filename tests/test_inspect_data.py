@@ -1,0 +1,56 @@
+"""inspect_data: the facts against values read independently from the files, and the warnings
+on suspicious input (names that sort differently as text and numbers, zero and repeated scans)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hydra import compose, initialize_config_dir
+from slam_fixtures import copy_sequence, tiny_synthetic, write_points
+
+from dlc.config_path import config_dir
+from dlc.eval.inspect_data import inspect
+from dlc.io.kitti import read_scan, read_times
+
+
+def _cfg(root, *overrides):
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return compose("inspect_data", ["dataset=synthetic", f"dataset.root={root}", "frames=8",
+                                        *overrides])  # fmt: skip
+
+
+def test_facts_match_the_files(tmp_path):
+    root = tiny_synthetic(tmp_path)
+    seq = root / "sequences" / "00"
+    scans = [read_scan(p) for p in sorted((seq / "velodyne").glob("*.bin"))[:8]]
+    times = read_times(seq / "times.txt")
+    out = inspect(_cfg(root), "synthetic")
+    facts = out["facts"]
+    counts = [len(s) for s in scans]
+    assert facts["points_per_scan"] == (min(counts), int(np.median(counts)), max(counts))
+    values = np.concatenate([s[:, 3] for s in scans])
+    assert facts["intensity_range"] == (
+        round(float(values.min()), 4),
+        round(float(values.max()), 4),
+    )
+    assert facts["scan_rate_hz"] == round(1.0 / float(np.median(np.diff(times))), 2)
+    assert facts["scan_correction"] == "none"  # simulated scans never get KITTI's fix
+    assert (facts["sensor"], facts["beams"]) == ("vlp16 (meta.yaml)", 16)  # the simulated one
+    assert out["warnings"] == []
+
+
+def test_suspicious_input_is_warned_about(tmp_path):
+    data = copy_sequence(tiny_synthetic(tmp_path), tmp_path / "data")
+    write_points(data, 2, np.zeros((300, 4), np.float32))
+    seq = data / "sequences" / "00"
+    for folder, suffix in (("velodyne", "bin"), ("labels", "label"), ("timestamps", "bin")):
+        (seq / folder / f"000004.{suffix}").write_bytes(
+            (seq / folder / f"000003.{suffix}").read_bytes()
+        )  # frame 4 repeats frame 3
+    for folder in ("velodyne", "labels", "timestamps"):
+        for f in sorted((seq / folder).glob("*")):
+            f.rename(f.with_name(f"{int(f.stem)}{f.suffix}"))  # 0.bin .. 23.bin
+    out = inspect(_cfg(data, "frames=12"), "synthetic")
+    text = " | ".join(out["warnings"])
+    assert "sort differently as text and as numbers" in text
+    assert "all zeros" in text and "frames 2" in text
+    assert "repeat the scan before them" in text and "frames 4" in text
