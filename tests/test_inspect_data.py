@@ -51,6 +51,6 @@ def test_suspicious_input_is_warned_about(tmp_path):
             f.rename(f.with_name(f"{int(f.stem)}{f.suffix}"))  # 0.bin .. 23.bin
     out = inspect(_cfg(data, "frames=12"), "synthetic")
     text = " | ".join(out["warnings"])
-    assert "sort differently as text and as numbers" in text
+    assert "scan names are not zero-padded" in text  # the reader's own check
     assert "all zeros" in text and "frames 2" in text
     assert "repeat the scan before them" in text and "frames 4" in text

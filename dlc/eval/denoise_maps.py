@@ -25,14 +25,11 @@ from hydra.utils import instantiate
 
 from dlc.errors import DataError
 from dlc.io.frame import Frame, Sequence
-from dlc.io.intensity import normalise_intensity, resolve_intensity_scale
+from dlc.io.intensity import RAW, normalise_intensity, resolve_intensity_scale
 from dlc.io.kitti import read_labels
 from dlc.keyframes import merge_local_map
 
 log = logging.getLogger(__name__)
-
-#: ``intensity_scale`` setting that keeps the file's intensities as they are
-RAW = "raw"
 
 
 def intensity_scale(setting: float | int | str | None, points: np.ndarray) -> float | None:

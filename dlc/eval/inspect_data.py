@@ -10,30 +10,18 @@ consecutive scans and all-zero scans.
 
 from __future__ import annotations
 
-import warnings
-from pathlib import Path
-
 import numpy as np
 from hydra.utils import instantiate
-from natsort import natsorted
 from omegaconf import DictConfig, OmegaConf
 from rich.console import Console
 from rich.table import Table
 
 from dlc.errors import ConfigError
+from dlc.io.validation import unpadded_names
 from dlc.keyframes import KeyframeRule
 from dlc.loop.range_image import RangeProjection, sequence_sensor
 from dlc.slam.odometry import resolve_deskew, resolve_scan_correction
 from dlc.slam.scan_checks import ScanChecks
-
-
-def name_order_warning(paths: list[Path]) -> str | None:
-    """A warning when the scan names sort differently as text and as numbers."""
-    names = [p.name for p in paths]
-    if sorted(names) == natsorted(names):
-        return None
-    return (f"scan names sort differently as text and as numbers ({names[0]} .. {names[-1]}): "
-            "dlc reads them in natural order; other tools may not")  # fmt: skip
 
 
 def sensor_summary(seq, sensor: DictConfig, first_scan: np.ndarray) -> dict:
@@ -79,15 +67,17 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
     seq = instantiate(cfg.dataset)
     n = min(int(cfg.frames), len(seq))
     checks, counts, intensities, stamped = ScanChecks(), [], [], 0
+    first = None
     for i in range(n):
         frame = seq[i]
+        first = frame.points if first is None else first
         checks.check(i, frame.points)
         counts.append(len(frame.points))
         intensities.append(frame.points[:, 3] if len(frame.points) else np.zeros(0))
         stamped += frame.timestamps is not None
     values = np.concatenate(intensities)
     times = np.asarray(seq.times, float)
-    sensor = sensor_summary(seq, cfg.sensor, seq[0].points)
+    sensor = sensor_summary(seq, cfg.sensor, first)
     facts = {
         "dataset": f"{dataset_choice or '?'}: {seq.path}",
         "frames": len(seq),
@@ -107,11 +97,9 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
         ),
         "keyframes": keyframe_spacing(seq.poses, cfg.keyframes),
     }
-    found = [w for w in [name_order_warning(list(getattr(seq, "scan_paths", [])))] if w]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        checks.warn()
-    found += [str(w.message) for w in caught]
+    order = unpadded_names(list(getattr(seq, "scan_paths", [])))
+    found = [order] if order else []
+    found += checks.messages()
     report(facts, found, n)
     return {"facts": facts, "warnings": found}
 

@@ -28,11 +28,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from dlc.denoise.base import Denoiser
 from dlc.errors import ConfigError, DataError
-from dlc.eval.denoise_maps import RAW, apply_intensity, frame_labels, intensity_scale
+from dlc.eval.denoise_maps import apply_intensity, frame_labels, intensity_scale
 from dlc.eval.denoise_metrics import LabelMap, prf, real_kept, removal_counts
 from dlc.eval.denoising import build_denoisers
 from dlc.eval.script_config import compose_option
 from dlc.geometry.voxel import voxel_downsample_indices
+from dlc.io.intensity import RAW
 from dlc.markdown import markdown_table
 
 log = logging.getLogger(__name__)

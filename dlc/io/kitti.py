@@ -31,7 +31,7 @@ from dlc.errors import DataError
 from dlc.geometry.se3 import cam_to_lidar, lidar_to_cam
 from dlc.io.frame import Frame, Sequence
 from dlc.io.intensity import IntensityScale, first_intensities, normalise_intensity
-from dlc.io.validation import check_count, check_scan, check_scan_period
+from dlc.io.validation import check_count, check_scan, check_scan_period, unpadded_names
 
 CALIB_KEYS = ("P0", "P1", "P2", "P3", "Tr")
 
@@ -363,7 +363,8 @@ class KittiSequence(Sequence):
         self.scan_paths = natsorted(self.scan_dir.glob("*.bin"), key=lambda p: p.name)
         if not self.scan_paths:
             raise DataError(self.scan_dir, "no .bin scans found")
-        _warn_unpadded(self.scan_dir, self.scan_paths)
+        if problem := unpadded_names(self.scan_paths):
+            warnings.warn(f"{self.scan_dir}: {problem}", stacklevel=2)
         n = len(self.scan_paths)
 
         times_path = self.path / "times.txt"
@@ -434,16 +435,3 @@ class KittiSequence(Sequence):
     def __repr__(self) -> str:
         gt = "with" if self.poses is not None else "without"
         return f"KittiSequence({self.path}, {len(self)} frames, {gt} poses)"
-
-
-def _warn_unpadded(folder: Path, paths: list[Path]) -> None:
-    """Warn when scan names are not zero-padded: sorted as text they would be out of order
-    (``10.bin`` before ``2.bin``); dlc sorts them naturally."""
-    names = [p.name for p in paths]
-    if names != sorted(names):
-        warnings.warn(
-            f"{folder}: scan names are not zero-padded ({names[0]} .. {names[-1]}); they are"
-            " read in natural order (2.bin before 10.bin), which text order would break in other"
-            " tools: rename them to a fixed width (000000.bin)",
-            stacklevel=3,
-        )

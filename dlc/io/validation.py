@@ -73,3 +73,16 @@ def check_count(path: str | Path, what: str, got: int, expected: int, expected_w
     """Raise when two counts that must agree (scans vs poses vs times) differ."""
     if got != expected:
         raise DataError(path, f"{what} has {got} entries but there are {expected} {expected_what}")
+
+
+def unpadded_names(paths: list[Path]) -> str | None:
+    """The problem when scan names sort differently as text and as numbers (not zero-padded:
+    ``10.bin`` before ``2.bin`` as text); dlc reads them naturally. None when they agree."""
+    names = [p.name for p in paths]
+    if names == sorted(names):
+        return None
+    return (
+        f"scan names are not zero-padded ({names[0]} .. {names[-1]}); they are read in natural"
+        " order (2.bin before 10.bin), which text order would break in other tools: rename them"
+        " to a fixed width (000000.bin)"
+    )

@@ -49,8 +49,9 @@ class ScanChecks:
             "repeated_frame_indices": self.repeated,
         }
 
-    def warn(self) -> None:
-        """One warning line per kind found, with the count and the first frame indices."""
+    def messages(self) -> list[str]:
+        """One line per kind found, with the count and the first frame indices."""
+        out = []
         for frames, what in (
             (self.zero, "are all zeros (every point at the sensor origin)"),
             (self.repeated, "repeat the scan before them exactly"),
@@ -59,8 +60,13 @@ class ScanChecks:
                 shown = ", ".join(map(str, frames[:SHOWN])) + (
                     ", ..." if len(frames) > SHOWN else ""
                 )
-                warnings.warn(
+                out.append(
                     f"{len(frames)} scan(s) {what}: frames {shown}; their poses cannot be "
-                    "trusted (check the recording or its export)",
-                    stacklevel=3,
+                    "trusted (check the recording or its export)"
                 )
+        return out
+
+    def warn(self) -> None:
+        """:meth:`messages` as warnings."""
+        for line in self.messages():
+            warnings.warn(line, stacklevel=3)
