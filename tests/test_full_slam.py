@@ -34,8 +34,8 @@ YAW_DRIFT_RAD = np.deg2rad(0.15)  # per frame: ~40 deg after one lap, a loop mus
 
 @pytest.fixture(scope="module")
 def loop_root(tmp_path_factory) -> Path:
-    """One lap around a 15-18 m block and half a side again (VLP-16, 180 columns): the end
-    revisits the start in the same direction more than 30 s later."""
+    """One lap around a 15-18 m block and a side again (VLP-16, 180 columns): the end
+    revisits the start in the same direction ~23 s (~120 m) later."""
     from dlc.sim import base_config, generate_sequence
 
     cfg = base_config(
@@ -80,8 +80,8 @@ class DriftingOdometry(KissOdometry):
 
 def full_config(out_dir: Path, *overrides: str, loop: str = "scancontext"):
     loop_overrides = [f"loop={loop}"]
-    if loop == "scancontext":
-        loop_overrides.append("loop.exclude_recent=30")
+    if loop == "scancontext":  # the lap takes ~23 s: candidates 20 s old (the default is 30 s)
+        loop_overrides.append("loop.min_time_gap_s=20")
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         return compose(
             "run_slam",
@@ -138,7 +138,7 @@ def test_loop_found_accepted_and_ate_lower(loop_root, tmp_path):
     assert accepted, "no loop accepted"
     # every accepted loop is a true one (ground-truth keyframe distance within 4 m)
     assert all(r.gt_distance_m < 4.0 for r in accepted)
-    # the lap takes ~25 s: revisits counted with a 20 s gap (the default 30 s is for real runs)
+    # the lap takes ~23 s: revisits counted with a 20 s gap (the default 30 s is for real runs)
     counts = loop_closure_counts(out, seq.poses, seq.times, min_time_gap=20.0)
     assert counts["revisits"] > 0 and counts["success"] > 0 and counts["false"] == 0
     assert odom_ate > 1.0  # the injected drift is real

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from dlc.errors import DataError
+from dlc.geometry.se3 import make_pose
 from dlc.keyframes import Keyframe
 from dlc.loop.lcnet import LCNetDetector
 from dlc.loop.range_image import RangeProjection
@@ -122,17 +123,24 @@ def test_detector_retrieval_exclusion_and_errors(tmp_path):
     torch.manual_seed(0)
     cfg = LCNetConfig(**SMALL)
     proj = RangeProjection(rows=16, cols=120, fov_up_deg=10.0, fov_down_deg=-30.0)
-    det = LCNetDetector(model=LCNet(cfg), train_projection=proj, exclude_recent=2,
-                        num_candidates=3)  # fmt: skip
+    det = LCNetDetector(model=LCNet(cfg), train_projection=proj, min_time_gap_s=25.0,
+                        min_travelled_m=5.0, num_candidates=3)  # fmt: skip
     rng = np.random.default_rng(0)
     clouds = [_cloud(rng) for _ in range(6)]
-    assert det.query(Keyframe.of_cloud(0, np.eye(4), clouds[0])) == []  # empty database
+
+    def at(i: int, cloud: np.ndarray, kid: int | None = None) -> Keyframe:
+        # keyframe every 10 s and 3 m along x
+        pose = make_pose(np.eye(3), [3.0 * i, 0.0, 0.0])
+        return Keyframe.of_cloud(i if kid is None else kid, pose, cloud, time=10.0 * i)
+
+    assert det.query(at(0, clouds[0])) == []  # empty database
     for i, c in enumerate(clouds):
-        det.add(Keyframe.of_cloud(i, np.eye(4), c))
-    det.add(Keyframe.of_cloud(99, np.eye(4), clouds[0][:10]))  # too few points: no descriptor
-    out = det.query(Keyframe.of_cloud(100, np.eye(4), clouds[1]), k=3)
+        det.add(at(i, c))
+    det.add(at(6, clouds[0][:10], kid=99))  # too few points: no descriptor
+    out = det.query(at(7, clouds[1], kid=100), k=3)  # 70 s, 21 m
     assert 1 <= len(out) <= 3
-    assert all(c.candidate_id in (0, 1, 2, 3, 4) for c in out)  # 5 and 99 are too recent
+    # 5 (20 s back) and 99 are too recent; 5 m of travel alone would allow 5
+    assert all(c.candidate_id in (0, 1, 2, 3, 4) for c in out)
     assert 1 in [c.candidate_id for c in out]  # the same cloud: descriptor distance 0
     # A checkpoint for another range-image size is refused clearly.
     from dlc.checkpoint import atomic_save

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dlc.geometry.se3 import rotz
+from dlc.geometry.se3 import make_pose, rotz
 from dlc.keyframes import Keyframe
 from dlc.loop.scancontext import ScanContextDetector, sc_distance, scan_context
 
@@ -38,7 +38,7 @@ def test_rotated_by_k_sectors_gives_distance_zero_and_yaw(k):
 
 def test_detector_finds_rotated_revisit_and_yaw():
     rng = np.random.default_rng(3)
-    det = ScanContextDetector(exclude_recent=2)
+    det = ScanContextDetector(min_time_gap_s=0.0, min_travelled_m=0.0)  # every entry searchable
     scans = [_scan(rng) for _ in range(8)]
     for i, s in enumerate(scans):
         det.add(Keyframe.of_cloud(i, np.eye(4), s))
@@ -52,15 +52,21 @@ def test_detector_finds_rotated_revisit_and_yaw():
     assert best.candidate_id == 2 and abs(abs(best.yaw) - np.pi) < 1e-9
 
 
+def _at_x(x: float) -> np.ndarray:
+    return make_pose(np.eye(3), [x, 0.0, 0.0])
+
+
 def test_bad_input_exclusion_and_tiny_keyframes():
     rng = np.random.default_rng(0)
-    det = ScanContextDetector(exclude_recent=1)
-    kf = Keyframe.of_cloud(0, np.eye(4), _scan(rng))
-    assert det.query(kf) == []  # empty database
-    det.add(kf)
-    assert det.query(kf) == []  # the only entry is inside the exclusion window
-    det.add(Keyframe.of_cloud(1, np.eye(4), _scan(rng)[:5]))  # too few points: no descriptor
-    assert det.query(Keyframe.of_cloud(2, np.eye(4), _scan(rng)[:5])) == []
-    det.add(Keyframe.of_cloud(2, np.eye(4), _scan(rng)))
-    out = det.query(kf)
-    assert [c.candidate_id for c in out] == [0]  # the tiny keyframe 1 is never proposed
+    det = ScanContextDetector(min_time_gap_s=10.0, min_travelled_m=5.0)
+    first = _scan(rng)
+    assert det.query(Keyframe.of_cloud(0, _at_x(0.0), first, time=0.0)) == []  # empty database
+    det.add(Keyframe.of_cloud(0, _at_x(0.0), first, time=0.0))
+    # 6 m on but only 5 s later: keyframe 0 is not old enough yet
+    assert det.query(Keyframe.of_cloud(1, _at_x(6.0), first, time=5.0)) == []
+    det.add(Keyframe.of_cloud(1, _at_x(6.0), first[:5], time=12.0))  # too few points: no descriptor
+    assert det.query(Keyframe.of_cloud(2, _at_x(12.0), first[:5], time=24.0)) == []
+    det.add(Keyframe.of_cloud(2, _at_x(12.0), first, time=24.0))
+    out = det.query(Keyframe.of_cloud(3, _at_x(13.0), first, time=30.0), k=3)
+    # searchable: 0 and 1 (keyframe 2 is 1 m and 6 s back); the tiny keyframe 1 is never proposed
+    assert [c.candidate_id for c in out] == [0]

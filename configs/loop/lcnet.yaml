@@ -7,7 +7,8 @@ projection: sensor        # sensor: this sensor's vertical FOV in the checkpoint
 rows: null                # null = the checkpoint's; another size is refused
 cols: null
 num_candidates: 10
-exclude_recent: 50
+min_time_gap_s: 30.0      # candidates are at least this many seconds older than the query
+min_travelled_m: 8.0      # and at least this many metres back along the trajectory
 min_points: 100
 top_k: 1
 threads: null

@@ -7,6 +7,7 @@ density_threshold: 0.05
 hamming_distance_threshold: 50
 inliers_threshold: 5
 num_candidates: 10
-exclude_recent: 50
+min_time_gap_s: 30.0      # candidates are at least this many seconds older than the query
+min_travelled_m: 8.0      # and at least this many metres back along the trajectory
 min_points: 100
 top_k: 1

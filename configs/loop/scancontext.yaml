@@ -6,6 +6,7 @@ num_sectors: 60           # 6 deg yaw resolution
 max_range: 80.0           # metres
 lidar_height: 2.0         # added to z so bin heights are positive (metres)
 num_candidates: 10        # ring-key kd-tree shortlist
-exclude_recent: 50        # most recent keyframes that are never candidates
+min_time_gap_s: 30.0      # candidates are at least this many seconds older than the query
+min_travelled_m: 8.0      # and at least this many metres back along the trajectory
 min_points: 100           # fewer returns: no descriptor
 top_k: 1

@@ -30,10 +30,10 @@ from dlc.markdown import markdown_table
 
 
 def load_detector(name: str, sensor: dict) -> LoopDetector:
-    """Detector ``name`` of ``configs/loop`` with no exclusion window (every entry counts)."""
+    """Detector ``name`` of ``configs/loop`` with no candidate exclusion (every entry counts:
+    the benchmark's keyframes have no times or trajectory)."""
     node = compose_option("loop", name)
-    if "exclude_recent" in node:
-        node.exclude_recent = 0
+    node.min_time_gap_s, node.min_travelled_m = 0.0, 0.0
     return make_detector(node, sensor)
 
 

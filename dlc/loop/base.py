@@ -1,23 +1,58 @@
 """One interface for every loop-closure detector (``loop=`` group).
 
 A detector keeps a database of keyframes. The SLAM loop and the evaluation call, per new
-keyframe, ``query(kf)`` (candidates among the database, outside the exclusion window of the
-most recent ``exclude_recent`` keyframes) and then ``add(kf)``.
+keyframe, ``query(kf)`` (candidates among the searchable database entries) and then
+``add(kf)``.
 
-Keyframes are :class:`dlc.keyframes.Keyframe` objects; a detector reads ``id`` and the cloud
+Searchable: a database keyframe is a candidate for a query only when it is at least
+``min_time_gap_s`` seconds older (:attr:`~dlc.keyframes.Keyframe.time`) and at least
+``min_travelled_m`` metres back along the trajectory (:func:`travelled_m`: the sum of the
+translations between consecutive keyframe poses, world_T_lidar at insertion; the query's is
+the last added keyframe's plus the step from there to the query pose). Both grow along the
+database, so the searchable entries are always a prefix of it (:meth:`LoopDetector.
+n_searchable`). The defaults equal the evaluation's ground truth
+(:mod:`dlc.eval.loop_ground_truth`: a loop is older by more than 30 s and more than 8 m of
+travel): the travel keeps a vehicle that stood still for longer than the time gap from
+matching the keyframe it left from.
+
+Keyframes are :class:`dlc.keyframes.Keyframe` objects; a detector reads ``id``, ``time``,
+``pose`` (world_T_lidar, for the distance travelled only) and the cloud
 (:meth:`~dlc.keyframes.Keyframe.cloud`: the local map, else the scan, ``(N, 4)`` in the
-keyframe's LiDAR frame); the pose (world_T_lidar) is not used by the detectors themselves.
+keyframe's LiDAR frame).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from bisect import bisect_right
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from dlc.errors import DataError
 from dlc.keyframes import Keyframe
+
+#: default candidate exclusion: seconds between a candidate and the query (and the ground
+#: truth's ``min_time_gap``)
+MIN_TIME_GAP_S = 30.0
+#: default candidate exclusion: metres travelled between a candidate and the query (twice the
+#: 4 m loop radius; the ground truth's ``min_travelled_m``)
+MIN_TRAVELLED_M = 8.0
+
+
+def step_m(from_pose: np.ndarray, to_pose: np.ndarray) -> float:
+    """Translation (metres) between two world_T_lidar poses."""
+    return float(np.linalg.norm(np.asarray(to_pose)[:3, 3] - np.asarray(from_pose)[:3, 3]))
+
+
+def travelled_m(poses: np.ndarray) -> np.ndarray:
+    """``float64 (N,)`` distance travelled (metres) from the first of ``poses`` ``(N, 4, 4)``
+    (world_T_lidar) to each, summed step by step as the detectors do."""
+    out = np.zeros(len(poses))
+    for i in range(1, len(poses)):
+        out[i] = out[i - 1] + step_m(poses[i - 1], poses[i])
+    return out
 
 
 class LoopCandidate(NamedTuple):
@@ -31,10 +66,11 @@ class LoopCandidate(NamedTuple):
 
 
 class LoopDetector(ABC):
-    """Base class: database bookkeeping, the exclusion window and the too-few-points guard.
+    """Base class: database bookkeeping, the candidate exclusion and the too-few-points guard.
 
     Args:
-        exclude_recent: the most recent keyframes that may not be candidates.
+        min_time_gap_s: a candidate is at least this many seconds older than the query.
+        min_travelled_m: and at least this many metres back along the trajectory.
         min_points: keyframes with fewer returns get no descriptor (never candidates, queries
             return ``[]``).
         top_k: how many candidates ``query`` returns at most.
@@ -47,16 +83,21 @@ class LoopDetector(ABC):
 
     def __init__(
         self,
-        exclude_recent: int = 50,
+        min_time_gap_s: float = MIN_TIME_GAP_S,
+        min_travelled_m: float = MIN_TRAVELLED_M,
         min_points: int = 100,
         top_k: int = 1,
         sensor: Mapping[str, Any] | None = None,
     ):
         self.sensor = sensor
-        self.exclude_recent = int(exclude_recent)
+        self.min_time_gap_s = float(min_time_gap_s)
+        self.min_travelled_m = float(min_travelled_m)
         self.min_points = int(min_points)
         self.top_k = int(top_k)
         self.ids: list[int] = []  # database order (insertion)
+        self._times: list[float] = []  # per entry: Keyframe.time (s), non-decreasing
+        self._travelled: list[float] = []  # per entry: metres travelled since the first entry
+        self._last_pose: np.ndarray | None = None  # world_T_lidar of the last entry
         self._skipped: set[int] = set()
 
     def __len__(self) -> int:
@@ -65,9 +106,35 @@ class LoopDetector(ABC):
     def _usable(self, pts: np.ndarray) -> bool:
         return len(pts) >= self.min_points
 
-    def n_searchable(self) -> int:
-        """Database entries outside the exclusion window (candidates for the next query)."""
-        return max(len(self.ids) - self.exclude_recent, 0)
+    def travelled_to(self, pose: np.ndarray) -> float:
+        """Metres travelled from the first database entry to ``pose`` (world_T_lidar) via the
+        last entry."""
+        if self._last_pose is None:
+            return 0.0
+        return self._travelled[-1] + step_m(self._last_pose, pose)
+
+    def n_searchable(self, keyframe: Keyframe) -> int:
+        """How many database entries (a prefix) may be candidates for ``keyframe``: at least
+        ``min_time_gap_s`` older and ``min_travelled_m`` back along the trajectory."""
+        by_time = bisect_right(self._times, float(keyframe.time) - self.min_time_gap_s)
+        by_path = bisect_right(
+            self._travelled, self.travelled_to(keyframe.pose) - self.min_travelled_m
+        )
+        return min(by_time, by_path)
+
+    def _record(self, keyframe: Keyframe) -> None:
+        """Append ``keyframe`` to the database order with its time and distance travelled."""
+        time = float(keyframe.time)
+        if self._times and time < self._times[-1]:
+            raise DataError(
+                f"<keyframe {keyframe.id}>",
+                f"time {time} s is before the previous keyframe's {self._times[-1]} s: "
+                "keyframes must reach the loop detector in time order",
+            )
+        self._travelled.append(self.travelled_to(keyframe.pose))
+        self._times.append(time)
+        self._last_pose = np.asarray(keyframe.pose, dtype=np.float64)
+        self.ids.append(int(keyframe.id))
 
     def add(self, keyframe: Keyframe) -> None:
         """Insert a keyframe into the database."""
@@ -77,16 +144,17 @@ class LoopDetector(ABC):
             self._add_empty(int(keyframe.id))
         else:
             self._add(int(keyframe.id), pts)
-        self.ids.append(int(keyframe.id))
+        self._record(keyframe)
 
     def query(self, keyframe: Keyframe, k: int | None = None) -> list[LoopCandidate]:
         """Best candidates for ``keyframe`` (not added), best first; ``[]`` when no database
-        entry is outside the exclusion window or the keyframe has too few points."""
+        entry is searchable or the keyframe has too few points."""
         k = self.top_k if k is None else int(k)
         pts = keyframe.cloud()
-        if self.n_searchable() == 0 or not self._usable(pts):
+        n_searchable = self.n_searchable(keyframe)
+        if n_searchable == 0 or not self._usable(pts):
             return []
-        out = self._query(int(keyframe.id), pts, k)
+        out = self._query(int(keyframe.id), pts, k, n_searchable)
         return sorted(out, key=lambda c: -c.score)[:k]
 
     # --- implementations -------------------------------------------------------------
@@ -98,7 +166,10 @@ class LoopDetector(ABC):
         raise NotImplementedError
 
     @abstractmethod
-    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]: ...
+    def _query(
+        self, kf_id: int, points: np.ndarray, k: int, n_searchable: int
+    ) -> list[LoopCandidate]:
+        """Up to ``k`` candidates among the first ``n_searchable`` (> 0) database entries."""
 
 
 class NoLoopDetector(LoopDetector):
@@ -112,5 +183,7 @@ class NoLoopDetector(LoopDetector):
     def _add_empty(self, kf_id: int) -> None:
         pass
 
-    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]:
+    def _query(
+        self, kf_id: int, points: np.ndarray, k: int, n_searchable: int
+    ) -> list[LoopCandidate]:
         return []

@@ -3,7 +3,8 @@
 A kd-tree over the bulk of the database plus a small brute-force tail of recent additions;
 the tree is rebuilt when the tail grows past a fraction of it, so a query costs
 ``O(log N + tail)`` and inserts are amortised ``O(log N)``. Only the first ``n_searchable``
-entries (everything outside the exclusion window) are ever returned.
+entries (the detector's searchable prefix: old enough in time and distance travelled) are
+ever returned.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 Per keyframe the encoder runs once; its yaw-invariant descriptor goes into a kNN index
 (:class:`dlc.loop.index.GrowingIndex`, a kd-tree, so a query does not scan the database) and
 its column features are kept. A query takes the ``num_candidates`` nearest descriptors
-outside the exclusion window and re-ranks them with the pair head: score = overlap
+among the searchable entries (old enough in time and distance travelled, see
+:mod:`dlc.loop.base`) and re-ranks them with the pair head: score = overlap
 probability, yaw = the head's circular soft-argmax (candidate heading in the query frame).
 
 Projection: ``projection=sensor`` (default) projects with the current sensor's vertical field
@@ -23,7 +24,7 @@ import torch
 
 from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weights
 from dlc.errors import ConfigError, DataError
-from dlc.loop.base import LoopCandidate, LoopDetector
+from dlc.loop.base import MIN_TIME_GAP_S, MIN_TRAVELLED_M, LoopCandidate, LoopDetector
 from dlc.loop.index import GrowingIndex
 from dlc.loop.preprocess import Preprocessor, network_projection
 from dlc.loop.range_image import RangeProjection
@@ -61,16 +62,16 @@ class LCNetDetector(LoopDetector):
         rows: int | None = None,
         cols: int | None = None,
         num_candidates: int = 10,
-        exclude_recent: int = 50,
+        min_time_gap_s: float = MIN_TIME_GAP_S,
+        min_travelled_m: float = MIN_TRAVELLED_M,
         min_points: int = 100,
         top_k: int = 1,
         threads: int | None = None,
         model: LCNet | None = None,
         train_projection: RangeProjection | None = None,
     ):
-        super().__init__(
-            exclude_recent=exclude_recent, min_points=min_points, top_k=top_k, sensor=sensor
-        )
+        super().__init__(min_time_gap_s=min_time_gap_s, min_travelled_m=min_travelled_m,
+                         min_points=min_points, top_k=top_k, sensor=sensor)  # fmt: skip
         if threads:
             torch.set_num_threads(int(threads))
         if model is None:
@@ -122,9 +123,11 @@ class LCNetDetector(LoopDetector):
         self._index.add(np.full(self.cfg.descriptor_dim, 1e3, dtype=np.float32))
 
     @torch.no_grad()
-    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]:
+    def _query(
+        self, kf_id: int, points: np.ndarray, k: int, n_searchable: int
+    ) -> list[LoopCandidate]:
         f, g = self.encode(points)
-        idx, _ = self._index.search(g, max(self.num_candidates, k), self.n_searchable())
+        idx, _ = self._index.search(g, max(self.num_candidates, k), n_searchable)
         idx = [int(i) for i in idx if self._feats[i] is not None]
         if not idx:
             return []

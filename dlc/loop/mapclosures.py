@@ -7,7 +7,9 @@ RANSAC inliers; yaw from the estimated ``target_T_source`` (source = candidate, 
 query), which is our ``query_T_cand`` convention. ``map_closures`` inserts the query into its
 database while it searches, so :meth:`query` also inserts and :meth:`add` then only records.
 ``map_closures`` never matches a map against the 3 ids before it; the adapter spaces its map
-ids by :data:`ID_STRIDE` so that only our ``exclude_recent`` window applies.
+ids by :data:`ID_STRIDE` so that only our exclusion applies (candidates at least
+``min_time_gap_s`` older and ``min_travelled_m`` back along the trajectory, see
+:mod:`dlc.loop.base`).
 """
 
 from __future__ import annotations
@@ -32,8 +34,8 @@ class MapClosuresDetector(LoopDetector):
     def __init__(self, density_map_resolution: float = 0.5, density_threshold: float = 0.05,
                  hamming_distance_threshold: int = 50, inliers_threshold: int = 5,
                  num_candidates: int = 10, **base: Any):  # fmt: skip
-        """``base``: :class:`~dlc.loop.base.LoopDetector`'s settings (``exclude_recent``,
-        ``min_points``, ``top_k``, ``sensor``)."""
+        """``base``: :class:`~dlc.loop.base.LoopDetector`'s settings (``min_time_gap_s``,
+        ``min_travelled_m``, ``min_points``, ``top_k``, ``sensor``)."""
         super().__init__(**base)
         try:
             from map_closures.config import MapClosuresConfig
@@ -67,19 +69,21 @@ class MapClosuresDetector(LoopDetector):
             else:
                 self._skipped.add(kid)
         self._pending.pop(kid, None)
-        self.ids.append(kid)
+        self._record(keyframe)
 
     def _add(self, kf_id: int, points: np.ndarray) -> None:  # pragma: no cover - add() overrides
         self._insert(kf_id, points)
 
-    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]:
+    def _query(
+        self, kf_id: int, points: np.ndarray, k: int, n_searchable: int
+    ) -> list[LoopCandidate]:
         if kf_id in self._pos_of:
             closures = self._pending.get(kf_id, [])
         else:
             closures = self._insert(kf_id, points)
             self._pending[kf_id] = closures
         id_at = {p: i for i, p in self._pos_of.items()}
-        searchable = set(self.ids[: self.n_searchable()])
+        searchable = set(self.ids[:n_searchable])
         out = []
         for c in closures:
             other = c.source_id if c.target_id == self._pos_of[kf_id] else c.target_id

@@ -114,11 +114,11 @@ class ScanContextDetector(LoopDetector):
         # An empty key far from any real one: never shortlisted ahead of a real keyframe.
         self._index.add(np.full(self.num_rings, 1e6, dtype=np.float32))
 
-    def _query(self, kf_id: int, points: np.ndarray, k: int) -> list[LoopCandidate]:
+    def _query(
+        self, kf_id: int, points: np.ndarray, k: int, n_searchable: int
+    ) -> list[LoopCandidate]:
         desc = self.describe(points)
-        idx, _ = self._index.search(
-            ring_key(desc), max(self.num_candidates, k), self.n_searchable()
-        )
+        idx, _ = self._index.search(ring_key(desc), max(self.num_candidates, k), n_searchable)
         idx = np.array([i for i in idx if self.ids[i] not in self._skipped], dtype=np.int64)
         if len(idx) == 0:
             return []
