@@ -17,7 +17,11 @@ loops: [lcnet, scancontext, mapclosures]   # options of configs/loop
 denoisers: [none]          # options of configs/denoiser, e.g. [none,dnet] (none: clouds as read)
 lcnet_checkpoint: null     # LC-Net weights (null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt)
 loop_overrides: {}         # per detector, e.g. +loop_overrides.scancontext.num_candidates=25
-exclude_recent: 50         # keyframes right before a query that are never candidates
+# Candidate exclusion, set on every detector (before loop_overrides; configs/loop/*.yaml have
+# the same defaults) and used by the ground truth below: a candidate is older than the query
+# by at least min_time_gap_s seconds and min_travelled_m metres of travel along the keyframes.
+min_time_gap_s: 30.0
+min_travelled_m: 8.0       # twice the 4 m loop radius: standing still never makes a loop
 sensor_from_meta: true     # simulator sequences: the sensor recorded in meta.yaml wins
 
 keyframes:
@@ -29,7 +33,8 @@ keyframes:
 gt:
   criterion: distance      # distance | overlap (OverlapNet, > overlap_threshold)
   max_distance: 4.0        # metres between keyframe positions
-  min_time_gap: 30.0       # seconds: candidates must be this much older than the query
+  min_time_gap: ${min_time_gap_s}      # seconds: a loop is more than this older than the query
+  min_travelled_m: ${min_travelled_m}  # and more than this many metres of travel back
   overlap_threshold: 0.3
   search_radius: 15.0
   rows: null               # overlap grid; null: half the beams x half the azimuth samples

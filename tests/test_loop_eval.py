@@ -138,9 +138,13 @@ def _write_sequence(root: Path, name: str, seed: int) -> np.ndarray:
 
 
 def _hand_count_loops(poses: np.ndarray, times: np.ndarray) -> list[set[int]]:
+    """Per keyframe, the earlier ones within 4 m, more than 30 s and 8 m of travel back."""
+    xyz = poses[:, :3, 3]
+    path = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))]
     return [
         {j for j in range(len(poses))
-         if times[j] < times[i] - 30 and np.linalg.norm(poses[j, :3, 3] - poses[i, :3, 3]) <= 4}
+         if times[j] < times[i] - 30 and path[j] < path[i] - 8
+         and np.linalg.norm(xyz[j] - xyz[i]) <= 4}
         for i in range(len(poses))
     ]  # fmt: skip
 
@@ -152,7 +156,7 @@ def test_eval_script_end_to_end_against_a_hand_count(tmp_path):
     cmd = [
         sys.executable, str(ROOT / "scripts" / "eval_loop_closure.py"),
         f"dataset.root={tmp_path}", "sequences=[00]", "val_sequence=19",
-        "loops=[scancontext]", "denoisers=[none]", "keyframes.min_distance=0.5", "exclude_recent=5",
+        "loops=[scancontext]", "denoisers=[none]", "keyframes.min_distance=0.5",
         "sensor=vlp16", "progress=false", f"out_dir={out}", "cache_dir=null",
     ]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)

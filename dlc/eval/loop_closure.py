@@ -110,11 +110,12 @@ def build_denoiser(name: str) -> Denoiser | None:
 
 
 def build_detector(name: str, cfg: DictConfig, sensor: dict) -> LoopDetector:
-    """The ``configs/loop`` option ``name`` with ``loop_overrides.<name>``, the script's
-    ``exclude_recent`` and, for ``lcnet``, ``lcnet_checkpoint``."""
-    node = compose_option("loop", name, (cfg.loop_overrides or {}).get(name))
-    if cfg.exclude_recent is not None and "exclude_recent" in node:
-        node.exclude_recent = cfg.exclude_recent
+    """The ``configs/loop`` option ``name`` with the script's candidate exclusion
+    (``min_time_gap_s``, ``min_travelled_m``), then ``loop_overrides.<name>`` and, for
+    ``lcnet``, ``lcnet_checkpoint``."""
+    exclusion = {"min_time_gap_s": cfg.min_time_gap_s, "min_travelled_m": cfg.min_travelled_m}
+    overrides = OmegaConf.merge(exclusion, (cfg.loop_overrides or {}).get(name) or {})
+    node = compose_option("loop", name, overrides)
     if name == "lcnet" and cfg.lcnet_checkpoint:
         node.checkpoint = str(cfg.lcnet_checkpoint)
     return make_detector(node, sensor)
@@ -136,13 +137,14 @@ def ground_truth(
     poses = np.stack([k.pose for k in keyframes])
     times = np.array([k.time for k in keyframes])
     params = dict(root=str(root), seq=seq.name, ids=ids.tolist(), crit=gcfg.criterion,
-                  d=gcfg.max_distance, gap=gcfg.min_time_gap, thr=gcfg.overlap_threshold,
-                  lmf=kcfg.local_map_frames)  # fmt: skip
+                  d=gcfg.max_distance, gap=gcfg.min_time_gap, trav=gcfg.min_travelled_m,
+                  thr=gcfg.overlap_threshold, lmf=kcfg.local_map_frames)  # fmt: skip
     cache_dir = Path(to_absolute_path(cfg.cache_dir)) if cfg.cache_dir else None
     path = cache_dir / f"loopgt_{seq.name}_{cache_key(**params)}.npz" if cache_dir else None
 
     def build() -> LoopGroundTruth:
-        gt = distance_ground_truth(ids, poses, times, gcfg.max_distance, gcfg.min_time_gap)
+        gt = distance_ground_truth(ids, poses, times, gcfg.max_distance, gcfg.min_time_gap,
+                                   gcfg.min_travelled_m)  # fmt: skip
         if gcfg.criterion == "overlap":
             proj = gt_projection_for(seq, sensor, gcfg.rows, gcfg.cols,
                                      np.asarray(keyframes[0].local_map))  # fmt: skip

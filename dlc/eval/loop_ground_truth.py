@@ -5,6 +5,12 @@ relative yaw of a (query, candidate) pair is ``yaw_of(inverse(pose_q) @ pose_c)`
 i.e. the candidate's heading in the query frame: a scan rotated by ``+yaw`` about z relative to
 the candidate has relative yaw ``+yaw``. A revisit is *opposite-direction* when
 ``|yaw| > 90 deg``, else *same-direction*.
+
+A candidate is only ever a positive when it is older than the query by more than
+``min_time_gap`` seconds and more than ``min_travelled_m`` metres back along the keyframe
+trajectory (:func:`dlc.loop.base.travelled_m`); the defaults are the detectors' candidate
+exclusion (:data:`dlc.loop.base.MIN_TIME_GAP_S`, :data:`~dlc.loop.base.MIN_TRAVELLED_M`),
+so a pair a detector may not propose is never a positive.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from dlc.geometry.se3 import inverse
+from dlc.loop.base import MIN_TIME_GAP_S, MIN_TRAVELLED_M, travelled_m
 from dlc.loop.overlap import overlap, relative_yaw
 from dlc.loop.range_image import RangeProjection
 
@@ -30,6 +37,7 @@ class LoopGroundTruth:
         times: keyframe times, seconds.
         max_distance: a candidate within this distance (metres) is a true loop.
         min_time_gap: candidates must be older than the query by more than this (seconds).
+        min_travelled_m: and more than this far back along the trajectory (metres).
         positives: per query, the indices (into ``ids``) of its true loop candidates.
         overlaps: optional ``{(query, cand): overlap}`` for pairs whose overlap was computed.
     """
@@ -38,7 +46,8 @@ class LoopGroundTruth:
     poses: np.ndarray
     times: np.ndarray
     max_distance: float = 4.0
-    min_time_gap: float = 30.0
+    min_time_gap: float = MIN_TIME_GAP_S
+    min_travelled_m: float = MIN_TRAVELLED_M
     positives: list[np.ndarray] = field(default_factory=list)
     overlaps: dict[tuple[int, int], float] = field(default_factory=dict)
 
@@ -64,21 +73,35 @@ class LoopGroundTruth:
         return "opposite" if abs(self.yaw(query, int(pos[np.argmin(d)]))) > np.pi / 2 else "same"
 
 
+def old_enough(times: np.ndarray, travelled: np.ndarray, query: int, near: np.ndarray,
+               min_time_gap: float, min_travelled_m: float) -> np.ndarray:  # fmt: skip
+    """``near`` (indices) restricted to those older than ``query`` by more than ``min_time_gap``
+    seconds (``times``) and ``min_travelled_m`` metres (``travelled``, cumulative)."""
+    near = np.asarray(near, dtype=np.int64)
+    keep = (times[near] < times[query] - min_time_gap) & (
+        travelled[near] < travelled[query] - min_travelled_m
+    )
+    return near[keep]
+
+
 def distance_ground_truth(
     ids: np.ndarray,
     poses: np.ndarray,
     times: np.ndarray,
     max_distance: float = 4.0,
-    min_time_gap: float = 30.0,
+    min_time_gap: float = MIN_TIME_GAP_S,
+    min_travelled_m: float = MIN_TRAVELLED_M,
 ) -> LoopGroundTruth:
     """Loops by distance: candidate within ``max_distance`` metres, older than the query by
-    more than ``min_time_gap`` seconds."""
+    more than ``min_time_gap`` seconds and ``min_travelled_m`` metres of travel."""
     pos = poses[:, :3, 3]
+    times = np.asarray(times, dtype=np.float64)
     tree = cKDTree(pos)
+    travelled = travelled_m(poses)
     positives = []
     for q in range(len(ids)):
-        near = np.asarray(tree.query_ball_point(pos[q], max_distance), dtype=np.int64)
-        near = near[times[near] < times[q] - min_time_gap]
+        near = tree.query_ball_point(pos[q], max_distance)
+        near = old_enough(times, travelled, q, near, min_time_gap, min_travelled_m)
         positives.append(np.sort(near))
     return LoopGroundTruth(
         ids=np.asarray(ids, dtype=np.int64),
@@ -86,6 +109,7 @@ def distance_ground_truth(
         times=np.asarray(times, dtype=np.float64),
         max_distance=max_distance,
         min_time_gap=min_time_gap,
+        min_travelled_m=min_travelled_m,
         positives=positives,
     )
 
@@ -98,13 +122,15 @@ def overlap_ground_truth(
     search_radius: float = 15.0,
     tolerance: float = 1.0,
 ) -> LoopGroundTruth:
-    """Re-label ``gt`` by overlap: candidates within ``search_radius`` metres (and the time gap)
-    are positives when their overlap with the query exceeds ``threshold``.
+    """Re-label ``gt`` by overlap: candidates within ``search_radius`` metres (and old enough:
+    ``gt.min_time_gap``, ``gt.min_travelled_m``) are positives when their overlap with the
+    query exceeds ``threshold``.
 
     ``load_points(i)`` returns the ``(N, 3+)`` scan of keyframe ``i`` (index into ``gt.ids``).
     """
     pos = gt.poses[:, :3, 3]
     tree = cKDTree(pos)
+    travelled = travelled_m(gt.poses)
     cache: dict[int, np.ndarray] = {}
 
     def pts(i: int) -> np.ndarray:
@@ -114,8 +140,8 @@ def overlap_ground_truth(
 
     positives, overlaps = [], {}
     for q in range(len(gt.ids)):
-        near = np.asarray(tree.query_ball_point(pos[q], search_radius), dtype=np.int64)
-        near = near[gt.times[near] < gt.times[q] - gt.min_time_gap]
+        near = tree.query_ball_point(pos[q], search_radius)
+        near = old_enough(gt.times, travelled, q, near, gt.min_time_gap, gt.min_travelled_m)
         keep = []
         for c in near:
             ov = overlap(
@@ -142,7 +168,7 @@ def save_ground_truth(path: str | Path, gt: LoopGroundTruth) -> None:
         ids=gt.ids,
         poses=gt.poses,
         times=gt.times,
-        params=np.array([gt.max_distance, gt.min_time_gap]),
+        params=np.array([gt.max_distance, gt.min_time_gap, gt.min_travelled_m]),
         lens=lens,
         flat=flat.astype(np.int64),
         ov_keys=ov_keys,
@@ -165,6 +191,8 @@ def load_ground_truth(path: str | Path) -> LoopGroundTruth:
         times=z["times"],
         max_distance=float(z["params"][0]),
         min_time_gap=float(z["params"][1]),
+        # files written before the travel criterion existed had none
+        min_travelled_m=float(z["params"][2]) if len(z["params"]) > 2 else 0.0,
         positives=positives,
         overlaps=overlaps,
     )

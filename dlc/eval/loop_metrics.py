@@ -1,10 +1,11 @@
 """KITTI-style loop-closure metrics from per-query detections.
 
-For each query keyframe the detector's best candidate (outside the exclusion window) and its
-score. At a score threshold ``t``: a query is *predicted* a loop when it has a candidate with
-score >= t; a prediction is a true positive when the candidate is one of the query's
-ground-truth loops, else a false positive. precision = TP / (TP + FP) (1 when nothing is
-predicted), recall = TP / (number of queries that have a ground-truth loop).
+For each query keyframe the detector's best candidate (among the keyframes old enough in time
+and distance travelled, :mod:`dlc.loop.base`) and its score. At a score threshold ``t``: a
+query is *predicted* a loop when it has a candidate with score >= t; a prediction is a true
+positive when the candidate is one of the query's ground-truth loops, else a false positive.
+precision = TP / (TP + FP) (1 when nothing is predicted), recall = TP / (number of queries
+that have a ground-truth loop).
 """
 
 from __future__ import annotations
