@@ -1,6 +1,7 @@
-"""Benchmark D-Net inference against the classical filters on one 20 k-point local map.
+"""D-Net variants side by side: points / s, FLOP / point, ms per real KITTI keyframe and F1,
+beside SOR / ROR / DROR, with an accuracy-against-cost plot.
 
-    python scripts/bench_denoise.py [checkpoint=checkpoints/denoise_net.pt] [points=20000]
+    python scripts/bench_denoise.py ['checkpoints=[checkpoints/denoise_net_lite.pt,...]']
 
 See :mod:`dlc.eval.denoise_benchmark` and ``configs/bench_denoise.yaml``.
 """

@@ -193,11 +193,13 @@ class DenoisePatches(Dataset):
         model_cfg: radii / neighbour counts (a :class:`dlc.models.DenoiseNetConfig`).
         patch: patch settings; ``patches_per_map`` samples per map and epoch.
         cache_dir: where preprocessed maps are stored.
+        teacher: distillation targets (:class:`dlc.data.teacher.TeacherLogits`): each sample
+            then carries the teacher's logit of every query point (``teacher_logit``).
     """
 
     def __init__(self, maps, model_cfg, patch: PatchConfig, patches_per_map: int = 8,
                  cache_dir: str | Path = "datasets/cache/denoise", seed: int = 0,
-                 fixed: bool = False):  # fmt: skip
+                 fixed: bool = False, teacher=None):  # fmt: skip
         self.maps = list(maps)
         if not self.maps:
             raise DataError(Path(cache_dir), "no local maps to train on")
@@ -207,6 +209,7 @@ class DenoisePatches(Dataset):
         self.cache = LocalMapCache(cache_dir)
         self.seed = seed
         self.fixed = fixed  # validation: same patches every epoch
+        self.teacher = teacher
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -222,17 +225,23 @@ class DenoisePatches(Dataset):
         for key, fn in tqdm(self.maps, desc="local maps", disable=not progress):
             if not self.cache.path(key).is_file():
                 fn().save(self.cache.path(key))
+        if self.teacher is not None:
+            for key, fn in tqdm(self.maps, desc="teacher logits", disable=not progress):
+                self.teacher.logits(key, self.cache.get(key, fn)[0].points)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         key, fn = self.maps[i // self.per_map]
         lm, noisy_idx, clean_idx = self.cache.get(key, fn)
         rng = np.random.default_rng([self.seed, 0 if self.fixed else self.epoch, i])
-        return patch_sample(lm, noisy_idx, clean_idx, self.model_cfg, self.patch, rng)
+        teacher = None if self.teacher is None else self.teacher.logits(key, lm.points)
+        return patch_sample(lm, noisy_idx, clean_idx, self.model_cfg, self.patch, rng, teacher)
 
 
 def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
-                 rng: np.random.Generator) -> dict[str, torch.Tensor]:  # fmt: skip
-    """One training sample (tensors with a leading ``views`` dimension) from a local map."""
+                 rng: np.random.Generator,
+                 teacher_logit: np.ndarray | None = None) -> dict[str, torch.Tensor]:  # fmt: skip
+    """One training sample (tensors with a leading ``views`` dimension) from a local map;
+    ``teacher_logit`` ``(N,)`` per map point adds the queries' ``teacher_logit``."""
     noise = is_noise(lm.labels)
     if noise.any() and rng.random() < pcfg.noise_centre_prob:
         centre = lm.points[rng.choice(np.flatnonzero(noise)), :3]
@@ -284,6 +293,8 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
             "noise": noise[ctx[: pcfg.n_query]].astype(np.float32),
             "normal_gt": (normal_gt.astype(np.float64) @ rot.T).astype(np.float32),
         })  # fmt: skip
+        if teacher_logit is not None:
+            views[-1]["teacher_logit"] = teacher_logit[ctx[: pcfg.n_query]]
     return {k: torch.from_numpy(np.stack([v[k] for v in views])) for k in views[0]}
 
 

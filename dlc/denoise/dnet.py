@@ -16,8 +16,12 @@ from dlc.checkpoint import (
     load_network_weights,
 )
 from dlc.denoise.base import Denoiser
+from dlc.device import resolve_device, resolve_precision
 from dlc.errors import ConfigError, DataError
 from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
+
+#: ``denoiser.runtime`` options
+RUNTIMES = ("auto", "torch", "onnxruntime")
 
 
 class DNetDenoiser(Denoiser):
@@ -38,9 +42,14 @@ class DNetDenoiser(Denoiser):
         threshold: outlier-logit threshold; None: the checkpoint's calibrated ``threshold``
             (max F1 on the validation patches, see :func:`dlc.train.export.export_dnet`), else 0.
         chunk: query points per forward chunk.
-        precision: ``fp32`` or ``bf16`` (autocast).
+        precision: ``fp32``, ``bf16`` (autocast) or ``auto`` (bf16 where the hardware has it,
+            :func:`dlc.device.resolve_precision`).
         seed: neighbour-sampling seed (inference is deterministic for a given seed).
         threads: torch CPU threads (None: leave as is).
+        device: ``auto`` (a GPU when torch sees one), ``cpu`` or ``cuda``.
+        runtime: the network's runtime: ``torch`` (eager), ``onnxruntime``
+            (:mod:`dlc.denoise.onnx_runtime`, CPU, fp32) or ``auto``: ONNX Runtime on a CPU in
+            fp32, eager torch on a GPU or in bf16.
     """
 
     name = "dnet"
@@ -48,7 +57,8 @@ class DNetDenoiser(Denoiser):
     def __init__(self, checkpoint: str | Path | None = None, model: DenoiseNet | None = None,
                  threshold: float | None = None, move: bool = True, chunk: int = 1024,
                  precision: str = "fp32", seed: int = 0, threads: int | None = None,
-                 device: str = "cpu", backend: str | None = None):  # fmt: skip
+                 device: str = "cpu", backend: str | None = None,
+                 runtime: str = "torch"):  # fmt: skip
         stored_threshold = 0.0
         self.intensity = INTENSITY_UNIT
         if model is None:
@@ -72,21 +82,40 @@ class DNetDenoiser(Denoiser):
             from dlc.geometry.neighbors import default_backend
 
             model.cfg.backend = default_backend() if backend == "auto" else backend
-        self.model = model.to(device).eval()
+        self.device = resolve_device(device)
+        self.model = model.to(self.device).eval()
         self.threshold = stored_threshold if threshold is None else float(threshold)
         if np.isnan(self.threshold):  # every logit <= NaN is False: every point removed
             if threshold is not None:
                 raise ConfigError("denoiser.threshold=nan: give a number, or null (calibrated)")
             raise DataError(checkpoint, "stored threshold is NaN: set denoiser.threshold")
         self.move, self.chunk = bool(move), int(chunk)
-        if precision not in ("fp32", "bf16"):
-            raise ValueError(f"precision must be fp32|bf16, got {precision!r}")
-        self.dtype = torch.bfloat16 if precision == "bf16" else torch.float32
+        self.dtype = resolve_precision(precision, self.device)
+        self.runtime = self._runtime(runtime)
+        self._onnx = None
+        if self.runtime == "onnxruntime":
+            from dlc.denoise.onnx_runtime import OnnxDenoiseNet
+
+            self._onnx = OnnxDenoiseNet(self.model, threads)
         self.seed = seed
         self.source = checkpoint or "the given model"
         self._warned = False
         if threads:
             torch.set_num_threads(int(threads))
+
+    def _runtime(self, runtime: str) -> str:
+        """``runtime`` resolved against the device and precision (see the class docs)."""
+        if runtime not in RUNTIMES:
+            raise ConfigError(f"denoiser.runtime={runtime!r}: use one of {', '.join(RUNTIMES)}")
+        eager_only = self.device.type != "cpu" or self.dtype != torch.float32
+        if runtime == "auto":
+            return "torch" if eager_only else "onnxruntime"
+        if runtime == "onnxruntime" and eager_only:
+            raise ConfigError(
+                f"denoiser.runtime=onnxruntime runs fp32 on the CPU; with device={self.device.type}"
+                " or precision=bf16 use denoiser.runtime=torch (or auto)"
+            )
+        return runtime
 
     def _check_intensity(self, points: np.ndarray) -> None:
         """Warn once when an intensity-reading model gets intensities outside ``[0, 1]``."""
@@ -103,12 +132,19 @@ class DNetDenoiser(Denoiser):
                 stacklevel=3,
             )
 
+    def network(self, points: np.ndarray, neighbors: tuple) -> dict[str, np.ndarray]:
+        """The network's outputs (:meth:`DenoiseNet.predict`'s) for a cloud and its sampled
+        ``neighbors``, in this denoiser's runtime, precision and chunking."""
+        if self._onnx is not None:
+            return self._onnx.predict(points, neighbors, chunk=self.chunk)
+        return self.model.predict(points, chunk=self.chunk, dtype=self.dtype, neighbors=neighbors)
+
     def filter(self, points):
         n = len(points)
         if n == 0:
             return np.zeros(0, dtype=bool), None, None
         self._check_intensity(points)
-        out = self.model.predict(points, chunk=self.chunk, seed=self.seed, dtype=self.dtype)
+        out = self.network(points, self.model.sample_neighbors(points[:, :3], self.seed))
         keep = out["logit"] <= self.threshold
         moved = out["points"] if self.move else None
         return keep, moved, out["logit"]

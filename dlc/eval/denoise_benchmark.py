@@ -1,26 +1,45 @@
-"""D-Net inference against the classical filters on one 20 k-point local map
-(``scripts/bench_denoise.py``, ``configs/bench_denoise.yaml``).
+"""D-Net variants side by side: cost against accuracy (``scripts/bench_denoise.py``,
+``configs/bench_denoise.yaml``).
 
-In one process with torch threads set to ``threads``: D-Net ms and points/s (neighbour
-sampling and network separately), SOR/ROR/DROR ms on the same cloud, the model's FLOPs per
-point, this machine's fp32 matmul peak measured in the same run, and the efficiency ratio
-achieved FLOP/s / peak (network forward). ``json`` writes the figures to a file.
+In one process, torch threads set to ``threads``, for every D-Net of ``checkpoints``
+and every runtime / precision of ``modes`` (eager torch or ONNX Runtime; bf16 only where the
+CPU computes it natively, :mod:`dlc.device`):
+
+- on one 20 k-point keyframe map: neighbour-sampling and network ms, points per second,
+  FLOP per point, achieved network FLOP/s against this machine's fp32 matmul peak measured
+  in the same run;
+- ms per keyframe on the real KITTI keyframe local maps (``real_kitti``, as ``pipeline=full``
+  cuts them; skipped when the folder is absent);
+- precision / recall / F1 of the removed points on labelled keyframe maps of the synthetic
+  test suite (``f1``), at each checkpoint's calibrated threshold.
+
+SOR / ROR / DROR (shipped defaults) are timed and scored on the same clouds. Results:
+``results.json``, ``results.md`` and ``accuracy_vs_cost.png`` (F1 against ms per 10 k points)
+under ``out_dir``.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-from hydra.utils import to_absolute_path
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
+
+from dlc.denoise.base import Denoiser
+from dlc.device import cpu_flags, native_bf16
+from dlc.errors import ConfigError
+from dlc.markdown import markdown_table
+
+log = logging.getLogger(__name__)
 
 
 def matmul_peak(threads: int, n: int = 1024, reps: int = 20) -> float:
     """Best fp32 GEMM throughput (FLOP/s) over a few square sizes."""
+    torch.set_num_threads(threads)
     best = 0.0
     for size in (n, 2 * n):
         a, b = torch.randn(size, size), torch.randn(size, size)
@@ -60,67 +79,180 @@ def benchmark_cloud(n: int, root: Path, seed: int = 0) -> tuple[np.ndarray, str]
     return np.c_[pts, rng.uniform(0, 1, n)].astype(np.float32), "generated street"
 
 
-def time_dnet(model, pts: np.ndarray, chunk: int, reps: int, bf16: bool) -> dict:
-    """D-Net ms: neighbour sampling once, the network's best of ``reps``; bf16 when asked."""
+def time_dnet(denoiser, pts: np.ndarray, reps: int) -> dict:
+    """D-Net ms on ``pts``: neighbour sampling once, the network's best of ``reps`` in the
+    denoiser's runtime, precision and chunking (after one warm-up call)."""
     t = time.perf_counter()
-    nbrs = model.sample_neighbors(pts[:, :3], 0)
+    nbrs = denoiser.model.sample_neighbors(pts[:, :3], 0)
     t_nbr = time.perf_counter() - t
-    model.predict(  # warm-up
-        pts[:2048], chunk=chunk,
-        neighbors=(nbrs[0][:2048] % 2048, nbrs[1][:2048] % 2048, nbrs[2][:2048]),
-    )  # fmt: skip
+    denoiser.network(pts, nbrs)  # warm-up
     times = []
     for _ in range(reps):
         t = time.perf_counter()
-        out32 = model.predict(pts, chunk=chunk, neighbors=nbrs)
+        denoiser.network(pts, nbrs)
         times.append(time.perf_counter() - t)
-    res = {"t_nbr": t_nbr, "t_net": min(times)}
-    if bf16:
-        t = time.perf_counter()
-        out16 = model.predict(pts, chunk=chunk, neighbors=nbrs, dtype=torch.bfloat16)
-        res["dnet_network_bf16_ms"] = 1e3 * (time.perf_counter() - t)
-        res["bf16_outlier_agreement"] = float(np.mean((out16["logit"] > 0) == (out32["logit"] > 0)))
-        res["bf16_max_disp_diff_m"] = float(np.abs(out16["disp"] - out32["disp"]).max())
-    return res
+    return {"neighbors_ms": 1e3 * t_nbr, "network_ms": 1e3 * min(times)}
+
+
+def _f1_maps(cfg: DictConfig) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Labelled keyframe maps of the synthetic test suite (``cfg.f1``); [] when absent."""
+    from dlc.eval.denoise_metrics import LabelMap
+    from dlc.eval.denoising import local_maps, sequence_plans
+
+    root = Path(cfg.dataset.root)
+    f1 = cfg.f1
+    seqs = [s for s in f1.sequences if (root / "sequences" / str(s) / "labels").is_dir()]
+    if not seqs:
+        log.warning("no labelled sequences under %s: F1 skipped", root)
+        return []
+    plan_cfg = OmegaConf.create({
+        "dataset": OmegaConf.to_container(cfg.dataset), "sequences": seqs,
+        "maps_per_sequence": f1.maps_per_sequence, "window": None,
+        "keyframe_distance_m": f1.keyframe_distance_m, "voxel_m": f1.voxel_m,
+        "intensity_scale": "auto", "mesh": False,
+    })  # fmt: skip
+    label_map = LabelMap.from_config(cfg.label_map)
+    plans, _ = sequence_plans(plan_cfg)
+    return [(m.points, label_map.is_noise(m.labels)) for m in local_maps(plans, plan_cfg)]
+
+
+def _kitti_maps(cfg: DictConfig) -> list[np.ndarray]:
+    """The real KITTI keyframe local maps (``cfg.real_kitti``); [] when the folder is absent."""
+    from dlc.eval.real_checks import kitti_clouds
+
+    folder = Path(cfg.real_kitti.folder)
+    if not (folder / "sequences").is_dir():
+        log.warning("%s not found: the real KITTI timing is skipped", folder)
+        return []
+    clouds, _ = kitti_clouds(folder, cfg.real_kitti, cfg.real_kitti.keyframes)
+    return [m for m, _ in clouds["local maps"]]
+
+
+def build_variants(cfg: DictConfig) -> dict[str, Denoiser]:
+    """``label runtime/precision`` -> D-Net denoiser for every checkpoint x mode of the config
+    (labels as :func:`dlc.eval.real_checks.checkpoint_labels` gives them); bf16 modes only
+    where the CPU computes bf16 natively."""
+    from dlc.denoise.dnet import DNetDenoiser
+    from dlc.eval.real_checks import checkpoint_labels
+
+    out = {}
+    bf16_ok = native_bf16(torch.device("cpu"))
+    for label, ckpt in checkpoint_labels(list(cfg.checkpoints or [])).items():
+        if not Path(ckpt).is_file():
+            raise ConfigError(f"checkpoints: {ckpt}: no such checkpoint")
+        for mode in cfg.modes:
+            runtime, _, precision = str(mode).partition("/")
+            if precision == "bf16" and not bf16_ok:
+                log.warning(
+                    "%s skipped: this CPU has no native bf16 (avx512_bf16 / amx_bf16)", mode
+                )
+                continue
+            out[f"{label} {mode}"] = DNetDenoiser(
+                ckpt, chunk=int(cfg.chunk), precision=precision or "fp32", runtime=runtime,
+                backend=cfg.backend, device="cpu",
+            )  # fmt: skip
+    if not out:
+        raise ConfigError("checkpoints: give at least one D-Net checkpoint")
+    return out
+
+
+def score(denoiser: Denoiser, clouds) -> dict:
+    """Pooled precision / recall / F1 of the removed points and ms per 10 k points."""
+    from dlc.eval.real_checks import score_clouds
+
+    return score_clouds(denoiser, clouds) if clouds else {}
+
+
+def _row(name: str, res: dict) -> list[str]:
+    def f(key: str, fmt: str) -> str:
+        return format(res[key], fmt) if res.get(key) is not None else "n/a"
+
+    return [name, f("flops_per_point", ",d"), f("points_per_s", ",.0f"), f("total_ms", ".1f"),
+            f("kitti_ms_per_keyframe", ".1f"), f("precision", ".3f"), f("recall", ".3f"),
+            f("f1", ".3f")]  # fmt: skip
+
+
+def results_table(results: dict) -> str:
+    """Markdown table of every variant and classical filter."""
+    header = ["method", "FLOP / point", "points / s", "ms (20 k map)", "ms / real KITTI keyframe",
+              "precision", "recall", "F1"]  # fmt: skip
+    rows = [_row(n, r) for n, r in results["methods"].items()]
+    return markdown_table(header, rows, "lrrrrrrr")
+
+
+def plot(results: dict, path: Path) -> None:
+    """F1 against ms per 10 k points (log scale): D-Net variants and the classical filters."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+    for name, r in results["methods"].items():
+        if r.get("f1") is None:
+            continue
+        x = 1e4 * r["total_ms"] / results["points"]
+        dnet = r.get("flops_per_point") is not None
+        ax.scatter(x, r["f1"], s=40, c="tab:red" if dnet else "tab:gray",
+                   marker="o" if dnet else "s")  # fmt: skip
+        ax.annotate(name, (x, r["f1"]), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.set_xscale("log")
+    ax.set_xlabel("ms per 10 k points (log)")
+    ax.set_ylabel("F1 of removed points (synthetic test maps)")
+    ax.set_title(f"accuracy against cost, {results['threads']} threads")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 def run(cfg: DictConfig) -> dict:
-    """The benchmark of the module docstring; prints and returns the figures."""
+    """The benchmark of the module docstring; prints the table, writes the files."""
     from dlc.denoise import DROR, ROR, SOR
-    from dlc.denoise.dnet import DNetDenoiser
-    from dlc.models import DenoiseNet
 
-    torch.set_num_threads(int(cfg.threads))
-    pts, source = benchmark_cloud(int(cfg.points), Path(to_absolute_path(cfg.root)))
+    threads = int(cfg.threads)
+    torch.set_num_threads(threads)
+    out_dir = Path(cfg.out_dir).absolute()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    pts, source = benchmark_cloud(int(cfg.points), Path(cfg.dataset.root))
     n = len(pts)
-    if Path(cfg.checkpoint).is_file():
-        model, src = DNetDenoiser(cfg.checkpoint).model, str(cfg.checkpoint)
-    else:
-        torch.manual_seed(0)
-        model, src = DenoiseNet().eval(), "random weights (no checkpoint)"
-    peak = matmul_peak(int(cfg.threads))
-    timed = time_dnet(model, pts, int(cfg.chunk), int(cfg.reps), bool(cfg.bf16))
-    t_nbr, t_net = timed.pop("t_nbr"), timed.pop("t_net")
-    flops = model.flops_per_point()
-    res = {
-        "cloud": source, "points": n, "threads": int(cfg.threads), "checkpoint": src,
-        "chunk": int(cfg.chunk), "flops_per_point": flops,
-        "peak_gflops": peak / 1e9,
-        "dnet_neighbors_ms": 1e3 * t_nbr,
-        "dnet_network_ms": 1e3 * t_net,
-        "dnet_total_ms": 1e3 * (t_nbr + t_net),
-        "dnet_points_per_s": n / (t_nbr + t_net),
-        "network_gflops": flops * n / t_net / 1e9,
-        "efficiency": flops * n / t_net / peak,
-        **timed,
-    }  # fmt: skip
-    for d in (SOR(), ROR(), DROR()):
-        r = min((d(pts) for _ in range(int(cfg.reps))), key=lambda x: x.seconds)
-        res[f"{d.name}_ms"] = 1e3 * r.seconds
-    width = max(map(len, res))
-    for k, v in res.items():
-        print(f"{k:<{width}}  {v:.4g}" if isinstance(v, float) else f"{k:<{width}}  {v}")
-    print(f"efficiency (network FLOP/s / fp32 matmul peak): {100 * res['efficiency']:.1f} %")
-    if cfg.json:
-        Path(cfg.json).write_text(json.dumps(res, indent=2))
-    return res
+    variants = build_variants(cfg)
+    f1_maps, kitti_maps = _f1_maps(cfg), _kitti_maps(cfg)
+    peak = matmul_peak(threads)
+    flags = sorted(f for f in cpu_flags() if f.startswith(("avx512", "amx", "avx2")))
+    results = {"cloud": source, "points": n, "threads": threads, "chunk": int(cfg.chunk),
+               "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
+               "cpu_flags": flags, "peak_gflops": peak / 1e9, "f1_maps": len(f1_maps),
+               "kitti_maps": len(kitti_maps), "methods": {}}  # fmt: skip
+    methods: dict[str, Denoiser] = {**variants, "sor": SOR(), "ror": ROR(), "dror": DROR()}
+    for name, den in methods.items():
+        if name in variants:
+            res = time_dnet(den, pts, int(cfg.reps))
+            res["total_ms"] = res["neighbors_ms"] + res["network_ms"]
+            flops = den.model.flops_per_point()
+            res.update(flops_per_point=flops, network_gflops=flops * n / res["network_ms"] / 1e6,
+                       efficiency=flops * n / (res["network_ms"] * 1e-3) / peak)  # fmt: skip
+        else:
+            best = min((den(pts) for _ in range(int(cfg.reps))), key=lambda x: x.seconds)
+            res = {"total_ms": 1e3 * best.seconds}
+        res["points_per_s"] = n / (res["total_ms"] * 1e-3)
+        if kitti_maps:
+            seconds = [den(m).seconds for m in kitti_maps]
+            res["kitti_ms_per_keyframe"] = 1e3 * float(np.mean(seconds))
+            res["kitti_ms_per_keyframe_max"] = 1e3 * float(np.max(seconds))
+        res.update({k: v for k, v in score(den, f1_maps).items()
+                    if k in ("precision", "recall", "f1", "removed")})  # fmt: skip
+        results["methods"][name] = res
+        log.info("%s: %.1f ms, F1 %s", name, res["total_ms"], res.get("f1"))
+    table = results_table(results)
+    (out_dir / "results.json").write_text(json.dumps(results, indent=2))
+    head = (f"D-Net variants on {source} ({n} points, {threads} threads, fp32 matmul peak"
+            f" {peak / 1e9:.0f} GFLOP/s, torch CPU capability"
+            f" {results['torch_cpu_capability']}); F1 on {len(f1_maps)} labelled synthetic"
+            f" test maps; {len(kitti_maps)} real KITTI keyframe maps")  # fmt: skip
+    (out_dir / "results.md").write_text(f"{head}\n\n{table}")
+    plot(results, out_dir / "accuracy_vs_cost.png")
+    print(head)
+    print(table)
+    print(f"results in {out_dir} (results.md, results.json, accuracy_vs_cost.png)")
+    return results

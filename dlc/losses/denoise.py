@@ -12,6 +12,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from dlc.errors import ConfigError
+
 
 def _sq_dists(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """``(B, N, M)`` squared distances (matmul form, clamped at 0)."""
@@ -111,12 +113,26 @@ def outlier_loss(
     return (bce * m).sum() / m.sum().clamp_min(1)
 
 
-class DenoiseLoss(nn.Module):
-    """``L_den = w_geo L_Geo + w_rep L_R + w_normal L_N + w_outlier L_out``.
+def distill_loss(
+    logit: torch.Tensor, teacher_logit: torch.Tensor, temperature: float = 1.0
+) -> torch.Tensor:
+    """Knowledge distillation of the outlier decision: BCE of ``logit / T`` against the soft
+    target ``sigmoid(teacher_logit / T)``, times ``T^2`` (Hinton et al. 2015), mean over points,
+    less the target's own entropy: 0 exactly when the student's logits equal the teacher's."""
+    t = float(temperature)
+    target = torch.sigmoid(teacher_logit.to(logit.dtype) / t)
+    bce = F.binary_cross_entropy_with_logits(logit / t, target)
+    entropy = F.binary_cross_entropy_with_logits(teacher_logit.to(logit.dtype) / t, target)
+    return (bce - entropy) * t * t
 
-    A zero weight skips the term (the ``loss=no_*`` ablations). ``geo_on_inliers``: the
-    prediction side of L_Geo uses only points labelled clean (noise points are removed by the
-    outlier head, not pulled onto surfaces).
+
+class DenoiseLoss(nn.Module):
+    """``L_den = w_geo L_Geo + w_rep L_R + w_normal L_N + w_outlier L_out + w_distill L_KD``.
+
+    A zero weight skips the term (the ``loss=no_*`` ablations; ``distill`` is 0 unless a
+    teacher is distilled, which needs ``teacher_logit`` in the batch: ``data.teacher``).
+    ``geo_on_inliers``: the prediction side of L_Geo uses only points labelled clean (noise
+    points are removed by the outlier head, not pulled onto surfaces).
     """
 
     def __init__(
@@ -127,9 +143,10 @@ class DenoiseLoss(nn.Module):
         geo_normalize: str = "design",
         geo_on_inliers: bool = True,
         outlier_pos_weight: float = 1.0,
+        distill_temperature: float = 1.0,
     ):
         super().__init__()
-        w = {"geo": 1.0, "rep": 0.01, "normal": 0.1, "outlier": 1.0}
+        w = {"geo": 1.0, "rep": 0.01, "normal": 0.1, "outlier": 1.0, "distill": 0.0}
         unknown = set(weights or {}) - set(w)
         if unknown:
             raise ValueError(f"unknown loss weights {sorted(unknown)}; known {sorted(w)}")
@@ -138,6 +155,7 @@ class DenoiseLoss(nn.Module):
         self.rep_k, self.rep_lambda = rep_k, rep_lambda
         self.geo_normalize, self.geo_on_inliers = geo_normalize, geo_on_inliers
         self.outlier_pos_weight = outlier_pos_weight
+        self.distill_temperature = distill_temperature
 
     def forward(self, out: Mapping[str, torch.Tensor], batch: Mapping[str, torch.Tensor]) -> dict:
         """``out``: ``points`` (B, N, 3), ``normal`` (B, N, 3), ``logit`` (B, N); ``batch``:
@@ -162,6 +180,15 @@ class DenoiseLoss(nn.Module):
         if self.weights["outlier"]:
             terms["outlier"] = outlier_loss(
                 out["logit"], batch["noise"], None, self.outlier_pos_weight
+            )
+        if self.weights["distill"]:
+            if "teacher_logit" not in batch:
+                raise ConfigError(
+                    "loss.weights.distill > 0 needs the teacher's logits: set data.teacher to a"
+                    " D-Net checkpoint (e.g. checkpoints/denoise_net.pt)"
+                )
+            terms["distill"] = distill_loss(
+                out["logit"], batch["teacher_logit"], self.distill_temperature
             )
         if not terms:
             raise ValueError("every loss weight is zero: nothing to train")

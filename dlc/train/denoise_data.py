@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from dlc.data.denoise_dataset import DenoisePatches, paris_maps, patch_config, synthetic_maps
+from dlc.data.teacher import TeacherLogits
 from dlc.errors import ConfigError
 from dlc.models.denoise_net import DenoiseNetConfig
 
@@ -27,6 +28,8 @@ class DenoiseData(ABC):
         cache_dir: where preprocessed local maps are stored.
         prepare: build every cached map before training.
         patch: :class:`dlc.data.denoise_dataset.PatchConfig` fields.
+        teacher: a D-Net checkpoint to distil (its logits on every map become soft targets,
+            :mod:`dlc.data.teacher`); None: labels only.
     """
 
     voxel_m: float
@@ -36,6 +39,7 @@ class DenoiseData(ABC):
     cache_dir: str
     prepare: bool
     patch: dict
+    teacher: str | None
 
     @abstractmethod
     def maps(self, split: str) -> list:
@@ -45,10 +49,12 @@ class DenoiseData(ABC):
         """Training patches (seeded by ``seed``) and fixed validation patches, prepared
         (cached) when ``prepare``."""
         pcfg = patch_config(self.patch)
+        teacher = TeacherLogits(self.teacher, self.cache_dir) if self.teacher else None
         train = DenoisePatches(self.maps("train"), model_cfg, pcfg, self.patches_per_map,
-                               self.cache_dir, seed=seed)  # fmt: skip
+                               self.cache_dir, seed=seed, teacher=teacher)  # fmt: skip
         val = DenoisePatches(self.maps("val"), model_cfg, pcfg, self.val_patches_per_map,
-                             self.cache_dir, seed=VAL_SEED, fixed=True)  # fmt: skip
+                             self.cache_dir, seed=VAL_SEED, fixed=True,
+                             teacher=teacher)  # fmt: skip
         if self.prepare:
             train.prepare()
             val.prepare()

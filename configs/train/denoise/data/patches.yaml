@@ -6,6 +6,7 @@ patches_per_map: 1         # samples per map and epoch
 val_patches_per_map: 2
 cache_dir: datasets/cache/denoise
 prepare: true              # build every cached map before training
+teacher: null              # a D-Net checkpoint to distil (its logits on each map: soft targets)
 patch:
   n_query: 384
   n_context: 1152
