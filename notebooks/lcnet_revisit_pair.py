@@ -75,8 +75,8 @@ print(len(seq), "frames,", seq.meta["stats"]["path_length_m"], "m")
 # ## Keyframes and loop ground truth
 #
 # A keyframe every 2 m of ground-truth motion, its cloud the keyframe scan. A candidate is a
-# true loop when it lies within 4 m and is more than 10 s older than the query (the lap takes
-# about 20 s; the evaluation's 30 s is for real drives).
+# true loop when it lies within 4 m, is more than 10 s older than the query (the lap takes
+# about 20 s; the evaluation's 30 s is for real drives) and more than 8 m back along the path.
 
 # %%
 keyframes = keyframes_from_ground_truth(seq, min_distance=2.0, progress=False)
@@ -116,7 +116,8 @@ projection = gt_projection_for(seq, sensor, None, None)
 ov = overlap(keyframes[q].cloud(), keyframes[c].cloud(), query_T_cand, projection)
 gt_yaw = float(relative_yaw(poses[q], poses[c]))
 
-pair = LCNetDetector(CHECKPOINT, sensor=sensor, exclude_recent=0)
+# a database of the candidate alone, searchable for any later query (no time or travel gap)
+pair = LCNetDetector(CHECKPOINT, sensor=sensor, min_time_gap_s=0.0, min_travelled_m=0.0)
 pair.add(keyframes[c])
 (found,) = pair.query(keyframes[q], k=1)
 print(f"query keyframe {q} (frame {ids[q]}), candidate {c} (frame {ids[c]}): "
@@ -147,7 +148,8 @@ pred = []
 for theta in thetas:
     turned = qp.copy()
     turned[:, :3] = transform_points(make_pose(rotz(theta), [0, 0, 0]), qp[:, :3])
-    kf = Keyframe.of_cloud(q, poses[q] @ make_pose(rotz(-theta), [0, 0, 0]), turned)
+    kf = Keyframe.of_cloud(q, poses[q] @ make_pose(rotz(-theta), [0, 0, 0]), turned,
+                           time=keyframes[q].time)
     pred.append(pair.query(kf, k=1)[0].yaw)
 truth = wrap_angle(gt_yaw + thetas)
 err = np.degrees(np.abs(wrap_angle(np.array(pred) - truth)))
@@ -161,12 +163,13 @@ plt.show()
 # %% [markdown]
 # ## Precision-recall over the keyframes
 #
-# Every keyframe queries the database of the earlier ones (outside the last 25 keyframes,
-# about 10 s) and is then added. The top-1 candidate is correct when it is a true loop;
-# sweeping the score threshold gives the PR curve (recall over the queries that have a loop).
+# Every keyframe queries the database of the earlier ones (those at least 10 s older, the
+# ground truth's gap above, and the default 8 m back along the path) and is then added. The
+# top-1 candidate is correct when it is a true loop; sweeping the score threshold gives the
+# PR curve (recall over the queries that have a loop).
 
 # %%
-detector = LCNetDetector(CHECKPOINT, sensor=sensor, exclude_recent=25)
+detector = LCNetDetector(CHECKPOINT, sensor=sensor, min_time_gap_s=10.0)
 det = run_detector(detector, keyframes, progress=False)
 correct, has_loop = judge(det, gt)
 curve = pr_curve(det.score, correct, has_loop)
