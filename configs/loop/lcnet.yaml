@@ -12,3 +12,4 @@ min_travelled_m: 8.0      # and at least this many metres back along the traject
 min_points: 100
 top_k: 1
 threads: null
+device: auto              # auto: a GPU when torch sees one | cpu | cuda

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weights
+from dlc.device import resolve_device
 from dlc.errors import ConfigError, DataError
 from dlc.loop.base import MIN_TIME_GAP_S, MIN_TRAVELLED_M, LoopCandidate, LoopDetector
 from dlc.loop.index import GrowingIndex
@@ -69,6 +70,7 @@ class LCNetDetector(LoopDetector):
         threads: int | None = None,
         model: LCNet | None = None,
         train_projection: RangeProjection | None = None,
+        device: str = "auto",
     ):
         super().__init__(min_time_gap_s=min_time_gap_s, min_travelled_m=min_travelled_m,
                          min_points=min_points, top_k=top_k, sensor=sensor)  # fmt: skip
@@ -76,7 +78,8 @@ class LCNetDetector(LoopDetector):
             torch.set_num_threads(int(threads))
         if model is None:
             model, train_projection, _ = load_lcnet(checkpoint)
-        self.model = model.eval()
+        self.device = resolve_device(device)  # auto: a GPU when torch sees one
+        self.model = model.eval().to(self.device)
         self.cfg = model.cfg
         if (rows is not None and rows != self.cfg.rows) or (
             cols is not None and cols != self.cfg.cols
@@ -109,9 +112,9 @@ class LCNetDetector(LoopDetector):
     @torch.no_grad()
     def encode(self, points: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
         """Column features ``(D, W)`` and descriptor ``(descriptor_dim,)`` of one cloud."""
-        x = torch.from_numpy(self._preprocessor(points)(points))[None]
+        x = torch.from_numpy(self._preprocessor(points)(points))[None].to(self.device)
         f, g = self.model.encode(x)
-        return f[0], g[0].numpy()
+        return f[0], g[0].cpu().numpy()
 
     def _add(self, kf_id: int, points: np.ndarray) -> None:
         f, g = self.encode(points)
@@ -132,12 +135,12 @@ class LCNetDetector(LoopDetector):
         if not idx:
             return []
         fc = torch.stack([self._feats[i].float() for i in idx])
-        gc = torch.from_numpy(self._index.vectors()[idx].copy())
+        gc = torch.from_numpy(self._index.vectors()[idx].copy()).to(self.device)
         n = len(idx)
-        out = self.model.pair(f[None].expand(n, -1, -1), torch.from_numpy(g)[None].expand(n, -1),
-                              fc, gc)  # fmt: skip
-        score = torch.sigmoid(out["overlap_logit"]).numpy()
-        yaw = out["yaw"].numpy()
+        gq = torch.from_numpy(g).to(self.device)[None].expand(n, -1)
+        out = self.model.pair(f[None].expand(n, -1, -1), gq, fc, gc)
+        score = torch.sigmoid(out["overlap_logit"]).cpu().numpy()
+        yaw = out["yaw"].cpu().numpy()
         return [
             LoopCandidate(self.ids[i], float(s), float(y))
             for i, s, y in zip(idx, score, yaw, strict=True)
