@@ -221,3 +221,24 @@ def test_onnxruntime_agrees_with_eager_torch(tiny_root, tmp_path):
         DNetDenoiser(ckpt, runtime="onnxruntime", precision="bf16")
     with pytest.raises(ConfigError, match="denoiser.runtime"):
         DNetDenoiser(ckpt, runtime="tvm")
+
+
+def test_bench_slam_realtime_checks():
+    """The three keep-up checks read the full pipeline's figures against their targets."""
+    from omegaconf import OmegaConf
+
+    from dlc.eval.bench_slam import checks_lines, realtime_checks
+
+    targets = OmegaConf.create(
+        {"max_wall_ratio": 1.3, "min_denoised": 0.95, "max_latency_ms": 1000}
+    )
+    full = {"keyframe_latency_ms_median": 420.0, "denoised_fraction": 1.0}
+    checks = realtime_checks(full, 1.12, targets)
+    assert all(c["ok"] for c in checks.values())
+    slow = realtime_checks({"keyframe_latency_ms_median": 4600.0, "denoised_fraction": 0.08}, 1.1,
+                           targets)  # fmt: skip
+    assert [c["ok"] for c in slow.values()] == [True, False, False]
+    none = realtime_checks({"keyframe_latency_ms_median": None, "denoised_fraction": None}, 1.4,
+                           targets)  # fmt: skip
+    assert not any(c["ok"] for c in none.values())
+    assert checks_lines(slow)[1] == "FAIL denoised_fraction: 0.08 (target >= 0.95)"

@@ -189,9 +189,38 @@ def bench_slam(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
         f"full / odometry: scan path {ratios['scan_path_ratio']:.2f}x, "
         f"wall {ratios['wall_ratio']:.2f}x (target <= 1.3x at >= 10 Hz)"
     )
-    summary = {**best, **ratios}
+    checks = realtime_checks(full, ratios["wall_ratio"], cfg.targets)
+    for line in checks_lines(checks):
+        Console().print(line)
+    summary = {**best, **ratios, "checks": checks}
     (out_dir / "bench_slam.json").write_text(json.dumps(summary, indent=1))
     return summary
+
+
+def realtime_checks(full: dict, wall_ratio: float, targets) -> dict[str, dict]:
+    """The keyframe stage keeps up (issue 14): wall time against odometry's, the fraction of
+    keyframes denoised and the median keyframe latency, each ``{value, target, ok}``."""
+    latency = full["keyframe_latency_ms_median"]
+    denoised = full["denoised_fraction"]
+    return {
+        "wall_ratio": {"value": wall_ratio, "target": f"<= {targets.max_wall_ratio}",
+                       "ok": wall_ratio <= targets.max_wall_ratio},
+        "denoised_fraction": {"value": denoised, "target": f">= {targets.min_denoised}",
+                              "ok": denoised is not None and denoised >= targets.min_denoised},
+        "latency_ms_median": {"value": latency, "target": f"<= {targets.max_latency_ms}",
+                              "ok": latency is not None and latency <= targets.max_latency_ms},
+    }  # fmt: skip
+
+
+def checks_lines(checks: dict[str, dict]) -> list[str]:
+    """One ``PASS`` / ``FAIL`` line per check."""
+    def shown(value: float | None) -> str:
+        return "n/a" if value is None else f"{value:.3g}"
+
+    return [
+        f"{'PASS' if c['ok'] else 'FAIL'} {name}: {shown(c['value'])} (target {c['target']})"
+        for name, c in checks.items()
+    ]
 
 
 def _slam_table(title: str, rows: tuple[dict, ...]) -> Table:
