@@ -6,7 +6,7 @@
 dataset_root: datasets/synthetic
 sequences: ["80"]        # the urban demo sequence; ["80", "81", "82"] for all three scenes (~3x longer)
 out_dir: outputs/demo
-checkpoints: [checkpoints/denoise_net.pt, checkpoints/lc_net.pt]
+checkpoints: [checkpoints/denoise_net_lite.pt, checkpoints/denoise_net.pt, checkpoints/lc_net.pt]
 # Denoise-Net loss ablations (python train.py denoise -m experiment=ablation loss=...): within the
 # time budget the demo evaluates them on denoising quality (step 3) and leaves their SLAM rows of
 # Table III to `python scripts/make_tables.py` (skipped here).
@@ -16,6 +16,9 @@ ablations:
   abl_no_normal: checkpoints/ablations/denoise_no_normal.pt
   abl_no_outlier: checkpoints/ablations/denoise_no_outlier.pt
   abl_full: checkpoints/ablations/denoise_full.pt
+# make_tables configurations whose SLAM runs the demo skips for its time budget besides the
+# ablations: the paper-size D-Net (~1.5 s per keyframe; denoiser=dnet is its real-time variant).
+slow_runs: [den_dnet_full]
 # LC-Net's validation sequence: Table IV's operating thresholds are its F1max thresholds. Generated
 # when missing, with the parameters of checkpoints/README.md (LC-Net, data): a dlc.sim suite entry.
 validation:

@@ -1,4 +1,4 @@
-# python scripts/eval_denoise.py dataset=synthetic denoisers=[dnet,sor,ror,dror,none]
+# python scripts/eval_denoise.py dataset=synthetic denoisers=[dnet,dnet_full,sor,ror,dror,none]
 # python scripts/eval_denoise.py dataset=kitti dataset.root=ROOT sequences=[08] label_map=...
 # python scripts/eval_denoise.py dataset=generic dataset.path=FOLDER label_map=wads
 #   (a folder of scans, each with its SemanticKITTI .label beside it: scan.bin + scan.label)
@@ -10,8 +10,9 @@ defaults:
   - label_map: dlc         # which label classes are noise: dlc (simulator) | wads (110 snow)
   - _self_
 
-denoisers: [dnet, sor, ror, dror, none]  # options of configs/denoiser, composed by Hydra
-dnet_checkpoint: checkpoints/denoise_net.pt
+denoisers: [dnet, dnet_full, sor, ror, dror, none]  # options of configs/denoiser (Hydra):
+                           #   dnet the real-time D-Net, dnet_full the paper-size one
+dnet_checkpoint: null      # another checkpoint for the dnet row (null: configs/denoiser/dnet.yaml's)
 dnet_variants: null        # more D-Net rows: {label: checkpoint}, e.g. the loss ablations
 sequences: ["00", "02", "05", "08", "60", "70"]   # KITTI-layout datasets; a folder is one sequence
 maps_per_sequence: 3       # keyframes spread evenly over each sequence (null: all); a sequence

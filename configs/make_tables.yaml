@@ -22,6 +22,7 @@ configs:
   den_sor:           {script: run_slam, overrides: [pipeline=full, denoiser=sor, loop=lcnet]}
   den_ror:           {script: run_slam, overrides: [pipeline=full, denoiser=ror, loop=lcnet]}
   den_dror:          {script: run_slam, overrides: [pipeline=full, denoiser=dror, loop=lcnet]}
+  den_dnet_full:     {script: run_slam, overrides: [pipeline=full, denoiser=dnet_full, loop=lcnet]}
   abl_no_geo:        {script: run_slam, requires: checkpoints/ablations/denoise_no_geo.pt,
                       overrides: [pipeline=full, denoiser=dnet, loop=lcnet,
                                   denoiser.checkpoint=checkpoints/ablations/denoise_no_geo.pt]}
@@ -50,7 +51,8 @@ tables:
     SOR: den_sor
     ROR: den_ror
     DROR: den_dror
-    D-Net (full loss): ours_full
+    D-Net (full loss, real-time): ours_full
+    D-Net (full loss, paper size): den_dnet_full
     D-Net w/o L_Geo: abl_no_geo
     D-Net w/o L_R: abl_no_rep
     D-Net w/o L_N: abl_no_normal

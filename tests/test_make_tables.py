@@ -76,10 +76,12 @@ def test_demo_hands_each_script_overrides_it_accepts(tmp_path):
         loop = compose("eval_loop_closure", overrides=loop_eval_overrides(demo, tmp_path, "[80]"))
         den = compose("eval_denoise", overrides=denoise_overrides(demo, tmp_path, "[80]", REPO))
     assert list(tables.sequences) == [80] and set(tables.skip) <= set(tables.configs)
-    assert list(loop.loops) == ["lcnet", "scancontext"] and list(loop.denoisers) == ["none"]
+    # Table IV in full: each detector without and with the real-time D-Net
+    assert list(loop.loops) == ["lcnet", "scancontext"] and list(loop.denoisers) == ["none", "dnet"]
     assert loop.out_dir == tables.loop_eval_dir == str((tmp_path / "runs/loop_closure").resolve())
     assert loop.val_sequence == "19" and loop.synthetic_val_root.endswith("synthetic_loop")
-    assert list(den.denoisers) == ["dnet", "sor", "ror", "dror", "none"]
+    assert list(den.denoisers) == ["dnet", "dnet_full", "sor", "ror", "dror", "none"]
+    assert "den_dnet_full" in tables.skip  # the paper-size D-Net's SLAM run: make_tables
     present = {k for k, v in demo.ablations.items() if (REPO / v).is_file()}
     assert set(den.dnet_variants or {}) == present
     assert den.out_dir == str((tmp_path / "denoise").resolve())

@@ -86,6 +86,49 @@ def test_loss_ablation_multirun(tiny, tmp_path):
     assert DNetDenoiser(tmp_path / "no_outlier.pt")(torch.rand(50, 4).numpy()).kept.all()
 
 
+@pytest.mark.slow
+def test_distilled_training_and_teacher_calibration(tiny, tmp_path):
+    """model=dnet_lite distilled from a teacher: the distillation term is logged and falls, and
+    the export sets the threshold at which the student removes the teacher's share of the
+    validation maps."""
+    import numpy as np
+
+    from dlc.checkpoint import save_checkpoint
+    from dlc.data.denoise_dataset import LocalMapCache
+    from dlc.denoise.dnet import DNetDenoiser
+    from dlc.models import DenoiseNet
+    from dlc.train.export import export_dnet
+
+    torch.manual_seed(3)
+    teacher = DenoiseNet(widths=[8, 16, 32], lstm_hidden=16, head=[16])
+    with torch.no_grad():  # a decisive teacher (random ones score every point near 0)
+        teacher.head[-1].weight[6].mul_(40.0)
+    save_checkpoint({"model_name": "DenoiseNet", "model_config": teacher.config_dict(),
+                     "model": teacher.state_dict(), "threshold": 0.0}, tmp_path / "t.pt")  # fmt: skip
+    out = tmp_path / "lite"
+    run(["denoise", "model=dnet_lite", f"data.teacher={tmp_path / 't.pt'}",
+         "loss.weights.distill=1.0", f"out_dir={out}", "trainer.epochs=3",
+         "trainer.max_steps_per_epoch=6"], tiny, tmp_path)  # fmt: skip
+    hist = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
+    assert hist[-1]["train/distill"] < hist[0]["train/distill"]
+    saved = export_dnet(out / "last.ckpt", tmp_path / "lite.pt")
+    cal = saved["calibration"]
+    assert cal["rule"] == "teacher_removal" and saved["threshold"] == cal["threshold"]
+    # recomputed by hand on the validation maps (sequence 19 of the tiny set)
+    from dlc.data.denoise_dataset import synthetic_maps
+
+    maps = synthetic_maps(tiny, ["19"], window=None, stride=2, voxel_m=0.2,
+                          keyframe_distance_m=2.0)  # fmt: skip
+    cache = LocalMapCache(tmp_path / "cache")
+    t, s = DNetDenoiser(tmp_path / "t.pt"), DNetDenoiser(tmp_path / "lite.pt")
+    pts = [cache.get(k, fn)[0].points for k, fn in maps]
+    n = sum(len(p) for p in pts)
+    share_t = sum(int((~t(p).kept).sum()) for p in pts) / n
+    share_s = sum(int((~s(p).kept).sum()) for p in pts) / n
+    assert cal["teacher_removed"] == pytest.approx(share_t)
+    assert abs(share_s - share_t) <= 2.0 / n + 1e-9
+
+
 def test_unknown_task_message():
     p = subprocess.run([sys.executable, str(REPO / "train.py"), "nope"], capture_output=True,
                        text=True, timeout=60)  # fmt: skip

@@ -1,10 +1,14 @@
-# Denoise-Net: remove points with outlier logit > threshold, move the rest by the displacement.
+# Denoise-Net, real-time variant (model=dnet_lite distilled from the paper-size D-Net; issue 14):
+# remove points with outlier logit > threshold, move the rest by the displacement.
+# The paper-size network: denoiser=dnet_full.
 _target_: dlc.denoise.dnet.DNetDenoiser
-checkpoint: ${oc.env:DLC_DNET_CKPT,checkpoints/denoise_net.pt}
+checkpoint: ${oc.env:DLC_DNET_CKPT,checkpoints/denoise_net_lite.pt}
 threshold: null       # null: the checkpoint's calibrated threshold (max F1 on validation)
 move: true
-chunk: 1024
-precision: fp32       # fp32 | bf16 (bf16 is slower on CPUs without AVX512-BF16/AMX)
+chunk: 16384          # query points per network call
+runtime: auto         # auto: ONNX Runtime on a CPU in fp32, eager torch on a GPU or in bf16 | torch | onnxruntime
+precision: fp32       # fp32 | bf16 | auto (bf16 where the CPU has AVX512-BF16/AMX or the GPU bf16)
+device: auto          # auto: a GPU when torch sees one | cpu | cuda
 seed: 0
 backend: auto         # neighbour search at inference: auto (octree when built) | octree | kdtree | null (checkpoint)
 threads: null

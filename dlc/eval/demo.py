@@ -4,11 +4,12 @@
 1. generate ``suite=demo`` (one short sequence per scene) unless it is already there;
 2. generate LC-Net's validation sequence (``validation``: ``datasets/synthetic_loop/19``, whose
    F1max thresholds are Table IV's operating points) unless it is already there;
-3. evaluate loop closure for Table IV (``scripts/eval_loop_closure.py``);
+3. evaluate loop closure for Table IV (``scripts/eval_loop_closure.py``): LC-Net and Scan
+   Context, each on the raw keyframes and on the real-time D-Net's (``denoiser=dnet``);
 4. run the full system (Denoise-Net + LC-Net + GTSAM), its ablations and the baselines
    (KISS-ICP, KISS-SLAM) on it with the shipped checkpoints, and print Tables I-IV
-   (``scripts/make_tables.py``; the SLAM runs of the D-Net loss ablations are skipped to keep
-   the time budget: their cells say so);
+   (``scripts/make_tables.py``; the SLAM runs of the D-Net loss ablations and of the
+   paper-size D-Net are skipped to keep the time budget: their cells say so);
 5. evaluate the denoisers, and the loss-ablation checkpoints that are present, on its local
    maps (``scripts/eval_denoise.py``: table, before/after PNGs).
 
@@ -80,7 +81,7 @@ def loop_eval_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
         f"synthetic_val_root={Path(cfg.validation.root).resolve()}",
         f"val_sequence='{cfg.validation.sequence}'",
         "loops=[lcnet,scancontext]",
-        "denoisers=[none]",
+        "denoisers=[none,dnet]",  # the real-time D-Net: Table IV with and without it
         f"out_dir={(out / 'runs' / 'loop_closure').resolve()}",
         "progress=false",
     ]
@@ -101,8 +102,9 @@ def tables_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
 
 
 def skipped_configurations(cfg: DictConfig, table_configs: set[str]) -> list[str]:
-    """The make_tables configurations the demo skips (the loss ablations' SLAM runs)."""
-    return [k for k in cfg.ablations if k in table_configs]
+    """The make_tables configurations the demo skips (the loss ablations' and ``slow_runs``'
+    SLAM runs)."""
+    return [k for k in [*cfg.ablations, *cfg.slow_runs] if k in table_configs]
 
 
 def unfinished_runs(cfg: DictConfig, out: Path, sequences: list[str]) -> list[str]:
@@ -133,7 +135,7 @@ def denoise_overrides(cfg: DictConfig, out: Path, seq_list: str, repo: Path) -> 
     return [
         f"dataset.root={cfg.dataset_root}",
         f"sequences={seq_list}",
-        "denoisers=[dnet,sor,ror,dror,none]",
+        "denoisers=[dnet,dnet_full,sor,ror,dror,none]",
         f"out_dir={(out / 'denoise').resolve()}",
         "progress=false",
         "maps_per_sequence=2",

@@ -64,6 +64,40 @@ def calibration_patches(config: Mapping, per_map: int = 8, split: str = "val") -
                           seed=CALIBRATION_SEED, fixed=True)  # fmt: skip
 
 
+def calibrate_to_teacher(model: DenoiseNet, config: Mapping, split: str = "val") -> dict:
+    """Threshold at which a distilled D-Net removes the same fraction of the ``split`` local
+    maps (whole maps, as the pipeline runs it) as its teacher (``config.data.teacher``) at the
+    teacher's own threshold. Chosen on validation over max-F1: the student then keeps the
+    teacher's operating point, and with it its distance of the kept points to the surfaces.
+    Returns ``{"rule", "threshold", "removed", "teacher_removed", "f1", "maps"}``."""
+    import numpy as np
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from dlc.data.denoise_dataset import LocalMapCache
+    from dlc.denoise.dnet import DNetDenoiser
+    from dlc.io.labels import is_noise
+
+    data = instantiate(OmegaConf.create(dict(config)).data, _convert_="all")
+    cache = LocalMapCache(data.cache_dir)
+    teacher = DNetDenoiser(data.teacher, runtime="torch", chunk=4096)
+    student = DNetDenoiser(model=model, runtime="torch", chunk=4096)
+    logits, removed_by_teacher, noise = [], [], []
+    for key, build_fn in data.maps(split):
+        local_map = cache.get(key, build_fn)[0]
+        pts = local_map.points
+        logits.append(student.network(pts, model.sample_neighbors(pts[:, :3], 0))["logit"])
+        removed_by_teacher.append(~teacher(pts).kept)
+        noise.append(is_noise(local_map.labels))
+    logits, removed_t, noise = map(np.concatenate, (logits, removed_by_teacher, noise))
+    share = float(removed_t.mean())
+    threshold = float(np.quantile(logits, 1.0 - share))
+    removed = logits > threshold
+    f1 = 2 * float((removed & noise).sum()) / max(float(removed.sum() + noise.sum()), 1.0)
+    return {"rule": "teacher_removal", "threshold": threshold, "removed": float(removed.mean()),
+            "teacher_removed": share, "f1": f1, "maps": len(data.maps(split))}  # fmt: skip
+
+
 def export_dnet(
     train_ckpt: str | Path,
     out_path: str | Path,
@@ -78,7 +112,8 @@ def export_dnet(
     network reads intensity at all) from a ``train.py denoise`` checkpoint. With
     ``calibrate`` the outlier threshold is set to the max-F1 one on
     :func:`calibration_patches` of the run's ``calibration_split`` maps (validation by
-    default; never test data). Returns what was saved."""
+    default; never test data), or, for a distilled run (``data.teacher``), to the teacher's
+    removal share on those maps (:func:`calibrate_to_teacher`). Returns what was saved."""
     ckpt = load_checkpoint(train_ckpt)
     small = inference_checkpoint(
         {**ckpt, "model_name": "DenoiseNet"}, {INTENSITY_KEY: INTENSITY_UNIT, **(extra or {})}
@@ -91,6 +126,10 @@ def export_dnet(
         # means nothing, so nothing is removed and points are only moved
         small["threshold"] = float("inf")
         small["calibration"] = {"threshold": float("inf"), "reason": "outlier loss weight 0"}
+    elif calibrate and ckpt.get("config") and (ckpt["config"].get("data") or {}).get("teacher"):
+        cal = calibrate_to_teacher(model.eval(), ckpt["config"], calibration_split)
+        small["calibration"] = {**cal, "split": calibration_split}
+        small["threshold"] = cal["threshold"]
     elif calibrate and ckpt.get("config"):
         ds = calibration_patches(ckpt["config"], per_map, calibration_split)
         small["calibration"] = {**calibrate_threshold(model.eval(), ds), "split": calibration_split,
