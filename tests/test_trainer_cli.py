@@ -91,7 +91,6 @@ def test_distilled_training_and_teacher_calibration(tiny, tmp_path):
     """model=dnet_lite distilled from a teacher: the distillation term is logged and falls, and
     the export sets the threshold at which the student removes the teacher's share of the
     validation maps."""
-    import numpy as np
 
     from dlc.checkpoint import save_checkpoint
     from dlc.data.denoise_dataset import LocalMapCache
@@ -103,8 +102,9 @@ def test_distilled_training_and_teacher_calibration(tiny, tmp_path):
     teacher = DenoiseNet(widths=[8, 16, 32], lstm_hidden=16, head=[16])
     with torch.no_grad():  # a decisive teacher (random ones score every point near 0)
         teacher.head[-1].weight[6].mul_(40.0)
-    save_checkpoint({"model_name": "DenoiseNet", "model_config": teacher.config_dict(),
-                     "model": teacher.state_dict(), "threshold": 0.0}, tmp_path / "t.pt")  # fmt: skip
+    entries = {"model_name": "DenoiseNet", "model_config": teacher.config_dict(),
+               "model": teacher.state_dict(), "threshold": 0.0}  # fmt: skip
+    save_checkpoint(entries, tmp_path / "t.pt")
     out = tmp_path / "lite"
     run(["denoise", "model=dnet_lite", f"data.teacher={tmp_path / 't.pt'}",
          "loss.weights.distill=1.0", f"out_dir={out}", "trainer.epochs=3",
