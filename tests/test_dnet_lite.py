@@ -242,3 +242,17 @@ def test_bench_slam_realtime_checks():
                            targets)  # fmt: skip
     assert not any(c["ok"] for c in none.values())
     assert checks_lines(slow)[1] == "FAIL denoised_fraction: 0.08 (target >= 0.95)"
+
+
+def test_denoiser_options_name_the_two_dnets(monkeypatch):
+    """denoiser=dnet is the real-time D-Net under ONNX Runtime on a CPU, denoiser=dnet_full the
+    paper-size one; both on a GPU when torch sees one."""
+    from dlc.eval.script_config import compose_option
+
+    monkeypatch.delenv("DLC_DNET_CKPT", raising=False)
+    monkeypatch.delenv("DLC_DNET_FULL_CKPT", raising=False)
+    lite, full = compose_option("denoiser", "dnet"), compose_option("denoiser", "dnet_full")
+    assert lite.checkpoint == "checkpoints/denoise_net_lite.pt"
+    assert full.checkpoint == "checkpoints/denoise_net.pt"
+    for node in (lite, full):
+        assert node.runtime == "auto" and node.device == "auto" and node.precision == "fp32"

@@ -166,6 +166,14 @@ def test_training_configs_compose_to_the_documented_schedules():
     assert epochs == 180 and lrs == pytest.approx([1e-4] * 3)
     _, lrs = schedule(composed("denoise", ["experiment=paper", "trainer.scheduler.step_size=2"]))
     assert lrs == pytest.approx([1e-4, 1e-5, 1e-5])
+    # the real-time D-Net: dnet_lite distilled from the shipped paper-size D-Net, 1e-3 x0.3 / 12
+    cfg = composed("denoise", ["experiment=lite"])
+    epochs, lrs = schedule(cfg)
+    assert epochs == 30 and lrs == pytest.approx([1e-3] * 3)
+    assert (cfg.model.k_small, cfg.model.widths, cfg.model.lstm_hidden) == (8, [16, 32, 64], 32)
+    assert cfg.data.teacher == "checkpoints/denoise_net.pt" and cfg.loss.weights.distill == 1.0
+    assert [src.root for src in cfg.data.sources] == [
+        "datasets/synthetic_loop", "datasets/synthetic_pipeline"]  # fmt: skip
     epochs, lrs = schedule(composed("loopnet", []))  # 1e-3 x0.85 per epoch, 12 epochs
     assert epochs == 12 and lrs == pytest.approx([1e-3 * 0.85**k for k in (1, 2, 3)])
     cfg = composed("loopnet", ["experiment=paper"])  # the paper's schedule wins over the profile
