@@ -40,7 +40,8 @@ class DNetDenoiser(Denoiser):
             and threshold: :func:`dlc.checkpoint.load_checkpoint`).
         model: an already built model instead of a checkpoint.
         threshold: outlier-logit threshold; None: the checkpoint's calibrated ``threshold``
-            (max F1 on the validation patches, see :func:`dlc.train.export.export_dnet`), else 0.
+            (max F1 on the validation patches, or for a distilled D-Net the teacher's removal
+            share on the validation maps; :func:`dlc.train.export.export_dnet`), else 0.
         chunk: query points per forward chunk.
         precision: ``fp32``, ``bf16`` (autocast) or ``auto`` (bf16 where the hardware has it,
             :func:`dlc.device.resolve_precision`).

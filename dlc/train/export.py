@@ -1,7 +1,8 @@
 """Inference checkpoints from training ones: ``python -m dlc.train.export TRAIN_CKPT OUT.pt``.
 
 D-Net (``model_name: DenoiseNet``) also gets its outlier threshold calibrated on the run's
-validation patches (:func:`export_dnet`); any other network is exported as is
+validation data (:func:`export_dnet`: max F1 on the validation patches, or for a distilled
+run the teacher's removal share on the validation maps); any other network is exported as is
 (:func:`dlc.checkpoint.export_weights`).
 """
 
