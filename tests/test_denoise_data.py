@@ -247,7 +247,8 @@ def test_pooled_maps_take_each_root_with_its_own_caps(tmp_path):
     write_tiny_sequence(b, "20", seed=2)
     write_tiny_sequence(b, "35", seed=3)
     shared = dict(voxel_m=0.2, sigma_floor=0.2, patches_per_map=1, val_patches_per_map=1,
-                  cache_dir=str(tmp_path / "cache"), prepare=False, patch={})  # fmt: skip
+                  cache_dir=str(tmp_path / "cache"), prepare=False, patch={},
+                  teacher=None)  # fmt: skip
     pooled = PooledSyntheticMaps(
         **shared,
         sources=[
