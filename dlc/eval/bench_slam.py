@@ -214,6 +214,7 @@ def realtime_checks(full: dict, wall_ratio: float, targets) -> dict[str, dict]:
 
 def checks_lines(checks: dict[str, dict]) -> list[str]:
     """One ``PASS`` / ``FAIL`` line per check."""
+
     def shown(value: float | None) -> str:
         return "n/a" if value is None else f"{value:.3g}"
 

@@ -5,8 +5,9 @@ the loop-verification thresholds, both read from run folders (``keyframes.txt``,
 A query keyframe is a ground-truth *revisit* when an earlier keyframe lies within
 ``max_distance`` metres (ground-truth positions), more than ``min_time_gap`` seconds before it
 and more than ``min_travelled_m`` (8 m, the detectors' default) back along the trajectory
-(:func:`dlc.eval.loop_ground_truth.distance_ground_truth`). A revisit is a **success** when the run accepted a loop from it to a keyframe
-within ``tolerance_m`` of it (ground truth), a **failure** otherwise. Accepted loops whose
+(:func:`dlc.eval.loop_ground_truth.distance_ground_truth`). A revisit is a **success** when
+the run accepted a loop from it to a keyframe within ``tolerance_m`` of it (ground truth), a
+**failure** otherwise. Accepted loops whose
 two keyframes are farther apart than ``tolerance_m`` are **false** loops, counted apart.
 """
 
