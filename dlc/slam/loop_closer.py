@@ -4,9 +4,9 @@ For keyframe ``k`` the :class:`LoopCloser` asks the detector for candidates (key
 ``min_time_gap_s`` older and ``min_travelled_m`` back along the trajectory); each candidate
 with a score of at least ``min_score`` that passes the drift gate is verified by registering
 ``k``'s local map against the candidate's local map plus ``candidate_neighbors`` keyframes on
-either side (in the candidate frame, chained with odometry), seeded with the detector's yaw. Every verified candidate becomes a
-:class:`LoopRecord` (a row of ``loops.csv``); accepted ones give a
-:class:`~dlc.slam.backend.LoopConstraint` for the back end.
+either side (in the candidate frame, chained with odometry), seeded with the detector's yaw.
+Every verified candidate becomes a :class:`LoopRecord` (a row of ``loops.csv``); accepted ones
+give a :class:`~dlc.slam.backend.LoopConstraint` for the back end.
 """
 
 from __future__ import annotations
