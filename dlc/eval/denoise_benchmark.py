@@ -187,20 +187,21 @@ def plot(results: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
-    for name, r in results["methods"].items():
+    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=120)
+    markers = "os^Dv<>pPX*h"
+    for i, (name, r) in enumerate(results["methods"].items()):
         if r.get("f1") is None:
             continue
         x = 1e4 * r["total_ms"] / results["points"]
         dnet = r.get("flops_per_point") is not None
-        ax.scatter(x, r["f1"], s=40, c="tab:red" if dnet else "tab:gray",
-                   marker="o" if dnet else "s")  # fmt: skip
-        ax.annotate(name, (x, r["f1"]), textcoords="offset points", xytext=(4, 4), fontsize=8)
+        ax.scatter(x, r["f1"], s=45, marker=markers[i % len(markers)], label=name,
+                   c=None if dnet else "tab:gray")  # fmt: skip
     ax.set_xscale("log")
     ax.set_xlabel("ms per 10 k points (log)")
     ax.set_ylabel("F1 of removed points (synthetic test maps)")
     ax.set_title(f"accuracy against cost, {results['threads']} threads")
     ax.grid(True, alpha=0.3)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=7, frameon=False)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
