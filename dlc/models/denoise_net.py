@@ -93,11 +93,16 @@ class ScaleEncoder(nn.Module):
     ) -> torch.Tensor:
         """Features ``(Q, out_dim)`` of queries ``(Q,)`` with neighbour indices ``(Q, k)``."""
         w3 = self.first.weight[:, :3]
-        centre = xyz_r[query] @ w3.T  # W1 p / r (intensity of p itself is not a pair input)
-        h = proj[nbr] - centre[:, None, :] + self.first.bias
+        p_r = xyz_r[query]
+        # per query, everything of the pair term that does not depend on the neighbour:
+        # W1 p / r - b (intensity of p itself is not a pair input) [+ (p / r . ray) w_ray]
+        centre = p_r @ w3.T - self.first.bias
+        h = proj[nbr]
         if self.ray is not None and ray_dir is not None:
-            rel_ray = torch.einsum("qki,qi->qk", xyz_r[nbr] - xyz_r[query][:, None], ray_dir)
-            h = h + rel_ray[..., None] * self.ray
+            centre = centre + (p_r * ray_dir).sum(1, keepdim=True) * self.ray
+            along = torch.einsum("qki,qi->qk", xyz_r[nbr], ray_dir)  # q / r . ray
+            h = h + along[..., None] * self.ray
+        h = h - centre[:, None, :]
         h = torch.relu(h)
         for layer in self.mid:
             h = torch.relu(layer(h))
