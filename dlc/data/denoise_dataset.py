@@ -226,8 +226,9 @@ class DenoisePatches(Dataset):
             if not self.cache.path(key).is_file():
                 fn().save(self.cache.path(key))
         if self.teacher is not None:
-            for key, fn in tqdm(self.maps, desc="teacher logits", disable=not progress):
-                self.teacher.logits(key, self.cache.get(key, fn)[0].points)
+            for key, _ in tqdm(self.maps, desc="teacher logits", disable=not progress):
+                # the cached file alone: no neighbour indices built just to read its points
+                self.teacher.logits(key, LocalMap.load(self.cache.path(key)).points)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         key, fn = self.maps[i // self.per_map]

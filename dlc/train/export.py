@@ -84,7 +84,8 @@ def calibrate_to_teacher(model: DenoiseNet, config: Mapping, split: str = "val")
     teacher = DNetDenoiser(data.teacher, runtime="torch", chunk=4096)
     student = DNetDenoiser(model=model, runtime="torch", chunk=4096)
     logits, removed_by_teacher, noise = [], [], []
-    for key, build_fn in data.maps(split):
+    maps = data.maps(split)
+    for key, build_fn in maps:
         local_map = cache.get(key, build_fn)[0]
         pts = local_map.points
         logits.append(student.network(pts, model.sample_neighbors(pts[:, :3], 0))["logit"])
@@ -96,7 +97,7 @@ def calibrate_to_teacher(model: DenoiseNet, config: Mapping, split: str = "val")
     removed = logits > threshold
     f1 = 2 * float((removed & noise).sum()) / max(float(removed.sum() + noise.sum()), 1.0)
     return {"rule": "teacher_removal", "threshold": threshold, "removed": float(removed.mean()),
-            "teacher_removed": share, "f1": f1, "maps": len(data.maps(split))}  # fmt: skip
+            "teacher_removed": share, "f1": f1, "maps": len(maps)}  # fmt: skip
 
 
 def export_dnet(
