@@ -58,6 +58,9 @@ class FakeVerifier:
         measured = make_pose(np.eye(3), [0.0, 1.0, 0.0])
         return VerificationResult(True, 0.9, 0.1, measured, "", 0.95)
 
+    def for_sensor(self, sensor):
+        return self
+
 
 def straight_history(n: int = 6, step_m: float = 2.0) -> KeyframeHistory:
     history = KeyframeHistory()

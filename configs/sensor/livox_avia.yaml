@@ -27,3 +27,12 @@ odometry:
 rosette_hz: [73.1, -49.7]   # rotation rates of the two prisms (incommensurate: never repeats)
 range_sigma_m: 0.02
 intensity_sigma: 0.02
+# Loop verification thresholds (dlc.slam.verification.LoopVerifier.for_sensor), from
+# scripts/calibrate_verification.py sensor=livox_avia on its validation sequence 39: the
+# configured 0.7 / 0.8 accept 9/10 true and 0 false there, but the best false candidate reaches
+# fitness 0.868 / structure 0.794; these accept the same 9 with a margin. A sensor's
+# thresholds only ever tighten the defaults.
+verification:
+  open3d:
+    min_fitness: 0.92
+    min_structure_fitness: 0.94

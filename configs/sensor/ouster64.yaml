@@ -20,3 +20,12 @@ intensity_scale: auto
 azimuth_jitter: true
 range_sigma_m: 0.03
 intensity_sigma: 0.02
+# Loop verification thresholds for this sensor (dlc.slam.verification.LoopVerifier.for_sensor),
+# from scripts/calibrate_verification.py sensor=ouster64 on its validation sequence 38
+# (configs/suite/sensors.yaml): the configured 0.7 / 0.8 accept 22/22 true and 0 false there;
+# these accept the same 22 with a wider margin over the best false candidate (fitness 0.757,
+# structure 0.689). A sensor's thresholds only ever tighten the defaults.
+verification:
+  open3d:
+    min_fitness: 0.84
+    min_structure_fitness: 0.85

@@ -73,8 +73,9 @@ def loop_closure_counts(
 
 # -- verification thresholds ------------------------------------------------------------------
 def verified_candidates(run: Path, root: str | Path) -> np.ndarray:
-    """``(n, 4)`` gt distance (m), fitness, structure fitness, rmse (m) of the candidates the
-    run in ``run`` registered (the sequence named in its ``metrics.json``, under ``root``)."""
+    """``(n, 5)`` gt distance (m), fitness, structure fitness, rmse (m) and the registered
+    distance between the keyframes (m) of the candidates the run in ``run`` registered (the
+    sequence named in its ``metrics.json``, under ``root``)."""
     metrics = json.loads((run / "metrics.json").read_text())
     poses = KittiSequence(root, metrics["sequence"]).poses
     if poses is None:
@@ -85,29 +86,51 @@ def verified_candidates(run: Path, root: str | Path) -> np.ndarray:
             continue  # rejected before registration (drift gate)
         q, c = row.query_frame, row.candidate_frame
         distance = float(np.linalg.norm(poses[q, :3, 3] - poses[c, :3, 3]))
-        out.append((distance, row.fitness, row.structure_fitness, row.rmse_m))
-    return np.asarray(out, dtype=float).reshape(-1, 4)
+        apart = float(np.linalg.norm([row.tx_m, row.ty_m, row.tz_m]))
+        out.append((distance, row.fitness, row.structure_fitness, row.rmse_m, apart))
+    return np.asarray(out, dtype=float).reshape(-1, 5)
 
 
 def choose_thresholds(data: np.ndarray, true: np.ndarray,
                       max_false: int) -> tuple[float, float, int, int]:  # fmt: skip
     """Thresholds (fitness, structure) with the most true accepts and <= max_false false,
-    on a 0.01 grid; returns ``(fitness, structure, true accepted, false accepted)``."""
+    on a 0.01 grid; among equals the one farthest above the false candidates (the largest
+    fitness + structure: the margin that unseen sequences need). Returns ``(fitness,
+    structure, true accepted, false accepted)``."""
     best = (1.0, 1.0, 0, 0)
     for f in np.round(np.arange(0.3, 0.96, 0.01), 2):
         for s in np.round(np.arange(0.3, 0.99, 0.01), 2):
             accepted = (data[:, 1] >= f) & (data[:, 2] >= s)
             tp, fp = int((accepted & true).sum()), int((accepted & ~true).sum())
-            if fp <= max_false and tp > best[2]:
+            if fp <= max_false and (tp > best[2] or (tp == best[2] > 0 and f + s > sum(best[:2]))):
                 best = (float(f), float(s), tp, fp)
     return best
+
+
+def run_sensor(run: Path, root: str | Path) -> str:
+    """Name of the sensor of the sequence the run in ``run`` processed (its meta.yaml; ``""``
+    when it records none)."""
+    metrics = json.loads((run / "metrics.json").read_text())
+    meta = KittiSequence(root, metrics["sequence"]).meta or {}
+    for key in ("sensor_config", "sensor"):
+        if isinstance(meta.get(key), dict):
+            return str(meta[key].get("name", ""))
+    return ""
 
 
 def calibrate_verification(cfg: DictConfig) -> dict:
     """The ``calibrate_verification`` job: label every verified candidate of ``cfg.runs`` true
     (keyframes within ``cfg.true_distance_m``, ground truth) or false, print the
     distributions and the threshold choice, write ``calibration.json`` into ``cfg.out_dir``."""
+    sensor = str((cfg.get("sensor") or {}).get("name") or "")
+    if sensor:
+        wrong = {str(r): run_sensor(Path(r), cfg.dataset.root) for r in cfg.runs}
+        wrong = {r: s for r, s in wrong.items() if s and s != sensor}
+        if wrong:
+            raise ConfigError(f"sensor={sensor}, but runs {wrong} recorded other sensors")
     data = np.concatenate([verified_candidates(Path(r), cfg.dataset.root) for r in cfg.runs])
+    if cfg.max_translation_m is not None:  # the verifier rejects these whatever the thresholds
+        data = data[data[:, 4] <= cfg.max_translation_m]
     true = data[:, 0] <= cfg.true_distance_m
     if not true.any() or true.all():
         raise ConfigError(f"runs={list(cfg.runs)}: the runs need both true and false candidates")
@@ -120,11 +143,31 @@ def calibrate_verification(cfg: DictConfig) -> dict:
         table.add_row(name, *(f"{v:.3f}" for v in stats))
     Console().print(table)
     f, s, tp, fp = choose_thresholds(data, true, int(cfg.max_false))
+    v = cfg.verification
+    default_ok = (data[:, 1] >= v.min_fitness) & (data[:, 2] >= v.min_structure_fitness)
+    default_tp, default_fp = int((default_ok & true).sum()), int((default_ok & ~true).sum())
+    Console().print(
+        f"verification={v.method} as configured: min_fitness={v.min_fitness} "
+        f"min_structure_fitness={v.min_structure_fitness} -> {default_tp}/{int(true.sum())} "
+        f"true accepted, {default_fp} false"
+    )
     Console().print(
         f"choice: verification.min_fitness={f} verification.min_structure_fitness={s}"
         f" -> {tp}/{int(true.sum())} true accepted, {fp} false"
     )
+    if sensor:
+        Console().print(
+            f"for configs/sensor/{sensor}.yaml, where the configured thresholds accept more "
+            f"than max_false={cfg.max_false} false candidates:\n"
+            f"verification:\n  {v.method}:\n    min_fitness: {f}\n"
+            f"    min_structure_fitness: {s}"
+        )
     result = {
+        "sensor": sensor or None,
+        "method": str(v.method),
+        "configured": {"min_fitness": float(v.min_fitness),
+                       "min_structure_fitness": float(v.min_structure_fitness),
+                       "true_accepted": default_tp, "false_accepted": default_fp},  # fmt: skip
         "min_fitness": f,
         "min_structure_fitness": s,
         "true_accepted": tp,

@@ -272,11 +272,32 @@ def gt_projection_for(
     )
 
 
+#: per-sensor pipeline settings a ``configs/sensor/<name>.yaml`` may set (odometry, loop
+#: verification); a simulator meta.yaml's sensor lacks them
+PIPELINE_KEYS = ("odometry", "verification")
+
+
+def sensor_pipeline_settings(name: str) -> dict:
+    """The :data:`PIPELINE_KEYS` entries of ``configs/sensor/<name>.yaml`` (``{}`` when there is
+    no such file or it sets none)."""
+    import yaml
+
+    from dlc.config_path import config_dir
+
+    path = config_dir() / "sensor" / f"{name}.yaml"
+    if not name or not path.is_file():
+        return {}
+    cfg = yaml.safe_load(path.read_text()) or {}
+    return {k: cfg[k] for k in PIPELINE_KEYS if isinstance(cfg.get(k), Mapping)}
+
+
 def sequence_sensor(seq, sensor: Mapping[str, Any]) -> dict:
-    """The sensor config recorded in the sequence's ``meta.yaml`` (simulator), else ``sensor``."""
+    """The sensor config recorded in the sequence's ``meta.yaml`` (simulator), else ``sensor``.
+    A recorded sensor takes the per-sensor pipeline settings (:data:`PIPELINE_KEYS`) it does
+    not record from its ``configs/sensor/<name>.yaml``."""
     meta = seq.meta or {}
     for key in ("sensor_config", "sensor"):
         s = meta.get(key)
         if isinstance(s, Mapping) and ("rows" in s or "beams" in s):
-            return dict(s)
+            return {**sensor_pipeline_settings(str(s.get("name", ""))), **dict(s)}
     return dict(sensor)

@@ -37,7 +37,9 @@ class LoopCloser:
         detector: a factory of the :class:`dlc.loop.base.LoopDetector` (``loop=`` group, a
             ``_partial_`` node), called once per run with ``sensor=`` (the sequence's sensor
             config; LC-Net projects range images with it).
-        verifier: scan-to-map verification (``verification=`` group).
+        verifier: scan-to-map verification (``verification=`` group); per run, the sensor's
+            ``verification`` thresholds (``configs/sensor/*.yaml``, chosen on its validation
+            sequences) replace the group's (:meth:`LoopVerifier.for_sensor`).
         sensor: the ``sensor=`` config.
         sensor_from_meta: prefer the sensor recorded in a simulator sequence's ``meta.yaml``.
         min_score: candidates below this detector score are not verified (None: verify all
@@ -62,6 +64,7 @@ class LoopCloser:
     ):
         self.factory = detector
         self.detector: LoopDetector | None = None
+        self.base_verifier = verifier
         self.verifier = verifier
         self.sensor = OmegaConf.to_container(sensor, resolve=True) if isinstance(
             sensor, DictConfig) else sensor  # fmt: skip
@@ -78,6 +81,7 @@ class LoopCloser:
         if self.sensor_from_meta and sensor is not None and sequence is not None:
             sensor = sequence_sensor(sequence, sensor)
         self.detector = self.factory(sensor=sensor)
+        self.verifier = self.base_verifier.for_sensor(sensor)
         self.gt_poses = None if sequence is None else sequence.poses
 
     def detect(self, kf: Keyframe) -> list[LoopCandidate]:

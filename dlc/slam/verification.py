@@ -14,7 +14,9 @@ the thresholds. The structure test matters: the ground plane alone matches almos
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import open3d as o3d
@@ -42,6 +44,10 @@ class VerificationResult:
     structure_fitness: float = 0.0
 
 
+#: the thresholds a sensor config may set per verification method
+SENSOR_THRESHOLDS = ("min_fitness", "min_structure_fitness", "max_rmse_m")
+
+
 @dataclass
 class LoopVerifier:
     """Scan-to-map verification of loop candidates.
@@ -57,9 +63,16 @@ class LoopVerifier:
         min_structure_fitness: minimum inlier fraction among structure points (|n_z| below
             ``structure_max_abs_nz``); skipped when the query has fewer than ``min_points``.
         max_rmse_m: maximum inlier RMSE to accept.
+        max_translation_m: a loop joins keyframes at most this far apart (metres) by its own
+            registration (the loop radius of the evaluation): farther pairs register well on
+            validation sequences, walls seen from a few metres on, yet are not the same place
+            by the loop definition; None: no limit.
         min_points: clouds with fewer points are rejected without registration.
         max_iterations: iterations per stage (None: 30 for open3d, 500 for kiss, whose
             point-to-point steps converge more slowly).
+        sensor_thresholds: let a sensor config's ``verification.<method>`` thresholds
+            (chosen on that sensor's validation sequences) replace these
+            (:meth:`for_sensor`); false for the permissive calibration runs.
     """
 
     method: str = "open3d"
@@ -70,8 +83,24 @@ class LoopVerifier:
     min_structure_fitness: float = 0.8
     structure_max_abs_nz: float = 0.7
     max_rmse_m: float = 0.3
+    max_translation_m: float | None = 4.0
     min_points: int = 100
     max_iterations: int | None = None
+    sensor_thresholds: bool = True
+
+    def for_sensor(self, sensor: Mapping[str, Any] | None) -> LoopVerifier:
+        """This verifier with the thresholds ``sensor`` sets for its method
+        (``verification: {open3d: {min_fitness: ..}}`` in ``configs/sensor/<name>.yaml``)."""
+        per_method = ((sensor or {}).get("verification") or {}).get(self.method) or {}
+        if not self.sensor_thresholds or not per_method:
+            return self
+        unknown = set(per_method) - set(SENSOR_THRESHOLDS)
+        if unknown:
+            raise ConfigError(
+                f"sensor {sensor.get('name')!r}: verification.{self.method} sets {sorted(unknown)}"
+                f"; a sensor may set {list(SENSOR_THRESHOLDS)}"
+            )
+        return replace(self, **{k: float(v) for k, v in per_method.items()})
 
     def __post_init__(self):
         if self.method not in ("open3d", "kiss"):
@@ -106,17 +135,21 @@ class LoopVerifier:
             pose = self._icp_kiss(query, target, guess)
         # Score against the full-resolution map: voxel-thinned targets inflate distances.
         fitness, rmse, structure = self.score(query, np.asarray(candidate_map)[:, :3], pose)
+        apart_m = float(np.linalg.norm(pose[:3, 3]))
+        near = self.max_translation_m is None or apart_m <= self.max_translation_m
         accepted = (
-            fitness >= self.min_fitness
+            near
+            and fitness >= self.min_fitness
             and rmse <= self.max_rmse_m
             and (structure is None or structure >= self.min_structure_fitness)
         )
         structure = -1.0 if structure is None else structure
-        reason = (
-            ""
-            if accepted
-            else (f"fitness {fitness:.2f}, structure fitness {structure:.2f}, rmse {rmse:.2f} m")
-        )
+        if accepted:
+            reason = ""
+        elif not near:
+            reason = f"registered {apart_m:.1f} m apart, more than {self.max_translation_m} m"
+        else:
+            reason = f"fitness {fitness:.2f}, structure fitness {structure:.2f}, rmse {rmse:.2f} m"
         return VerificationResult(accepted, fitness, rmse, pose, reason, structure)
 
     def score(self, query: np.ndarray, target: np.ndarray, pose: np.ndarray):
