@@ -165,9 +165,12 @@ def calibrate_verification(cfg: DictConfig) -> dict:
     result = {
         "sensor": sensor or None,
         "method": str(v.method),
-        "configured": {"min_fitness": float(v.min_fitness),
-                       "min_structure_fitness": float(v.min_structure_fitness),
-                       "true_accepted": default_tp, "false_accepted": default_fp},  # fmt: skip
+        "configured": {
+            "min_fitness": float(v.min_fitness),
+            "min_structure_fitness": float(v.min_structure_fitness),
+            "true_accepted": default_tp,
+            "false_accepted": default_fp,
+        },  # fmt: skip
         "min_fitness": f,
         "min_structure_fitness": s,
         "true_accepted": tp,
