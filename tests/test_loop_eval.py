@@ -196,3 +196,36 @@ def test_old_method_list_form_is_refused_with_the_new_one():
            "loop=lcnet,scancontext", "denoisers=[none]"]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert res.returncode != 0 and "loops=[lcnet,scancontext]" in res.stderr
+
+
+def test_a_sequence_of_another_sensor_is_scored_at_that_sensors_validation_threshold(tmp_path):
+    import yaml
+
+    test_root, val_root = tmp_path / "test", tmp_path / "val"
+    meta = {"sensor_config": {"name": "vlp16", "rows": 16, "fov_up_deg": 15.0,
+                              "fov_down_deg": -15.0, "columns": 1800}}  # fmt: skip
+    for root, name, seed in ((test_root, "00", 1), (test_root, "01", 4), (val_root, "19", 2),
+                             (val_root, "35", 3)):  # fmt: skip
+        _write_sequence(root, name, seed)
+        if name in ("00", "35"):  # vlp16; 01 and 19 record no sensor
+            (root / "sequences" / name / "meta.yaml").write_text(yaml.safe_dump(meta))
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable, str(ROOT / "scripts" / "eval_loop_closure.py"),
+        f"dataset.root={test_root}", "sequences=[00,01]", f"val_root={val_root}",
+        f"sensor_val_root={val_root}", "sensor_val_sequences={vlp16: '35'}",
+        "loops=[scancontext]", "denoisers=[none]", "keyframes.min_distance=0.5",
+        "progress=false", f"out_dir={out}", "cache_dir=null",
+    ]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert res.returncode == 0, res.stderr[-3000:]
+    got = json.loads((out / "results.json").read_text())["results"]["scancontext"]
+    assert got["00"]["val_sequence"] == "val/35" and got["01"]["val_sequence"] == "val/19"
+    assert got["00"]["threshold"] == pytest.approx(got["val:35"]["f1_max_threshold"])
+    assert got["01"]["threshold"] == pytest.approx(got["val:19"]["f1_max_threshold"])
+    assert 0 <= got["00"]["f1"] <= got["00"]["f1_max"] + 1e-9
+    # a sensor's validation sequence cannot also be a test sequence
+    bad = [*cmd[:2], f"dataset.root={val_root}", "sequences=[35]", *cmd[4:-2],
+           f"out_dir={tmp_path / 'bad'}", "cache_dir=null"]  # fmt: skip
+    res = subprocess.run(bad, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert res.returncode != 0 and "validation sequence of vlp16" in res.stderr

@@ -11,9 +11,10 @@ sequence, never a test one). :func:`evaluate` writes ``results.json``, ``table.m
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,8 @@ from dlc.io import KittiSequence
 from dlc.loop.base import LoopDetector
 from dlc.loop.range_image import gt_projection_for, sequence_sensor
 
+log = logging.getLogger(__name__)
+
 #: ``sequences=auto``: those of these that exist under the dataset root
 DEFAULT_SEQUENCES = ("00", "02", "05", "08", "60", "70")
 
@@ -50,6 +53,15 @@ class Split:
     sequences: list[str]
     val_root: Path
     val_sequence: str | None
+    #: sensor name -> (root, validation sequence) for test sequences of that sensor
+    sensor_val: dict[str, tuple[Path, str]] = field(default_factory=dict)
+
+    def val_for(self, sensor_name: str) -> tuple[Path, str] | None:
+        """The validation sequence whose F1max threshold a test sequence of ``sensor_name``
+        is scored at: the sensor's own (``sensor_val_sequences``), else ``val_sequence``."""
+        if sensor_name in self.sensor_val:
+            return self.sensor_val[sensor_name]
+        return (self.val_root, self.val_sequence) if self.val_sequence else None
 
 
 def resolve_sequences(cfg: DictConfig, root: Path) -> list[str]:
@@ -97,11 +109,40 @@ def pick_val_sequence(cfg: DictConfig, root: Path, test_root: Path) -> str | Non
     return v
 
 
+def pick_sensor_val(cfg: DictConfig, root: Path) -> dict[str, tuple[Path, str]]:
+    """``sensor_val_sequences`` under ``sensor_val_root`` (those that exist), used when
+    ``val_sequence=auto`` on simulator data whose sensor is read from meta.yaml."""
+    if cfg.val_sequence != "auto" or not cfg.sensor_from_meta or not cfg.get("sensor_val_root"):
+        return {}
+    if not any((root / "sequences").glob("*/meta.yaml")):
+        return {}
+    vroot = Path(to_absolute_path(str(cfg.sensor_val_root)))
+    out = {}
+    for name, s in (cfg.get("sensor_val_sequences") or {}).items():
+        s = sequence_name(s)
+        if (vroot / "sequences" / s).is_dir():
+            out[str(name)] = (vroot, s)
+        else:
+            log.warning(
+                "no %s/sequences/%s: %s test sequences use val_sequence's threshold "
+                "(python scripts/make_synthetic.py suite=sensors)", vroot, s, name,
+            )  # fmt: skip
+    return out
+
+
 def resolve_split(cfg: DictConfig) -> Split:
     root = Path(to_absolute_path(str(cfg.dataset.root)))
     val_root = pick_val_root(cfg, root)
-    return Split(root, resolve_sequences(cfg, root), val_root,
-                 pick_val_sequence(cfg, val_root, root))  # fmt: skip
+    sequences = resolve_sequences(cfg, root)
+    sensor_val = pick_sensor_val(cfg, root)
+    for name, (vroot, v) in sensor_val.items():
+        if vroot == root and v in sequences:
+            raise ConfigError(
+                f"sequence {v} is the validation sequence of {name} (sensor_val_sequences): "
+                "evaluate it with val_sequence=none, or leave it out of sequences="
+            )
+    return Split(root, sequences, val_root, pick_val_sequence(cfg, val_root, root),
+                 sensor_val)  # fmt: skip
 
 
 def build_denoiser(name: str) -> Denoiser | None:
@@ -177,40 +218,28 @@ class _Run:
         self.curves: dict[str, dict[str, dict]] = {s: {} for s in split.sequences}
 
     def denoiser_pass(self, dn: str) -> None:
-        """Every detector on the validation then the test sequences, keyframes cleaned by
-        denoiser ``dn`` (built once, on the first sequence)."""
+        """Every detector on the test sequences, keyframes cleaned by denoiser ``dn`` (built
+        once, on the first sequence); each test sequence's operating threshold is the F1max
+        threshold on its validation sequence (:meth:`_validation`)."""
         cfg, split = self.cfg, self.split
-        denoiser = None
+        self._denoiser = None
+        self._validated: dict[tuple[str, str], dict[str, float | None]] = {}
         per_method: dict[str, dict] = {m: {} for m in self.loops}
-        thresholds: dict[str, float | None] = dict.fromkeys(self.loops)
-        for s in ([split.val_sequence] if split.val_sequence else []) + split.sequences:
-            is_val = s == split.val_sequence
-            seq = KittiSequence(split.val_root if is_val else split.root, s)
-            if seq.poses is None:
-                raise ConfigError(f"{seq.path}: loop-closure evaluation needs ground-truth poses")
-            sensor = sensor_for(cfg, seq)
-            if denoiser is None and dn != "none":
-                denoiser = build_denoiser(dn)
-            kcfg = cfg.keyframes
-            kfs = keyframes_from_ground_truth(
-                seq, min_distance=kcfg.min_distance, every=kcfg.every,
-                max_keyframes=kcfg.max_keyframes, local_map_frames=kcfg.local_map_frames,
-                denoiser=denoiser, progress=cfg.progress,
-            )  # fmt: skip
-            gt = ground_truth(cfg, split.root, seq, kfs, sensor)
+        for s in split.sequences:
+            seq, sensor, kfs, gt = self._prepare(split.root, s, dn)
+            val = split.val_for(str(sensor.get("name", "")))
+            thresholds = self._validation(val, dn, per_method) if val else None
             for m in self.loops:
                 det = run_detector(build_detector(m, cfg, sensor), kfs, cfg.progress, f"{m} {s}")
                 correct, has_loop = judge(det, gt)
-                if is_val:
-                    _, thr = pr.max_f1(pr_curve(det.score, correct, has_loop))
-                    thresholds[m] = thr if math.isfinite(thr) else None
-                    per_method[m][f"val:{s}"] = sequence_metrics(det, gt, thresholds[m])
-                    continue
                 label = method_label(m, dn)
                 write_detections(self.out_dir / "detections" / f"{label}_{s}.csv", det, kfs,
                                  correct, has_loop)  # fmt: skip
-                threshold = thresholds[m] if split.val_sequence else None
-                per_method[m][s] = metrics = sequence_metrics(det, gt, threshold)
+                per_method[m][s] = metrics = sequence_metrics(
+                    det, gt, thresholds[m] if thresholds else None
+                )
+                if val:
+                    metrics["val_sequence"] = f"{val[0].name}/{val[1]}"
                 self.curves[s][label] = {
                     k: v.tolist() for k, v in pr_curve(det.score, correct, has_loop).items()
                 }
@@ -220,6 +249,40 @@ class _Run:
                 self.write_results({"results": partial, "partial": True})
         for m in self.loops:
             self.results[method_label(m, dn)] = per_method[m]
+
+    def _prepare(self, root: Path, s: str, dn: str) -> tuple:
+        """``(sequence, sensor, keyframes, ground truth)`` of ``root/sequences/s``."""
+        cfg = self.cfg
+        seq = KittiSequence(root, s)
+        if seq.poses is None:
+            raise ConfigError(f"{seq.path}: loop-closure evaluation needs ground-truth poses")
+        sensor = sensor_for(cfg, seq)
+        if self._denoiser is None and dn != "none":
+            self._denoiser = build_denoiser(dn)
+        kcfg = cfg.keyframes
+        kfs = keyframes_from_ground_truth(
+            seq, min_distance=kcfg.min_distance, every=kcfg.every,
+            max_keyframes=kcfg.max_keyframes, local_map_frames=kcfg.local_map_frames,
+            denoiser=self._denoiser, progress=cfg.progress,
+        )  # fmt: skip
+        return seq, sensor, kfs, ground_truth(cfg, self.split.root, seq, kfs, sensor)
+
+    def _validation(self, val: tuple[Path, str], dn: str, per_method: dict) -> dict:
+        """Per detector, the F1max threshold on validation sequence ``val`` (root, name),
+        computed once per denoiser pass; its metrics go under ``val:<name>``."""
+        if val in self._validated:
+            return self._validated[val]
+        _, sensor, kfs, gt = self._prepare(*val, dn)
+        out: dict[str, float | None] = {}
+        for m in self.loops:
+            det = run_detector(build_detector(m, self.cfg, sensor), kfs, self.cfg.progress,
+                               f"{m} val {val[1]}")  # fmt: skip
+            correct, has_loop = judge(det, gt)
+            _, thr = pr.max_f1(pr_curve(det.score, correct, has_loop))
+            out[m] = thr if math.isfinite(thr) else None
+            per_method[m][f"val:{val[1]}"] = sequence_metrics(det, gt, out[m])
+        self._validated[val] = out
+        return out
 
     def _report(self, label: str, s: str, metrics: dict) -> None:
         self.console.print(

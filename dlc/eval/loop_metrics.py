@@ -82,7 +82,8 @@ def sequence_metrics(
     }
     if threshold is not None:
         p, r, tp, fp = at_threshold(det.score, correct, has_loop, threshold)
-        out.update(threshold=threshold, precision=p, recall=r, tp=tp, fp=fp)
+        f1_at = 2 * p * r / (p + r) if p + r > 0 else 0.0
+        out.update(threshold=threshold, precision=p, recall=r, f1=f1_at, tp=tp, fp=fp)
         pred_tp = np.isfinite(det.score) & (det.score >= threshold) & correct
     else:
         pred_tp = correct.copy()
