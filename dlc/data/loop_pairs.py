@@ -34,8 +34,9 @@ from dlc.geometry.se3 import inverse
 from dlc.io import KittiSequence
 from dlc.keyframes import select_keyframes
 from dlc.loop.overlap import overlap_with_range, relative_yaw, wrap_angle
-from dlc.loop.preprocess import Preprocessor
-from dlc.loop.range_image import RangeProjection, gt_projection_for
+from dlc.loop.preprocess import Preprocessor, network_projection
+from dlc.loop.range_image import RangeProjection, gt_projection_for, sequence_sensor
+from dlc.models.lc_net import LCNetConfig
 
 #: model settings the inputs depend on (the bank cache ignores the rest of the model config)
 INPUT_KEYS = ("encoder", "rows", "cols", "channels", "num_points", "max_range")
@@ -252,19 +253,26 @@ class LoopPairDataset(Dataset):
 def banks_from_config(
     root: str | Path,
     sequences: Sequence[str],
-    pre: Preprocessor,
+    model_cfg: LCNetConfig,
     sensor: Mapping[str, Any],
     gt_size: tuple[int | None, int | None],
     cfg: Mapping[str, Any],
     cache_dir: str | Path | None,
 ) -> list[KeyframeBank]:
-    """One bank per sequence, mining settings from ``cfg`` (``configs/train/loopnet/data``)."""
-    return [
-        build_bank(
+    """One bank per sequence, mining settings from ``cfg`` (``configs/train/loopnet/data``).
+    Each sequence's inputs and overlap ground truth use its own sensor (simulator
+    ``meta.yaml``, else ``sensor``): the network's grid over that sensor's vertical field of
+    view, as :class:`~dlc.loop.lcnet.LCNetDetector` projects with ``projection=sensor``."""
+    banks = []
+    for s in sequences:
+        seq = KittiSequence(root, str(s))
+        seq_sensor = sequence_sensor(seq, sensor)
+        pre = Preprocessor(model_cfg, network_projection(seq_sensor, model_cfg))
+        banks.append(build_bank(
             root,
             str(s),
             pre,
-            gt_projection_for(KittiSequence(root, str(s)), sensor, *gt_size),
+            gt_projection_for(seq, sensor, *gt_size),
             min_distance=float(cfg.get("min_distance", 2.0)),
             search_radius=float(cfg.get("search_radius", 15.0)),
             pairs_per_query=int(cfg.get("pairs_per_query", 10)),
@@ -273,6 +281,5 @@ def banks_from_config(
             revisit_gap_s=float(cfg.get("revisit_gap_s", 30.0)),
             max_keyframes=cfg.get("max_keyframes"),
             cache_dir=cache_dir,
-        )
-        for s in sequences
-    ]
+        ))  # fmt: skip
+    return banks

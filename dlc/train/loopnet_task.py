@@ -7,7 +7,7 @@ Config: ``configs/train/loopnet/train.yaml`` (groups ``model``, ``loss``, ``data
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +16,7 @@ import torch
 
 from dlc.data.loop_pairs import LoopPairDataset, banks_from_config
 from dlc.errors import ConfigError, DataError
-from dlc.loop.preprocess import Preprocessor, network_projection
+from dlc.loop.preprocess import network_projection
 from dlc.loop.range_image import RangeProjection
 from dlc.models.lc_net import LCNet, LCNetConfig
 from dlc.pr import average_precision
@@ -82,6 +82,10 @@ class LoopData:
     mining settings are those of :func:`dlc.data.loop_pairs.build_bank`, distances in metres).
 
     ``forbidden_sequences`` (the test sequences) are refused in training and validation.
+    ``extra_sources`` pools more roots: ``[{root, train_sequences, val_sequences}, ...]``
+    (the multi-sensor suite, ``data=sensors``). Every sequence is projected with its own
+    sensor (simulator ``meta.yaml``, else the config's ``sensor``), as the detector does with
+    ``projection=sensor``.
     """
 
     root: str
@@ -106,19 +110,27 @@ class LoopData:
     hard_fraction: float
     epoch_size: int
     val_size: int
+    extra_sources: list = field(default_factory=list)
 
-    def sequences(self) -> tuple[list[str], list[str]]:
-        """Training and validation sequence names, after the checks."""
-        if not (Path(self.root) / "sequences").is_dir():
-            raise DataError(
-                self.root, "no sequences/ folder: generate it with scripts/make_synthetic.py"
-            )
-        train = [str(s) for s in self.train_sequences]
-        val = [str(s) for s in self.val_sequences]
-        bad = {str(s) for s in self.forbidden_sequences} & set(train + val)
-        if bad:
-            raise ConfigError(f"test sequences {sorted(bad)} in training")
-        return train, val
+    def sources(self) -> list[tuple[str, list[str], list[str]]]:
+        """``(root, training names, validation names)`` per source, after the checks."""
+        out = []
+        first = dict(root=self.root, train_sequences=self.train_sequences,
+                     val_sequences=self.val_sequences)  # fmt: skip
+        srcs = [first] + [dict(s) for s in self.extra_sources]
+        for src in srcs:
+            root = str(src["root"])
+            if not (Path(root) / "sequences").is_dir():
+                raise DataError(
+                    root, "no sequences/ folder: generate it with scripts/make_synthetic.py"
+                )
+            train = [str(s) for s in src.get("train_sequences") or []]
+            val = [str(s) for s in src.get("val_sequences") or []]
+            bad = {str(s) for s in self.forbidden_sequences} & set(train + val)
+            if bad:
+                raise ConfigError(f"test sequences {sorted(bad)} in training ({root})")
+            out.append((root, train, val))
+        return out
 
     def pair_settings(self) -> dict[str, float]:
         """The :class:`~dlc.data.loop_pairs.LoopPairDataset` labelling / sampling settings."""
@@ -142,15 +154,18 @@ def make_loopnet_task(
     """The task builder of ``configs/train/loopnet/train.yaml``: keyframe banks of the
     training / validation sequences (range images through ``sensor``'s projection), the pair
     datasets and the task, its LC-Net initialised under ``torch.manual_seed(seed)``."""
-    train_seqs, val_seqs = data.sequences()
+    sources = data.sources()
     projection = network_projection(sensor, model)
-    pre = Preprocessor(model, projection)
     gt_size = (data.gt_rows, data.gt_cols)
     mining = vars(data)
-    train_banks = banks_from_config(data.root, train_seqs, pre, sensor, gt_size, mining,
-                                    data.cache_dir)  # fmt: skip
-    val_banks = banks_from_config(data.root, val_seqs, pre, sensor, gt_size, mining,
-                                  data.cache_dir)  # fmt: skip
+    train_banks, val_banks = [], []
+    for root, train, val in sources:
+        train_banks += banks_from_config(root, train, model, sensor, gt_size, mining,
+                                         data.cache_dir)  # fmt: skip
+        val_banks += banks_from_config(root, val, model, sensor, gt_size, mining,
+                                       data.cache_dir)  # fmt: skip
+    train_seqs = [s for _, train, _ in sources for s in train]
+    val_seqs = [s for _, _, val in sources for s in val]
     yaw_cols = model.cols if model.encoder == "range" else model.point_columns
     common = dict(encoder=model.encoder, yaw_cols=yaw_cols, **data.pair_settings())
     train_set = LoopPairDataset(train_banks, epoch_size=int(data.epoch_size), seed=0, **common)
