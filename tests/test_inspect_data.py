@@ -35,6 +35,8 @@ def test_facts_match_the_files(tmp_path):
     assert facts["scan_rate_hz"] == round(1.0 / float(np.median(np.diff(times))), 2)
     assert facts["scan_correction"] == "none"  # simulated scans never get KITTI's fix
     assert (facts["sensor"], facts["beams"]) == ("vlp16 (meta.yaml)", 16)  # the simulated one
+    # the VLP-16 keeps the default verification thresholds
+    assert facts["loop_verification"] == "fitness >= 0.7, structure >= 0.8, at most 4 m apart"
     assert out["warnings"] == []
 
 

@@ -3,9 +3,9 @@
 Reads the first ``frames`` scans of ``cfg.dataset`` and reports the sensor (beams and vertical
 field of view, from the sensor config or inferred from the scans' elevations with
 ``sensor=auto``), the intensity range and the raw scale the reader divides by, the scan rate,
-points per scan, per-point times, the deskew and scan-correction decisions and the keyframe
-spacing; it warns on scan names that sort differently as text and as numbers, identical
-consecutive scans and all-zero scans.
+points per scan, per-point times, the deskew and scan-correction decisions, the keyframe
+spacing and the loop-verification thresholds this sensor gets; it warns on scan names that
+sort differently as text and as numbers, identical consecutive scans and all-zero scans.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from dlc.errors import ConfigError
+from dlc.eval.script_config import compose_option
 from dlc.io.validation import unpadded_names
 from dlc.keyframes import KeyframeRule
 from dlc.loop.range_image import RangeProjection, sequence_sensor
@@ -39,6 +40,15 @@ def sensor_summary(seq, sensor: DictConfig, first_scan: np.ndarray) -> dict:
                 "fov_deg": (round(proj.fov_down_deg, 1), round(proj.fov_up_deg, 1))}  # fmt: skip
     return {"sensor": f"{sensor.name} (set)", "beams": int(sensor.rows),
             "fov_deg": (float(sensor.fov_down_deg), float(sensor.fov_up_deg))}  # fmt: skip
+
+
+def loop_verification(sensor: dict) -> str:
+    """The open3d loop-verification thresholds ``pipeline=full`` uses for ``sensor`` (its
+    ``verification`` settings over the group's)."""
+    verifier = instantiate(compose_option("verification", "open3d")).for_sensor(sensor)
+    return (f"fitness >= {verifier.min_fitness:g}, structure >= "
+            f"{verifier.min_structure_fitness:g}, at most {verifier.max_translation_m:g} m "
+            "apart")  # fmt: skip
 
 
 def keyframe_spacing(poses: np.ndarray | None, keyframes: DictConfig) -> str:
@@ -96,6 +106,9 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
             cfg.scan_correction, dataset_choice, seq, OmegaConf.select(cfg, "sensor.name")
         ),
         "keyframes": keyframe_spacing(seq.poses, cfg.keyframes),
+        "loop_verification": loop_verification(
+            sequence_sensor(seq, OmegaConf.to_container(cfg.sensor, resolve=True))
+        ),
     }
     order = unpadded_names(list(getattr(seq, "scan_paths", [])))
     found = [order] if order else []
