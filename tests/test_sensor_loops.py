@@ -90,7 +90,7 @@ def _calibration_run(root: Path, run: Path, sensor: str) -> None:
     write_calib(seq / "calib.txt", np.eye(4))
     write_times(seq / "times.txt", np.arange(40) * 2.0)
     write_poses(root / "poses" / "35.txt", poses, np.eye(4))
-    (seq / "meta.yaml").write_text(yaml.safe_dump({"sensor_config": {"name": sensor}}))
+    (seq / "meta.yaml").write_text(yaml.safe_dump({"sensor_config": {"name": sensor, "rows": 16}}))
     for i in range(40):
         write_scan(seq / "velodyne" / f"{i:06d}.bin", np.ones((4, 4), np.float32))
     run.mkdir(parents=True)

@@ -31,6 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 from dlc.errors import ConfigError, DataError
 from dlc.eval.script_config import sequence_name
 from dlc.io import KittiSequence
+from dlc.loop.range_image import sequence_sensor
 from dlc.markdown import markdown_table
 from dlc.slam.outputs import read_loops
 
@@ -51,11 +52,7 @@ def _script(name: str, args: Sequence[str], log: Path) -> None:
 
 def sequence_sensor_name(root: Path, name: str) -> str:
     """The sensor recorded in ``root/sequences/<name>/meta.yaml`` (``?`` without one)."""
-    meta = KittiSequence(root, name).meta or {}
-    for key in ("sensor_config", "sensor"):
-        if isinstance(meta.get(key), Mapping):
-            return str(meta[key].get("name", "?"))
-    return "?"
+    return str(sequence_sensor(KittiSequence(root, name), {}).get("name", "?"))
 
 
 def loop_eval(cfg: DictConfig, root: Path, sequences: list[str], out: Path) -> dict:
@@ -113,6 +110,12 @@ def _f(x) -> str:
     return "n/a" if x is None else f"{x:.3f}"
 
 
+def _recall(by_direction: Mapping, direction: str) -> str:
+    """Recall@1 of one revisit direction, ``-`` when the sequence has none."""
+    entry = by_direction.get(direction) or {}
+    return _f(entry.get("recall_at_1")) if entry.get("loops") else "-"
+
+
 def results_table(per_sequence: Mapping[str, Mapping]) -> str:
     """One row per test sequence: both detectors' F1max, LC-Net's P / R / F1 at its threshold
     and the pipeline's accepted loops."""
@@ -126,8 +129,7 @@ def results_table(per_sequence: Mapping[str, Mapping]) -> str:
         body.append([
             s, r["sensor"], str(lc.get("val_sequence", "-")), _f(lc["f1_max"]),
             f"{_f(lc.get('precision'))} / {_f(lc.get('recall'))} / {_f(lc.get('f1'))}",
-            f"{_f(bd.get('same', {}).get('recall_at_1'))} / "
-            f"{_f(bd.get('opposite', {}).get('recall_at_1'))}",
+            f"{_recall(bd, 'same')} / {_recall(bd, 'opposite')}",
             _f(sc["f1_max"]), _f(sc.get("f1")), str(sl.get("accepted", "-")),
             f"{sl['max_distance_m']:.2f}" if sl else "-",
         ])  # fmt: skip

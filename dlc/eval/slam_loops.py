@@ -24,6 +24,7 @@ from rich.table import Table
 from dlc.errors import ConfigError
 from dlc.eval.loop_ground_truth import distance_ground_truth
 from dlc.io import KittiSequence
+from dlc.loop.range_image import sequence_sensor
 from dlc.slam.outputs import read_keyframes, read_loops
 
 
@@ -111,11 +112,7 @@ def run_sensor(run: Path, root: str | Path) -> str:
     """Name of the sensor of the sequence the run in ``run`` processed (its meta.yaml; ``""``
     when it records none)."""
     metrics = json.loads((run / "metrics.json").read_text())
-    meta = KittiSequence(root, metrics["sequence"]).meta or {}
-    for key in ("sensor_config", "sensor"):
-        if isinstance(meta.get(key), dict):
-            return str(meta[key].get("name", ""))
-    return ""
+    return str(sequence_sensor(KittiSequence(root, metrics["sequence"]), {}).get("name", ""))
 
 
 def calibrate_verification(cfg: DictConfig) -> dict:
