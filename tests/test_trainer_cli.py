@@ -180,6 +180,13 @@ def test_training_configs_compose_to_the_documented_schedules():
     epochs, lrs = schedule(cfg)
     assert epochs == 280 and lrs == pytest.approx([5e-4 * 0.98**k for k in (1, 2, 3)])
     assert cfg.data.epoch_size == 8192 and cfg.trainer.batch_size == 32
+    # the shipped LC-Net: five sensors, 60 epochs x0.96
+    cfg = composed("loopnet", ["experiment=sensors"])
+    epochs, lrs = schedule(cfg)
+    assert epochs == 60 and lrs == pytest.approx([1e-3 * 0.96**k for k in (1, 2, 3)])
+    assert cfg.data.root == "datasets/synthetic_loop"
+    assert [src.root for src in cfg.data.extra_sources] == ["datasets/synthetic_sensors"]
+    assert "50" in cfg.data.forbidden_sequences  # the sensor test sequences
     # another scheduler: the profile's gamma is the exponential one's, so drop it
     _, lrs = schedule(
         composed("loopnet", ["trainer/scheduler=constant", "~trainer.scheduler.gamma"])
