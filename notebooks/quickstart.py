@@ -78,14 +78,15 @@ print("noise labels:", stats["label_fractions"])
 #
 # (the checkpoints given as absolute paths, since the notebook may run from `notebooks/`;
 # `loop.min_time_gap_s=20`: the lap takes only ~23 s, and the detector's default (candidates
-# at least 30 s older, and 8 m back along the path) would hide the revisit; `plots=false`:
-# this notebook draws its own).
+# at least 30 s older, and 8 m back along the path) would hide the revisit; `loop.top_k=3`:
+# verify the detector's three best candidates, since in this one small block many keyframes
+# look alike; `plots=false`: this notebook draws its own).
 
 # %%
 out_dir = WORK / "run"
 overrides = [
     "dataset=synthetic", f"dataset.root={WORK / 'data'}", "dataset.sequence=00",
-    "sensor=vlp16", "pipeline=full", "denoiser=dnet", "loop=lcnet", "loop.min_time_gap_s=20",
+    "sensor=vlp16", "pipeline=full", "denoiser=dnet", "loop=lcnet", "loop.min_time_gap_s=20", "loop.top_k=3",
     "backend=isam2",
     f"denoiser.checkpoint={REPO / 'checkpoints' / 'denoise_net.pt'}",
     f"loop.checkpoint={REPO / 'checkpoints' / 'lc_net.pt'}",
