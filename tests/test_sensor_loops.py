@@ -189,3 +189,11 @@ def test_sensor_checks_pass_and_fail_by_the_targets():
     assert [round(c["value"], 3) for c in ratio] == [round(0.6 / 0.7, 3), 0.6]
     table = results_table(per)
     assert "| 50 | vlp16 | s/35 | 0.700 |" in table and "| 6.00 |" in table
+
+
+def test_bench_sensors_names_the_suite_to_generate_when_its_sequences_are_missing(tmp_path):
+    cmd = [sys.executable, str(ROOT / "scripts" / "bench_sensors.py"), f"root={tmp_path}",
+           f"out_dir={tmp_path / 'out'}"]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert res.returncode == 2
+    assert "suite=sensors_test" in res.stderr and "['50', '51', '52']" in res.stderr
