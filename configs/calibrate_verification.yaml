@@ -8,8 +8,9 @@
 # within true_distance_m (ground truth). Never calibrate on a test sequence.
 defaults:
   - dataset: synthetic
-  - sensor: null          # sensor=NAME: the runs must be of that sensor (meta.yaml), and the
-                          # choice is printed as its configs/sensor/NAME.yaml verification block
+  - sensor: null          # sensor=NAME: the runs must be of that sensor (meta.yaml); a choice
+                          # that only tightens the configured thresholds (losing no true
+                          # candidate) is printed as its configs/sensor/NAME.yaml block
   - verification: open3d  # the method the runs used; its thresholds are scored as the default
   - _self_
 

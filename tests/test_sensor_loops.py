@@ -133,7 +133,7 @@ def test_calibration_per_sensor_leaves_out_what_the_distance_gate_rejects(tmp_pa
     assert got["min_structure_fitness"] > 0.7 or got["min_fitness"] > 0.75
     assert got["configured"] == {"min_fitness": 0.7, "min_structure_fitness": 0.8,
                                  "true_accepted": 10, "false_accepted": 0}  # fmt: skip
-    assert "configs/sensor/vlp16.yaml" in res.stdout
+    assert got["tightens_configured"] and "configs/sensor/vlp16.yaml" in res.stdout
     # runs of another sensor are refused, naming both
     res = _calibrate("sensor=ouster64", f"runs=[{tmp_path / 'run'}]", data,
                      f"out_dir={tmp_path / 'out2'}")  # fmt: skip

@@ -216,14 +216,16 @@ class _Run:
         self.console = Console()
         self.results: dict[str, dict] = {}
         self.curves: dict[str, dict[str, dict]] = {s: {} for s in split.sequences}
+        self._denoiser: Denoiser | None = None  # of the current denoiser pass
+        #: per validation sequence (root, name), the detectors' thresholds of the current pass
+        self._validated: dict[tuple[Path, str], dict[str, float | None]] = {}
 
     def denoiser_pass(self, dn: str) -> None:
         """Every detector on the test sequences, keyframes cleaned by denoiser ``dn`` (built
         once, on the first sequence); each test sequence's operating threshold is the F1max
         threshold on its validation sequence (:meth:`_validation`)."""
         cfg, split = self.cfg, self.split
-        self._denoiser = None
-        self._validated: dict[tuple[str, str], dict[str, float | None]] = {}
+        self._denoiser, self._validated = None, {}  # per denoiser pass
         per_method: dict[str, dict] = {m: {} for m in self.loops}
         for s in split.sequences:
             seq, sensor, kfs, gt = self._prepare(split.root, s, dn)

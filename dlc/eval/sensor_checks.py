@@ -31,7 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 from dlc.errors import ConfigError, DataError
 from dlc.eval.script_config import sequence_name
 from dlc.io import KittiSequence
-from dlc.loop.range_image import sequence_sensor
+from dlc.loop.range_image import recorded_sensor_name
 from dlc.markdown import markdown_table
 from dlc.slam.outputs import read_loops
 
@@ -48,11 +48,6 @@ def _script(name: str, args: Sequence[str], log: Path) -> None:
     if proc.returncode != 0:
         tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["?"]
         raise DataError(log, f"{name} failed: {tail[0][:200]}")
-
-
-def sequence_sensor_name(root: Path, name: str) -> str:
-    """The sensor recorded in ``root/sequences/<name>/meta.yaml`` (``?`` without one)."""
-    return str(sequence_sensor(KittiSequence(root, name), {}).get("name", "?"))
 
 
 def loop_eval(cfg: DictConfig, root: Path, sequences: list[str], out: Path) -> dict:
@@ -159,7 +154,7 @@ def run(cfg: DictConfig) -> dict:
     loops = loop_eval(cfg, root, sequences, out_dir / "loop_eval")
     per_sequence: dict[str, dict] = {}
     for s in sequences:
-        per_sequence[s] = {"sensor": sequence_sensor_name(root, s),
+        per_sequence[s] = {"sensor": recorded_sensor_name(KittiSequence(root, s)) or "?",
                            **{m: loops[m][s] for m in ("lcnet", "scancontext")}}  # fmt: skip
         if cfg.slam:
             print(f"pipeline=full on {s} ...", flush=True)

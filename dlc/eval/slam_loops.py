@@ -24,7 +24,7 @@ from rich.table import Table
 from dlc.errors import ConfigError
 from dlc.eval.loop_ground_truth import distance_ground_truth
 from dlc.io import KittiSequence
-from dlc.loop.range_image import sequence_sensor
+from dlc.loop.range_image import recorded_sensor_name
 from dlc.slam.outputs import read_keyframes, read_loops
 
 
@@ -112,7 +112,7 @@ def run_sensor(run: Path, root: str | Path) -> str:
     """Name of the sensor of the sequence the run in ``run`` processed (its meta.yaml; ``""``
     when it records none)."""
     metrics = json.loads((run / "metrics.json").read_text())
-    return str(sequence_sensor(KittiSequence(root, metrics["sequence"]), {}).get("name", ""))
+    return recorded_sensor_name(KittiSequence(root, metrics["sequence"]))
 
 
 def calibrate_verification(cfg: DictConfig) -> dict:
@@ -152,12 +152,17 @@ def calibrate_verification(cfg: DictConfig) -> dict:
         f"choice: verification.min_fitness={f} verification.min_structure_fitness={s}"
         f" -> {tp}/{int(true.sum())} true accepted, {fp} false"
     )
-    if sensor:
+    tightens = f >= v.min_fitness and s >= v.min_structure_fitness and tp >= default_tp
+    if sensor and tightens:
         Console().print(
-            f"for configs/sensor/{sensor}.yaml, where the configured thresholds accept more "
-            f"than max_false={cfg.max_false} false candidates:\n"
-            f"verification:\n  {v.method}:\n    min_fitness: {f}\n"
+            f"for configs/sensor/{sensor}.yaml (tighter than the configured thresholds, no true "
+            f"candidate lost):\nverification:\n  {v.method}:\n    min_fitness: {f}\n"
             f"    min_structure_fitness: {s}"
+        )
+    elif sensor:
+        Console().print(
+            f"configs/sensor/{sensor}.yaml: keep the configured thresholds (the choice would "
+            "loosen them; a sensor's thresholds only tighten the defaults)"
         )
     result = {
         "sensor": sensor or None,
@@ -170,6 +175,7 @@ def calibrate_verification(cfg: DictConfig) -> dict:
         },  # fmt: skip
         "min_fitness": f,
         "min_structure_fitness": s,
+        "tightens_configured": bool(tightens),
         "true_accepted": tp,
         "true_total": int(true.sum()),
         "false_accepted": fp,

@@ -301,3 +301,8 @@ def sequence_sensor(seq, sensor: Mapping[str, Any]) -> dict:
         if isinstance(s, Mapping) and ("rows" in s or "beams" in s):
             return {**sensor_pipeline_settings(str(s.get("name", ""))), **dict(s)}
     return dict(sensor)
+
+
+def recorded_sensor_name(seq) -> str:
+    """Name of the sensor a sequence's ``meta.yaml`` records (simulator), ``""`` when none."""
+    return str(sequence_sensor(seq, {}).get("name", ""))
