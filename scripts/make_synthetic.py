@@ -36,6 +36,7 @@ def summary_table(rows: list[dict], title: str) -> Table:
         "ghost",
         "outlier",
         "mixed",
+        "weather",
         "path (m)",
         "revisits same",
         "revisits opp.",
@@ -47,8 +48,8 @@ def summary_table(rows: list[dict], title: str) -> Table:
         lf, ev, fr = r["label_fractions"], r["revisit_events"], r["revisit_frames"]
         table.add_row(
             r["sequence"], r.get("scene", ""), r.get("sensor", ""), str(r["frames"]),
-            f"{r['points_per_frame']:.0f}", *(f"{100 * lf[k]:.2f}%" for k in
-                                             ("clean", "ghost", "outlier", "mixed")),
+            f"{r['points_per_frame']:.0f}", *(f"{100 * lf.get(k, 0.0):.2f}%" for k in
+                                             ("clean", "ghost", "outlier", "mixed", "weather")),
             f"{r['path_length_m']:.0f}", f"{ev['same']} ({fr['same']} fr)",
             f"{ev['opposite']} ({fr['opposite']} fr)", f"{ev['crossing']} ({fr['crossing']} fr)",
             "skipped" if r.get("skipped") else f"{r.get('seconds', 0):.1f}",

@@ -14,7 +14,7 @@ from dlc.config_path import config_dir
 from dlc.geometry.se3 import transform_points, yaw_of
 from dlc.io import KittiSequence
 from dlc.io.kitti import read_calib, read_imu, read_poses
-from dlc.io.labels import CLEAN, GHOST, MIXED, OUTLIER, noise_label
+from dlc.io.labels import CLEAN, GHOST, MIXED, OUTLIER, WEATHER, noise_label
 from dlc.io.ply import read_mesh
 from dlc.sim import (
     TR,
@@ -325,6 +325,45 @@ def test_mirror_ghost_lies_at_the_total_path_length():
     assert scan.points[fwd, 0] == pytest.approx(15.0, abs=5e-3)  # 2 mm offsets off the surfaces
     assert scan.clean[: len(scan.points)][fwd, 0] == pytest.approx(5.0, abs=1e-4)
     assert np.all(lab[~fwd] == CLEAN) and scan.points[~fwd, 0] == pytest.approx(-5.0, abs=1e-4)
+
+
+def test_weather_particles_lie_in_front_of_the_surface_with_the_configured_statistics():
+    """Walls 10 m in front and behind, every ray hits: with rate 0.3 and range scale 3 m, a ray
+    returns a particle when one falls within the 10 m wall and the 8 m cap: P = 0.3 (1 -
+    exp(-7.5 / 3)) per ray (0.5 m minimum range); particle ranges follow the truncated
+    exponential, reflectance uniform in the configured band, clean/ keeps the wall behind; without
+    a weather block the scan is the clear-weather one, bit for bit."""
+    caster = _walls((10.0, mat.DIFFUSE), (-10.0, mat.DIFFUSE))
+    sensor = Sensor({**_SENSOR, "rows": 64, "columns": 360})
+    clear = {"mixed": {"prob": 0.0}, "outlier": {"prob": 0.0},
+             "dropout": {"prob": 0.0, "low_intensity_prob": 0.0}}  # fmt: skip
+    weather = {"rate": 0.3, "range_scale_m": 3.0, "max_range_m": 8.0, "intensity": [0.0, 0.02]}
+    scans = [
+        simulate_scan(
+            caster, _Straight(0.0), sensor, nz.merge_defaults(cfg), 0.0, np.random.default_rng(5)
+        )
+        for cfg in (clear, {**clear, "weather": weather})
+    ]
+    no_weather = simulate_scan(caster, _Straight(0.0), sensor,
+                               nz.merge_defaults({**clear, "weather": {**weather, "rate": 0.0}}),
+                               0.0, np.random.default_rng(5))  # fmt: skip
+    assert np.array_equal(scans[0].points, no_weather.points)
+    plain, snowy = scans
+    assert len(snowy.points) == len(plain.points)  # a particle replaces the ray's return
+    lab = noise_label(snowy.labels)
+    snow = lab == WEATHER
+    assert np.all(lab[~snow] == CLEAN) and np.all(snowy.labels[snow] >> 24 == nz.WEATHER_FX)
+    rays = len(snowy.points)
+    r = np.linalg.norm(snowy.points[:, :3], axis=1)
+    wall = np.linalg.norm(snowy.clean[:rays, :3], axis=1)
+    expected = 0.3 * (1 - np.exp(-7.5 / 3.0))
+    assert snow.mean() == pytest.approx(expected, abs=4 * np.sqrt(expected / rays))
+    assert np.all((r[snow] >= 0.5) & (r[snow] <= 8.0) & (r[snow] < wall[snow]))
+    # truncated exponential on [0.5, 8]: mean 0.5 + 3 - 7.5 e^-2.5 / (1 - e^-2.5)
+    mean = 0.5 + 3.0 - 7.5 * np.exp(-2.5) / (1 - np.exp(-2.5))
+    assert r[snow].mean() == pytest.approx(mean, abs=0.15)
+    assert np.all((snowy.points[snow, 3] >= 0.0) & (snowy.points[snow, 3] <= 0.02))
+    assert np.allclose(np.abs(snowy.clean[:rays][snow, 0]), 10.0, atol=1e-3)
 
 
 def test_noise_helpers_by_hand():

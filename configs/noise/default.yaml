@@ -19,3 +19,7 @@ dropout:
   prob: 0.01
   low_intensity: 0.02
   low_intensity_prob: 0.3
+# Falling snow / rain (off unless a sequence gives the block; dlc/sim/noise.py, item 4), e.g.
+#   weather: {rate: 0.1, range_scale_m: 6.0, max_range_m: 30.0, intensity: [0.0, 0.04]}
+# rate: P(particle) per ray that meets a surface; range ~ min_range + Exp(range_scale_m), kept
+# in front of the return and within max_range_m; reflectance uniform in `intensity`.

@@ -8,8 +8,9 @@ CLEAN = 0  #: a true return from the first surface hit
 GHOST = 1  #: reflection ghost: multi-path behind glass / mirror-like surfaces
 OUTLIER = 2  #: spurious outlier
 MIXED = 3  #: mixed pixel at a depth edge
+WEATHER = 4  #: return from a falling particle (snowflake, raindrop) in front of the surface
 
-NAMES = {CLEAN: "clean", GHOST: "ghost", OUTLIER: "outlier", MIXED: "mixed"}
+NAMES = {CLEAN: "clean", GHOST: "ghost", OUTLIER: "outlier", MIXED: "mixed", WEATHER: "weather"}
 
 
 def noise_label(labels: np.ndarray) -> np.ndarray:

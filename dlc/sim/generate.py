@@ -24,7 +24,7 @@ from dlc.io.kitti import (
     write_scan,
     write_times,
 )  # fmt: skip
-from dlc.io.labels import CLEAN, GHOST, MIXED, NAMES, OUTLIER, noise_label
+from dlc.io.labels import NAMES, noise_label
 from dlc.io.ply import write_mesh
 from dlc.sim import noise as nz
 from dlc.sim import plots
@@ -92,7 +92,7 @@ def is_complete(seq_dir: Path, cfg: dict | str | None = None) -> bool:
 
 def _label_fractions(counts: np.ndarray) -> dict:
     total = max(int(counts.sum()), 1)
-    return {NAMES[k]: round(float(counts[k]) / total, 5) for k in (CLEAN, GHOST, OUTLIER, MIXED)}
+    return {NAMES[k]: round(float(counts[k]) / total, 5) for k in sorted(NAMES)}
 
 
 def resolve_config(cfg) -> dict:
@@ -150,9 +150,9 @@ def _write_frames(tmp: Path, cfg: dict, name: str, world: World, traj: Trajector
                   sensor: Sensor, times: np.ndarray, progress: bool,
                   threads: int) -> tuple[np.ndarray, list[int]]:  # fmt: skip
     """Simulate and write every frame (and scan_labels.png of the middle one); returns the
-    noise-label counts (clean, ghost, outlier, mixed) and the points per frame."""
+    noise-label counts (dlc.io.labels.NAMES order) and the points per frame."""
     caster = RayCaster(world.mesh, nthreads=threads)
-    counts = np.zeros(4, np.int64)
+    counts = np.zeros(len(NAMES), np.int64)
     n_points = []
     mid = len(times) // 2
     bar = tqdm(total=len(times), desc=f"{name} {world.name}/{sensor.name}", unit="frame",
@@ -164,7 +164,7 @@ def _write_frames(tmp: Path, cfg: dict, name: str, world: World, traj: Trajector
         write_labels(tmp / "labels" / f"{stem}.label", scan.labels)
         write_scan(tmp / "clean" / f"{stem}.bin", scan.clean)
         write_point_timestamps(tmp / "timestamps" / f"{stem}.bin", scan.timestamps)
-        counts += np.bincount(noise_label(scan.labels), minlength=4)[:4]
+        counts += np.bincount(noise_label(scan.labels), minlength=len(NAMES))[: len(NAMES)]
         n_points.append(len(scan.points))
         if k == mid:
             plots.scan_labels(tmp / "scan_labels.png", scan.points, scan.labels,
@@ -196,8 +196,8 @@ CONVENTIONS = {
     "timestamps/ are seconds after it",
     "clean": "row i < len(velodyne) is the noise-free first-surface return of the same ray "
     "as velodyne row i; later rows are rays that hit but were dropped",
-    "labels": "bits 0-15 noise label (0 clean, 1 ghost, 2 outlier, 3 mixed), bits 16-23 "
-    "material of the first surface, bits 24-31 effect (dlc.sim.noise.EFFECTS)",
+    "labels": "bits 0-15 noise label (0 clean, 1 ghost, 2 outlier, 3 mixed, 4 weather), "
+    "bits 16-23 material of the first surface, bits 24-31 effect (dlc.sim.noise.EFFECTS)",
     "poses": "poses/XX.txt via dlc.io.kitti.write_poses with Tr of calib.txt; world = "
     "first LiDAR pose; mesh.ply in the same world frame",
 }

@@ -14,9 +14,17 @@ Per ray, in this order (each ray gets at most one effect; parameters in ``config
    probability ``prob``, a range between the two (fraction uniform in ``fraction``), label MIXED.
 3. **spurious outliers** (dust, rain, electronics): with ``prob`` per returning ray the range is
    replaced by a uniform one between ``min_range`` and the true range, label OUTLIER.
-4. **dropout**: each remaining return is lost with ``prob`` (plus ``low_intensity_prob`` when the
+4. **weather** (falling snow or rain; only when the noise config has a ``weather`` block with
+   ``rate`` > 0): each ray that met a surface meets a particle with probability ``rate``, at a
+   range drawn as ``min_range + Exp(range_scale_m)``: detectable echoes from particles far
+   smaller than the beam come from near the sensor. If the particle lies in front of the
+   return and within ``max_range_m`` it replaces it (a single, strongest-return sensor), with
+   reflectance uniform in ``intensity`` (a particle fills a small part of the beam), label
+   WEATHER. Rays that hit nothing get no particle return (the simulator has no clean
+   return for them).
+5. **dropout**: each remaining return is lost with ``prob`` (plus ``low_intensity_prob`` when the
    echo is weaker than ``low_intensity``); lost returns only appear in ``clean/`` (see dlc.sim).
-5. **range noise**: Gaussian, sigma = sensor ``range_sigma_m`` (+ ``foliage_extra_sigma_m`` on
+6. **range noise**: Gaussian, sigma = sensor ``range_sigma_m`` (+ ``foliage_extra_sigma_m`` on
    foliage), added to every return except outliers. Intensities get ``intensity_sigma`` noise.
 
 Intensity (reflectance in [0, 1]) = albedo * (0.2 + 0.8 |cos(incidence)|) * exp(-range / 250 m);
@@ -31,9 +39,9 @@ from __future__ import annotations
 
 import numpy as np
 
-NONE, REFLECT, TRANSMIT, OUTLIER_FX, MIXED_FX, GLASS_ECHO = 0, 1, 2, 3, 4, 5
+NONE, REFLECT, TRANSMIT, OUTLIER_FX, MIXED_FX, GLASS_ECHO, WEATHER_FX = 0, 1, 2, 3, 4, 5, 6
 EFFECTS = {NONE: "none", REFLECT: "reflection", TRANSMIT: "transmission", OUTLIER_FX: "outlier",
-           MIXED_FX: "mixed", GLASS_ECHO: "glass_echo"}  # fmt: skip
+           MIXED_FX: "mixed", GLASS_ECHO: "glass_echo", WEATHER_FX: "weather"}  # fmt: skip
 
 DEFAULTS = {
     "enabled": True,
@@ -56,6 +64,11 @@ DEFAULTS = {
     "dropout": {"prob": 0.01, "low_intensity": 0.02, "low_intensity_prob": 0.3},
 }
 
+#: filled in only when a noise config has a ``weather`` block (clear weather otherwise, and the
+#: config, its fingerprint and every random draw stay those of a sequence without weather)
+WEATHER_DEFAULTS = {"rate": 0.0, "range_scale_m": 6.0, "max_range_m": 30.0,
+                    "intensity": [0.0, 0.04]}  # fmt: skip
+
 
 def merge_defaults(cfg: dict | None) -> dict:
     """Noise config with every missing key filled from :data:`DEFAULTS` (one level deep)."""
@@ -66,6 +79,8 @@ def merge_defaults(cfg: dict | None) -> dict:
             out[key] = {**value, **dict(cfg.get(key) or {})}
         else:
             out[key] = cfg.get(key, value)
+    if cfg.get("weather") is not None:
+        out["weather"] = {**WEATHER_DEFAULTS, **dict(cfg["weather"])}
     return out
 
 

@@ -11,11 +11,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
-from dlc.io.labels import CLEAN, GHOST, MIXED, NAMES, OUTLIER, noise_label  # noqa: E402
+from dlc.io.labels import CLEAN, GHOST, MIXED, NAMES, OUTLIER, WEATHER, noise_label  # noqa: E402
 from dlc.sim import materials as mat  # noqa: E402
 from dlc.sim.revisits import CROSSING, OPPOSITE, SAME, Revisits  # noqa: E402
 
-LABEL_COLORS = {CLEAN: "#9a9a9a", GHOST: "#e0201b", OUTLIER: "#ff9900", MIXED: "#1f5fe0"}
+LABEL_COLORS = {
+    CLEAN: "#9a9a9a",
+    GHOST: "#e0201b",
+    OUTLIER: "#ff9900",
+    MIXED: "#1f5fe0",
+    WEATHER: "#a020c0",
+}
 _PNG_META = {"Software": None}  # no version string -> byte-identical files across runs
 
 
@@ -85,7 +91,7 @@ def scan_labels(path: Path, points: np.ndarray, labels: np.ndarray, title: str,
                              gridspec_kw={"width_ratios": [1, 1]})  # fmt: skip
     near = np.abs(points[:, 0]) < extent_m
     near &= np.abs(points[:, 1]) < extent_m
-    for k in (CLEAN, OUTLIER, MIXED, GHOST):
+    for k in (CLEAN, OUTLIER, MIXED, GHOST, WEATHER):
         sel = near & (lab == k)
         size = 0.3 if k == CLEAN else 2.5
         frac = 100.0 * np.mean(lab == k) if len(lab) else 0.0

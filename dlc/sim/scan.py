@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dlc.geometry.se3 import inverse
-from dlc.io.labels import CLEAN, GHOST, MIXED, OUTLIER
+from dlc.io.labels import CLEAN, GHOST, MIXED, OUTLIER, WEATHER
 from dlc.sim import materials as mat
 from dlc.sim import noise as nz
 from dlc.sim.raycast import RayCaster
@@ -181,6 +181,23 @@ def _outliers(p: Primary, ret: Returns, sensor: Sensor, prob: float, u_out: np.n
     ret.effect[idx] = nz.OUTLIER_FX
 
 
+def _weather(p: Primary, ret: Returns, sensor: Sensor, wcfg: dict,
+             rng: np.random.Generator) -> None:  # fmt: skip
+    """Falling particles (snow, rain): a near-range return of low reflectance replaces the
+    surface's return on a random share ``rate`` of the rays that hit (module docstring)."""
+    n = len(ret.r)
+    u_hit, u_int = rng.random((2, n))
+    r_particle = sensor.min_range + rng.exponential(float(wcfg["range_scale_m"]), n)
+    cand = (ret.valid & p.hit & (u_hit < float(wcfg["rate"])) & (r_particle < ret.r)
+            & (r_particle <= float(wcfg["max_range_m"])))  # fmt: skip
+    idx = np.flatnonzero(cand)
+    lo, hi = wcfg["intensity"]
+    ret.r[idx] = r_particle[idx]
+    ret.i[idx] = lo + (hi - lo) * u_int[idx]
+    ret.label[idx] = WEATHER
+    ret.effect[idx] = nz.WEATHER_FX
+
+
 def _dropout_and_jitter(p: Primary, ret: Returns, sensor: Sensor, noise: dict, u_drop: np.ndarray,
                         g_noise: np.ndarray, i_noise: np.ndarray) -> None:  # fmt: skip
     """Dropout (more likely at low intensity), then Gaussian range and intensity noise."""
@@ -220,7 +237,8 @@ def simulate_scan(caster: RayCaster, traj: Trajectory, sensor: Sensor, noise: di
     """Simulate the sweep starting at ``frame_time`` (s); ``noise`` is a merged noise config.
 
     ``bare=True`` only casts the primary rays and returns the clean scan (benchmark baseline).
-    The noise models run in order: glass, mixed pixels, outliers, dropout, range/intensity noise.
+    The noise models run in order: glass, mixed pixels, outliers, weather, dropout,
+    range/intensity noise.
     """
     p = cast_primary(caster, traj, sensor, frame_time, rng, distortion)
     if bare or not noise.get("enabled", True):
@@ -236,5 +254,7 @@ def simulate_scan(caster: RayCaster, traj: Trajectory, sensor: Sensor, noise: di
     glass = _glass(caster, sensor, p, ret, noise["glass"], u_glass, u_glass2)
     _mixed(p, ret, noise["mixed"], glass, u_mixed, u_frac)
     _outliers(p, ret, sensor, noise["outlier"]["prob"], u_out, u_out_r)
+    if noise.get("weather") and noise["weather"]["rate"] > 0:  # drawn after the rest: clear
+        _weather(p, ret, sensor, noise["weather"], rng)  # sequences keep their scans
     _dropout_and_jitter(p, ret, sensor, noise, u_drop, g_noise, i_noise)
     return _noisy_scan(p, ret)
