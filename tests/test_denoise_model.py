@@ -9,7 +9,7 @@ import torch
 from dlc.checkpoint import atomic_save
 from dlc.denoise import DROR, ROR, SOR, NoDenoiser
 from dlc.denoise.dnet import DNetDenoiser
-from dlc.errors import DataError
+from dlc.errors import ConfigError, DataError
 from dlc.models import DenoiseNet, DenoiseNetConfig
 
 SMALL = dict(widths=[8, 16, 32], lstm_hidden=16, head=[16])
@@ -148,6 +148,39 @@ def test_dnet_removes_points_by_logit_and_moves_the_kept(tmp_path):
     np.testing.assert_allclose(res2.points[:, :3], shifted[want, :3] + shift, atol=1e-4)
     still = DNetDenoiser(path, threshold=threshold, move=False)(pts)
     np.testing.assert_array_equal(still.points, pts[want])
+
+
+def test_dense_clouds_are_decided_per_voxel_at_the_training_density(tmp_path, model):
+    """voxel_m="checkpoint" reads the run's data.voxel_m: a cloud already thinned at it runs as
+    it is (bit for bit the voxel_m=None result); a raw cloud with several points per voxel goes
+    to the network as one point per voxel, each point taking its voxel's decision and shift."""
+    from dlc.geometry.voxel import voxel_downsample_indices, voxel_representatives
+
+    path = tmp_path / "vox.pt"
+    atomic_save({"model_name": "DenoiseNet", "model_config": model.config_dict(),
+                 "model": model.state_dict(), "config": {"data": {"voxel_m": 0.2}}},
+                path)  # fmt: skip
+    thinned = street(2000, seed=3)
+    thinned = thinned[voxel_downsample_indices(thinned, 0.2)]
+    plain = DNetDenoiser(path, threshold=0.0)
+    per_voxel = DNetDenoiser(path, threshold=0.0, voxel_m="checkpoint")
+    assert per_voxel.voxel_m == 0.2 and plain.voxel_m is None
+    a, b = plain(thinned), per_voxel(thinned)
+    np.testing.assert_array_equal(a.kept, b.kept)
+    np.testing.assert_array_equal(a.points, b.points)
+    dense = street(6000, seed=4)
+    reps, owner = voxel_representatives(dense, 0.2)
+    assert len(reps) < len(dense) and np.array_equal(np.floor(dense[reps[owner], :3] / 0.2),
+                                                     np.floor(dense[:, :3] / 0.2))  # fmt: skip
+    res = per_voxel(dense)
+    alone = plain(dense[reps])
+    np.testing.assert_array_equal(res.kept, alone.kept[owner])
+    np.testing.assert_allclose(res.score, alone.score[owner])
+    moved = DNetDenoiser(path, threshold=np.inf, voxel_m=0.2)(dense)  # keeps every point
+    shift = DNetDenoiser(path, threshold=np.inf)(dense[reps]).points[:, :3] - dense[reps, :3]
+    np.testing.assert_allclose(moved.points[:, :3], dense[:, :3] + shift[owner], atol=1e-6)
+    with pytest.raises(ConfigError, match="denoiser.voxel_m"):
+        DNetDenoiser(path, voxel_m=-1)
 
 
 def test_large_cloud_in_chunks(ckpt):

@@ -12,3 +12,5 @@ device: auto          # auto: a GPU when torch sees one | cpu | cuda
 seed: 0
 backend: auto         # neighbour search at inference: auto (octree when built) | octree | kdtree | null (checkpoint)
 threads: null
+voxel_m: checkpoint   # the density the network sees: clouds denser than its training voxel (raw
+                      # scans) are decided per voxel; null: as given (dlc.denoise.dnet.DNetDenoiser)

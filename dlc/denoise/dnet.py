@@ -18,6 +18,7 @@ from dlc.checkpoint import (
 from dlc.denoise.base import Denoiser
 from dlc.device import resolve_device, resolve_precision
 from dlc.errors import ConfigError, DataError
+from dlc.geometry.voxel import voxel_representatives
 from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
 
 #: ``denoiser.runtime`` options
@@ -51,6 +52,12 @@ class DNetDenoiser(Denoiser):
         runtime: the network's runtime: ``torch`` (eager), ``onnxruntime``
             (:mod:`dlc.denoise.onnx_runtime`, CPU, fp32) or ``auto``: ONNX Runtime on a CPU in
             fp32, eager torch on a GPU or in bf16.
+        voxel_m: the point density the network sees (m): a cloud with several points in one
+            voxel of this size (a raw scan, a dense solid-state cloud) goes to the network as
+            the first point of every voxel, and every point takes its voxel's decision and
+            displacement; a cloud already thinned at it (the pipeline's local maps) is run as
+            it is. ``"checkpoint"``: the training maps' voxel (the run's ``data.voxel_m``;
+            none recorded: as given); None: every cloud as given.
     """
 
     name = "dnet"
@@ -59,9 +66,10 @@ class DNetDenoiser(Denoiser):
                  threshold: float | None = None, move: bool = True, chunk: int = 1024,
                  precision: str = "fp32", seed: int = 0, threads: int | None = None,
                  device: str = "cpu", backend: str | None = None,
-                 runtime: str = "torch"):  # fmt: skip
+                 runtime: str = "torch", voxel_m: float | str | None = None):  # fmt: skip
         stored_threshold = 0.0
         self.intensity = INTENSITY_UNIT
+        ckpt = {}
         if model is None:
             if checkpoint is None:
                 raise ValueError("DNetDenoiser needs a checkpoint or a model")
@@ -98,6 +106,7 @@ class DNetDenoiser(Denoiser):
             from dlc.denoise.onnx_runtime import OnnxDenoiseNet
 
             self._onnx = OnnxDenoiseNet(self.model, threads)
+        self.voxel_m = input_voxel(voxel_m, ckpt)
         self.seed = seed
         self.source = checkpoint or "the given model"
         self._warned = False
@@ -145,7 +154,35 @@ class DNetDenoiser(Denoiser):
         if n == 0:
             return np.zeros(0, dtype=bool), None, None
         self._check_intensity(points)
+        if self.voxel_m is not None:
+            reps, owner = voxel_representatives(points, self.voxel_m)
+            if len(reps) < n:  # denser than the network's input: decide per voxel
+                keep, moved, logit = self._decide(points[reps])
+                if moved is not None:
+                    moved = points[:, :3] + (moved - points[reps, :3])[owner]
+                return keep[owner], moved, logit[owner]
+        return self._decide(points)
+
+    def _decide(self, points: np.ndarray) -> tuple:
+        """Keep mask, moved xyz (None without ``move``) and logits of the network on ``points``."""
         out = self.network(points, self.model.sample_neighbors(points[:, :3], self.seed))
         keep = out["logit"] <= self.threshold
         moved = out["points"] if self.move else None
         return keep, moved, out["logit"]
+
+
+def input_voxel(voxel_m: float | str | None, ckpt: dict) -> float | None:
+    """``DNetDenoiser(voxel_m=...)`` resolved: a size in metres, or None (clouds as given)."""
+    if voxel_m == "checkpoint":
+        voxel_m = ((ckpt.get("config") or {}).get("data") or {}).get("voxel_m")
+    if voxel_m is None:
+        return None
+    try:
+        size = float(voxel_m)
+    except (TypeError, ValueError):
+        size = float("nan")
+    if not size > 0:
+        raise ConfigError(
+            f"denoiser.voxel_m={voxel_m!r}: give a size in metres, 'checkpoint' or null"
+        )
+    return size

@@ -40,6 +40,20 @@ def voxel_downsample_indices(
     return np.sort(order[first])
 
 
+def voxel_representatives(
+    points: np.ndarray, voxel_size: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(representatives, owner)``: the index of the first point of every occupied voxel (in
+    voxel-key order) and, per point, the position in ``representatives`` of its voxel's."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    packed = packed_voxel_keys(points, voxel_size)
+    keys = voxel_keys(points, voxel_size) if packed is None else packed
+    _, first, owner = np.unique(keys, axis=0 if packed is None else None, return_index=True,
+                                return_inverse=True)  # fmt: skip
+    return first.astype(np.int64), owner.reshape(-1).astype(np.int64)
+
+
 def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
     """One point (the first) per voxel; keeps all columns."""
     return np.asarray(points)[voxel_downsample_indices(points, voxel_size)]
