@@ -14,6 +14,10 @@ denoisers: [dnet, dnet_full, sor, ror, dror, none]  # options of configs/denoise
                            #   dnet the real-time D-Net, dnet_full the paper-size one
 dnet_checkpoint: null      # another checkpoint for the dnet row (null: configs/denoiser/dnet.yaml's)
 dnet_variants: null        # more D-Net rows: {label: checkpoint}, e.g. the loss ablations
+dnet_operating_points: [synthetic_pipeline]  # each D-Net row again as <row>@<point> at these of
+                           #   its checkpoint's operating points (thresholds chosen on one training
+                           #   source's validation maps; synthetic_pipeline: the simulator's default
+                           #   noise on a 10 Hz HDL-64, the conditions of the synthetic test suite)
 sequences: ["00", "02", "05", "08", "60", "70"]   # KITTI-layout datasets; a folder is one sequence
 maps_per_sequence: 3       # keyframes spread evenly over each sequence (null: all); a sequence
                            #   with fewer uses all it has and says so

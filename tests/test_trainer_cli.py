@@ -247,3 +247,55 @@ def test_loopnet_train_export_and_load(tiny, tmp_path):
         with torch.no_grad():
             outs.append(model(x, torch.roll(x, 6, -1))["overlap_logit"])
     assert torch.equal(outs[0], outs[1])
+
+
+def test_pooled_sources_get_an_operating_point_each(tiny, tmp_path):
+    """A run that pooled two sources exports its threshold chosen on all validation maps and
+    one per source, each the max-F1 threshold of that source's own calibration patches; the
+    denoiser takes one by name, and an unknown name is one ConfigError naming those it has."""
+    from omegaconf import OmegaConf
+
+    from dlc.checkpoint import save_checkpoint
+    from dlc.denoise.dnet import DNetDenoiser
+    from dlc.errors import ConfigError
+    from dlc.models import DenoiseNet
+    from dlc.train.export import (
+        calibrate_threshold,
+        calibration_patches,
+        export_dnet,
+        run_data,
+    )
+
+    other = tmp_path / "syn_other"
+    write_tiny_sequence(other, "10", seed=5)
+    write_tiny_sequence(other, "19", seed=6)
+    cfg = composed(
+        "denoise",
+        [
+            "data=transfer",
+            "model.widths=[8,16,32]",
+            "model.lstm_hidden=16",
+            "model.head=[16]",
+            f"data.cache_dir={tmp_path / 'cache'}",
+        ],
+    )
+    cfg.data.sources = [{"root": str(r), "train_sequences": ["10"], "val_sequences": ["19"],
+                         "stride": 2} for r in (tiny, other)]  # fmt: skip
+    config = OmegaConf.to_container(cfg, resolve=True)
+    torch.manual_seed(1)
+    model = DenoiseNet(widths=[8, 16, 32], lstm_hidden=16, head=[16]).eval()
+    save_checkpoint({"model_name": "DenoiseNet", "model_config": model.config_dict(),
+                     "model": model.state_dict(), "config": config, "epoch": 1},
+                    tmp_path / "run.ckpt")  # fmt: skip
+    saved = export_dnet(tmp_path / "run.ckpt", tmp_path / "dnet.pt")
+    points = saved["operating_points"]
+    assert set(points) == {"all", tiny.name, other.name}
+    assert saved["threshold"] == points["all"]
+    by_source = run_data(config).maps_by_source("val")
+    for name in (tiny.name, other.name):
+        expected = calibrate_threshold(model, calibration_patches(config, by_source[name]))
+        assert points[name] == pytest.approx(expected["threshold"])
+    den = DNetDenoiser(tmp_path / "dnet.pt", operating_point=other.name)
+    assert den.threshold == pytest.approx(points[other.name])
+    with pytest.raises(ConfigError, match=f"operating_point=nowhere.*{tiny.name}"):
+        DNetDenoiser(tmp_path / "dnet.pt", operating_point="nowhere")

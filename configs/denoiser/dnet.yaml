@@ -3,7 +3,10 @@
 # The paper-size network: denoiser=dnet_full.
 _target_: dlc.denoise.dnet.DNetDenoiser
 checkpoint: ${oc.env:DLC_DNET_CKPT,checkpoints/denoise_net_lite.pt}
-threshold: null       # null: the checkpoint's calibrated threshold (max F1 on validation)
+threshold: null       # null: the checkpoint's calibrated threshold (chosen on all its validation maps)
+operating_point: null # or one of the checkpoint's operating_points: the threshold chosen on one
+                      # training source's validation maps (synthetic_pipeline: the simulator's
+                      # default noise on a 10 Hz HDL-64, the test suite's conditions)
 move: true
 chunk: 16384          # query points per network call
 runtime: auto         # auto: ONNX Runtime on a CPU in fp32, eager torch on a GPU or in bf16 | torch | onnxruntime

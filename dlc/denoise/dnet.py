@@ -43,6 +43,10 @@ class DNetDenoiser(Denoiser):
         threshold: outlier-logit threshold; None: the checkpoint's calibrated ``threshold``
             (max F1 on the validation patches, or for a distilled D-Net the teacher's removal
             share on the validation maps; :func:`dlc.train.export.export_dnet`), else 0.
+        operating_point: with ``threshold`` None, one of the checkpoint's
+            ``operating_points`` instead: the threshold chosen on one training source's
+            validation maps alone (e.g. ``synthetic_pipeline``: the simulator's default noise
+            on a 10 Hz HDL-64); None: ``threshold`` (chosen on all of them).
         chunk: query points per forward chunk.
         precision: ``fp32``, ``bf16`` (autocast) or ``auto`` (bf16 where the hardware has it,
             :func:`dlc.device.resolve_precision`).
@@ -66,7 +70,8 @@ class DNetDenoiser(Denoiser):
                  threshold: float | None = None, move: bool = True, chunk: int = 1024,
                  precision: str = "fp32", seed: int = 0, threads: int | None = None,
                  device: str = "cpu", backend: str | None = None,
-                 runtime: str = "torch", voxel_m: float | str | None = None):  # fmt: skip
+                 runtime: str = "torch", voxel_m: float | str | None = None,
+                 operating_point: str | None = None):  # fmt: skip
         stored_threshold = 0.0
         self.intensity = INTENSITY_UNIT
         ckpt = {}
@@ -93,6 +98,10 @@ class DNetDenoiser(Denoiser):
             model.cfg.backend = default_backend() if backend == "auto" else backend
         self.device = resolve_device(device)
         self.model = model.to(self.device).eval()
+        self.operating_points = {str(k): float(v) for k, v in
+                                 (ckpt.get("operating_points") or {}).items()}  # fmt: skip
+        if threshold is None and operating_point is not None:
+            threshold = self._operating_point(str(operating_point), checkpoint)
         self.threshold = stored_threshold if threshold is None else float(threshold)
         if np.isnan(self.threshold):  # every logit <= NaN is False: every point removed
             if threshold is not None:
@@ -112,6 +121,15 @@ class DNetDenoiser(Denoiser):
         self._warned = False
         if threads:
             torch.set_num_threads(int(threads))
+
+    def _operating_point(self, name: str, checkpoint) -> float:
+        """The threshold of operating point ``name``, or a ConfigError naming the ones there are."""
+        if name not in self.operating_points:
+            have = ", ".join(sorted(self.operating_points)) or "none, only its one threshold"
+            raise ConfigError(
+                f"denoiser.operating_point={name}: {checkpoint or 'the model'} has {have}"
+            )
+        return self.operating_points[name]
 
     def _runtime(self, runtime: str) -> str:
         """``runtime`` resolved against the device and precision (see the class docs)."""

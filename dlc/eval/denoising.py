@@ -14,6 +14,7 @@ maps, or single scans of a folder without poses). :func:`evaluate` writes ``reco
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
@@ -41,6 +42,8 @@ from dlc.eval.denoise_metrics import (
 )
 from dlc.eval.script_config import compose_option
 
+log = logging.getLogger(__name__)
+
 #: colours of :meth:`LabelMap.display` classes: real, then the noise classes in order
 PALETTE = np.array([[0.6, 0.6, 0.6], [0.9, 0.1, 0.1], [0.1, 0.3, 0.9], [0.95, 0.6, 0.0],
                     [0.2, 0.7, 0.2], [0.6, 0.2, 0.8]])  # fmt: skip
@@ -48,7 +51,10 @@ PALETTE = np.array([[0.6, 0.6, 0.6], [0.9, 0.1, 0.1], [0.1, 0.3, 0.9], [0.95, 0.
 
 def build_denoisers(cfg: DictConfig) -> dict[str, Denoiser]:
     """``denoisers`` (options of ``configs/denoiser``; ``dnet`` with ``dnet_checkpoint``),
-    then one D-Net per ``dnet_variants`` entry ``{label: checkpoint}``."""
+    then one D-Net per ``dnet_variants`` entry ``{label: checkpoint}``; each D-Net also as
+    ``<label>@<point>`` at each of ``dnet_operating_points`` its checkpoint has."""
+    from dlc.denoise.dnet import DNetDenoiser
+
     variants = cfg.dnet_variants or {}
     out = {}
     for name in [str(x) for x in cfg.denoisers] + [str(x) for x in variants]:
@@ -59,6 +65,13 @@ def build_denoisers(cfg: DictConfig) -> dict[str, Denoiser]:
             if name == "dnet" and cfg.dnet_checkpoint:
                 node.checkpoint = cfg.dnet_checkpoint
         out[name] = instantiate(node)
+        for point in [str(p) for p in (cfg.get("dnet_operating_points") or [])]:
+            if not isinstance(out[name], DNetDenoiser):
+                continue
+            if point not in out[name].operating_points:
+                log.warning("%s: %s has no operating point %s", name, node.checkpoint, point)
+                continue
+            out[f"{name}@{point}"] = instantiate(node, operating_point=point)
     return out
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 from dlc.data.denoise_dataset import DenoisePatches, paris_maps, patch_config, synthetic_maps
 from dlc.data.teacher import TeacherLogits
@@ -44,6 +45,11 @@ class DenoiseData(ABC):
     @abstractmethod
     def maps(self, split: str) -> list:
         """``(key, build_fn)`` local maps of ``split`` (``train`` or ``val``)."""
+
+    def maps_by_source(self, split: str) -> dict[str, list]:
+        """The ``split`` maps per data source, by name (one source: ``{"all": maps}``); the
+        exported D-Net gets an operating point per source (:mod:`dlc.train.export`)."""
+        return {"all": self.maps(split)}
 
     def datasets(self, model_cfg: DenoiseNetConfig, seed: int) -> tuple[DenoisePatches, ...]:
         """Training patches (seeded by ``seed``) and fixed validation patches, prepared
@@ -130,6 +136,13 @@ class PooledSyntheticMaps(KeyframeMaps):
 
     def maps(self, split: str) -> list:
         return [m for source in self.sources for m in self.maps_of(source, split)]
+
+    def maps_by_source(self, split: str) -> dict[str, list]:
+        """Per source, named by its root's folder (e.g. ``synthetic_pipeline``)."""
+        out = {Path(str(src["root"])).name: self.maps_of(src, split) for src in self.sources}
+        if len(out) < len(self.sources):
+            raise ConfigError("data.sources: give each source a root of its own folder name")
+        return out
 
 
 @dataclass

@@ -2,7 +2,8 @@
 
 D-Net (``model_name: DenoiseNet``) also gets its outlier threshold calibrated on the run's
 validation data (:func:`export_dnet`: max F1 on the validation patches, or for a distilled
-run the teacher's removal share on the validation maps); any other network is exported as is
+run the teacher's removal share on the validation maps; per data source too, where the run
+pooled several: ``operating_points``); any other network is exported as is
 (:func:`dlc.checkpoint.export_weights`).
 """
 
@@ -49,42 +50,50 @@ def calibrate_threshold(model: DenoiseNet, dataset, max_samples: int | None = No
     return max_f1_threshold(torch.cat(logits).numpy(), torch.cat(labels).numpy())
 
 
-def calibration_patches(config: Mapping, per_map: int = 8, split: str = "val") -> DenoisePatches:
-    """Patches of the ``split`` maps of a ``train.py denoise`` run (its resolved ``config``)
-    with uniformly random centres: the class balance of whole local maps, not the
-    noise-enriched one of training."""
+def run_data(config: Mapping):
+    """The ``data`` node of a ``train.py denoise`` run's resolved ``config``, instantiated."""
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.create(dict(config))
-    data = instantiate(cfg.data, _convert_="all")
-    mcfg = instantiate(cfg.model, _convert_="all")
+    return instantiate(OmegaConf.create(dict(config)).data, _convert_="all")
+
+
+def calibration_patches(config: Mapping, maps: list, per_map: int = 8) -> DenoisePatches:
+    """Patches of ``maps`` (a run's validation maps) for a ``train.py denoise`` run (its
+    resolved ``config``) with uniformly random centres: the class balance of whole local maps,
+    not the noise-enriched one of training."""
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    data = run_data(config)
+    mcfg = instantiate(OmegaConf.create(dict(config)).model, _convert_="all")
     pcfg = patch_config(data.patch)
     pcfg.noise_centre_prob = 0.0
-    return DenoisePatches(data.maps(split), mcfg, pcfg, per_map, data.cache_dir,
-                          seed=CALIBRATION_SEED, fixed=True)  # fmt: skip
+    return DenoisePatches(maps, mcfg, pcfg, per_map, data.cache_dir, seed=CALIBRATION_SEED,
+                          fixed=True)  # fmt: skip
 
 
-def calibrate_to_teacher(model: DenoiseNet, config: Mapping, split: str = "val") -> dict:
-    """Threshold at which a distilled D-Net removes the same fraction of the ``split`` local
-    maps (whole maps, as the pipeline runs it) as its teacher (``config.data.teacher``) at the
-    teacher's own threshold. Chosen on validation over max-F1: the student then keeps the
-    teacher's operating point, and with it its distance of the kept points to the surfaces.
+def calibrate_to_teacher(model: DenoiseNet, config: Mapping, maps: list,
+                         operating_point: str | None = None) -> dict:  # fmt: skip
+    """Threshold at which a distilled D-Net removes the same fraction of ``maps`` (whole
+    validation maps, as the pipeline runs it) as its teacher (``config.data.teacher``) at the
+    teacher's own threshold (its ``operating_point`` where it has one of that name). Chosen on
+    validation over max-F1: the student then keeps the teacher's operating point, and with it
+    its distance of the kept points to the surfaces.
     Returns ``{"rule", "threshold", "removed", "teacher_removed", "f1", "maps"}``."""
     import numpy as np
-    from hydra.utils import instantiate
-    from omegaconf import OmegaConf
 
     from dlc.data.denoise_dataset import LocalMapCache
     from dlc.denoise.dnet import DNetDenoiser
     from dlc.io.labels import is_noise
 
-    data = instantiate(OmegaConf.create(dict(config)).data, _convert_="all")
+    data = run_data(config)
     cache = LocalMapCache(data.cache_dir)
     teacher = DNetDenoiser(data.teacher, runtime="torch", chunk=4096)
+    if operating_point in teacher.operating_points:
+        teacher.threshold = teacher.operating_points[operating_point]
     student = DNetDenoiser(model=model, runtime="torch", chunk=4096)
     logits, removed_by_teacher, noise = [], [], []
-    maps = data.maps(split)
     for key, build_fn in maps:
         local_map = cache.get(key, build_fn)[0]
         pts = local_map.points
@@ -100,6 +109,27 @@ def calibrate_to_teacher(model: DenoiseNet, config: Mapping, split: str = "val")
             "teacher_removed": share, "f1": f1, "maps": len(maps)}  # fmt: skip
 
 
+def calibrate_operating_points(model: DenoiseNet, config: Mapping, split: str = "val",
+                               per_map: int = 8) -> dict:  # fmt: skip
+    """Operating points of a trained D-Net on its run's ``split`` maps: the calibration (rule,
+    threshold, scores) on all of them (``"all"``), and on each data source's own maps where
+    the run pooled several (named by their roots: ``synthetic_pipeline``, ...). The rule is
+    max F1 on :func:`calibration_patches`, or for a distilled run (``data.teacher``) the
+    teacher's removal share (:func:`calibrate_to_teacher`)."""
+    by_source = run_data(config).maps_by_source(split)
+    groups = {"all": [m for maps in by_source.values() for m in maps]}
+    if len(by_source) > 1:
+        groups.update({name: maps for name, maps in by_source.items() if maps})
+    out = {}
+    for name, maps in groups.items():
+        if (config.get("data") or {}).get("teacher"):
+            out[name] = calibrate_to_teacher(model, config, maps, name)
+        else:
+            ds = calibration_patches(config, maps, per_map)
+            out[name] = {**calibrate_threshold(model, ds), "samples": len(ds)}
+    return out
+
+
 def export_dnet(
     train_ckpt: str | Path,
     out_path: str | Path,
@@ -112,10 +142,12 @@ def export_dnet(
     run's config and metrics, a content hash, the intensity convention it was trained with:
     ``unit``, as the readers give it; ``model_config.intensity_feature`` says whether the
     network reads intensity at all) from a ``train.py denoise`` checkpoint. With
-    ``calibrate`` the outlier threshold is set to the max-F1 one on
-    :func:`calibration_patches` of the run's ``calibration_split`` maps (validation by
-    default; never test data), or, for a distilled run (``data.teacher``), to the teacher's
-    removal share on those maps (:func:`calibrate_to_teacher`). Returns what was saved."""
+    ``calibrate`` the outlier ``threshold`` is set on all of the run's ``calibration_split``
+    maps (validation by default; never test data) by :func:`calibrate_operating_points`; a
+    run that pooled several sources also gets ``operating_points`` (source name ->
+    threshold, ``all`` included), each chosen on that source's maps alone
+    (``denoiser.operating_point``).
+    Returns what was saved."""
     ckpt = load_checkpoint(train_ckpt)
     small = inference_checkpoint(
         {**ckpt, "model_name": "DenoiseNet"}, {INTENSITY_KEY: INTENSITY_UNIT, **(extra or {})}
@@ -128,15 +160,14 @@ def export_dnet(
         # means nothing, so nothing is removed and points are only moved
         small["threshold"] = float("inf")
         small["calibration"] = {"threshold": float("inf"), "reason": "outlier loss weight 0"}
-    elif calibrate and ckpt.get("config") and (ckpt["config"].get("data") or {}).get("teacher"):
-        cal = calibrate_to_teacher(model.eval(), ckpt["config"], calibration_split)
-        small["calibration"] = {**cal, "split": calibration_split}
-        small["threshold"] = cal["threshold"]
     elif calibrate and ckpt.get("config"):
-        ds = calibration_patches(ckpt["config"], per_map, calibration_split)
-        small["calibration"] = {**calibrate_threshold(model.eval(), ds), "split": calibration_split,
-                                "samples": len(ds)}  # fmt: skip
-        small["threshold"] = small["calibration"]["threshold"]
+        points = calibrate_operating_points(model.eval(), ckpt["config"], calibration_split,
+                                            per_map)  # fmt: skip
+        small["calibration"] = {**points["all"], "split": calibration_split}
+        small["threshold"] = points["all"]["threshold"]
+        if len(points) > 1:
+            small["operating_points"] = {name: cal["threshold"] for name, cal in points.items()}
+            small["calibration"]["sources"] = points
     return save_checkpoint(small, out_path)
 
 
