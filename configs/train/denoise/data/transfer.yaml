@@ -4,7 +4,8 @@
 # any gain and response curve:
 #   synthetic_loop 10-18 (HDL-64, 5 Hz), suite=pipeline_train 40-48 (HDL-64, 10 Hz, distorted),
 #   suite=sensors 20-34 (five sensors, 5 Hz), suite=weather 83-92 (five sensors, 10 Hz, snow /
-#   rain and low-noise clear sequences); validation 19, 44, 35-39, 93, 94.
+#   rain and low-noise clear sequences, 72-77 heavy snowfall); validation 19, 44, 35-39, 93,
+#   94, 78.
 #   python scripts/make_synthetic.py suite=pipeline_train / suite=sensors / suite=weather
 # Strides and caps keep the pool near 400 maps (about a minute per epoch for the paper-size
 # model on 2 cores).
@@ -28,8 +29,9 @@ sources:
     max_maps_per_sequence_train: 6
     max_maps_per_sequence_val: 2
   - root: datasets/synthetic_weather
-    train_sequences: ["83", "84", "85", "86", "87", "88", "89", "90", "91", "92"]
-    val_sequences: ["93", "94"]
+    train_sequences: ["83", "84", "85", "86", "87", "88", "89", "90", "91", "92", "72", "73",
+                      "74", "75", "76", "77"]
+    val_sequences: ["93", "94", "78"]
     max_maps_per_sequence_train: 12
 keyframe_distance_m: 2.0   # the pipeline's keyframe rule (configs/pipeline/full.yaml)
 window: null
