@@ -173,7 +173,12 @@ def test_training_configs_compose_to_the_documented_schedules():
     assert (cfg.model.k_small, cfg.model.widths, cfg.model.lstm_hidden) == (8, [16, 32, 64], 32)
     assert cfg.data.teacher == "checkpoints/denoise_net.pt" and cfg.loss.weights.distill == 1.0
     assert [src.root for src in cfg.data.sources] == [
-        "datasets/synthetic_loop", "datasets/synthetic_pipeline"]  # fmt: skip
+        "datasets/synthetic_loop", "datasets/synthetic_pipeline", "datasets/synthetic_sensors",
+        "datasets/synthetic_weather"]  # fmt: skip
+    assert (
+        cfg.data.patch.intensity_augment.enabled
+        and cfg.data.patch.intensity_augment.gain[0] == 0.05
+    )
     epochs, lrs = schedule(composed("loopnet", []))  # 1e-3 x0.85 per epoch, 12 epochs
     assert epochs == 12 and lrs == pytest.approx([1e-3 * 0.85**k for k in (1, 2, 3)])
     cfg = composed("loopnet", ["experiment=paper"])  # the paper's schedule wins over the profile

@@ -40,9 +40,7 @@ def voxel_downsample_indices(
     return np.sort(order[first])
 
 
-def voxel_representatives(
-    points: np.ndarray, voxel_size: float
-) -> tuple[np.ndarray, np.ndarray]:
+def voxel_representatives(points: np.ndarray, voxel_size: float) -> tuple[np.ndarray, np.ndarray]:
     """``(representatives, owner)``: the index of the first point of every occupied voxel (in
     voxel-key order) and, per point, the position in ``representatives`` of its voxel's."""
     if len(points) == 0:

@@ -1,14 +1,14 @@
 # @package _global_
 # The real-time D-Net (model=dnet_lite) distilled from the paper-size checkpoint: the full loss
 # plus BCE against the teacher's soft outlier targets (its logits on every training map,
-# computed once and cached: dlc.data.teacher), on data=pipeline (the HDL-64 loop sequences
-# pooled with 10 Hz motion-distorted ones: `python scripts/make_synthetic.py
-# suite=pipeline_train`). 30 epochs, ~10-15 min on 2 cores.
+# computed once and cached: dlc.data.teacher), on the teacher's data=transfer (every training
+# suite: five sensors, 5 / 10 Hz, snow and rain, low-ghost sequences; configs/train/denoise/
+# data/transfer.yaml). 30 epochs, ~15 min on 2 cores plus ~5 min for the teacher's logits.
 #   python train.py denoise experiment=lite out_dir=outputs/dn/lite
 defaults:
   - cpu
   - override /model: dnet_lite
-  - override /data: pipeline
+  - override /data: transfer
 
 trainer:
   epochs: 30
