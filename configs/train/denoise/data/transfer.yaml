@@ -7,8 +7,9 @@
 #   rain and low-noise clear sequences, 72-77 heavy snowfall); validation 19, 44, 35-39, 93,
 #   94, 78.
 #   python scripts/make_synthetic.py suite=pipeline_train / suite=sensors / suite=weather
-# Strides and caps keep the pool near 400 maps (about a minute per epoch for the paper-size
-# model on 2 cores).
+# Strides and caps give ~490 training maps, about half of them the HDL-64 under the simulator's
+# default noise (a pool with a quarter of them, strides 24 / 8, lost 0.03 synthetic F1); about
+# 45 s per epoch for the paper-size model on 2 cores.
 defaults:
   - patches
   - _self_
@@ -17,11 +18,11 @@ sources:
   - root: datasets/synthetic_loop
     train_sequences: ["10", "11", "12", "13", "14", "15", "16", "17", "18"]
     val_sequences: ["19"]
-    stride: 24
+    stride: 16
   - root: datasets/synthetic_pipeline
     train_sequences: ["40", "41", "42", "43", "45", "46", "47", "48"]
     val_sequences: ["44"]
-    stride: 8
+    stride: 4
   - root: datasets/synthetic_sensors
     train_sequences: ["20", "21", "22", "23", "24", "25", "26", "27", "28", "29", "30", "31",
                       "32", "33", "34"]
