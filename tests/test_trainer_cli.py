@@ -166,6 +166,11 @@ def test_training_configs_compose_to_the_documented_schedules():
     assert epochs == 180 and lrs == pytest.approx([1e-4] * 3)
     _, lrs = schedule(composed("denoise", ["experiment=paper", "trainer.scheduler.step_size=2"]))
     assert lrs == pytest.approx([1e-4, 1e-5, 1e-5])
+    # the shipped paper-size D-Net: data=transfer, 30 epochs, 1e-3 x0.3 / 12
+    cfg = composed("denoise", ["experiment=transfer"])
+    epochs, lrs = schedule(cfg)
+    assert epochs == 30 and lrs == pytest.approx([1e-3] * 3) and cfg.model.k_small == 16
+    assert cfg.data.sources[-1].root == "datasets/synthetic_weather"
     # the real-time D-Net: dnet_lite distilled from the shipped paper-size D-Net, 1e-3 x0.3 / 12
     cfg = composed("denoise", ["experiment=lite"])
     epochs, lrs = schedule(cfg)
