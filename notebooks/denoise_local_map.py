@@ -79,10 +79,13 @@ print({NAMES[k]: int((labels == k).sum()) for k in NAMES})
 # ## D-Net
 #
 # A point is removed when its outlier logit exceeds the checkpoint's calibrated threshold; the
-# kept points are moved by the predicted displacement.
+# kept points are moved by the predicted displacement. This map carries the simulator's default
+# noise, so the threshold is the checkpoint's operating point chosen on such a sequence
+# (`synthetic_pipeline`, validation sequence 44); its default one is for real recordings.
 
 # %%
-dnet = DNetDenoiser(REPO / "checkpoints" / "denoise_net.pt", backend="auto")
+dnet = DNetDenoiser(REPO / "checkpoints" / "denoise_net.pt", backend="auto",
+                    operating_point="synthetic_pipeline")
 result = dnet(points)
 print(f"{result.seconds:.2f} s, kept {result.kept.sum()} of {len(points)} points, "
       f"threshold {dnet.threshold:.3f}")
@@ -115,7 +118,8 @@ plt.show()
 # ### Top view: input by label, D-Net's output
 
 # %%
-colors = np.array([[0.6, 0.6, 0.6], [0.9, 0.1, 0.1], [0.1, 0.3, 0.9], [0.95, 0.6, 0.0]])
+colors = np.array([[0.6, 0.6, 0.6], [0.9, 0.1, 0.1], [0.1, 0.3, 0.9], [0.95, 0.6, 0.0],
+                   [0.6, 0.1, 0.75]])  # clean, ghost, outlier, mixed, weather
 lim = np.percentile(np.abs(points[:, :2]), 98)
 fig, axes = plt.subplots(1, 2, figsize=(11, 5.5))
 views = [("input", points, labels), ("D-Net output", result.points, labels[result.kept])]
@@ -126,7 +130,7 @@ for ax, (title, pts, lab) in zip(axes, views, strict=True):
            aspect="equal", xlabel="x [m]", ylabel="y [m]")
 handles = [plt.Line2D([], [], ls="", marker="o", color=colors[k], label=name)
            for k, name in NAMES.items()]
-fig.legend(handles=handles, loc="lower center", ncol=4)
+fig.legend(handles=handles, loc="lower center", ncol=len(NAMES))
 plt.show()
 
 # %% [markdown]
@@ -159,5 +163,6 @@ plt.show()
 
 # %%
 clean_rate = removed[labels == CLEAN].mean()
-assert all(removed[labels == k].mean() > clean_rate for k in NAMES if k != CLEAN)
+present = [k for k in NAMES if k != CLEAN and (labels == k).any()]  # no weather here
+assert present and all(removed[labels == k].mean() > clean_rate for k in present)
 assert ap > 2 * noise.mean()
