@@ -300,6 +300,7 @@ def test_pooled_sources_get_an_operating_point_each(tiny, tmp_path):
     saved = export_dnet(tmp_path / "run.ckpt", tmp_path / "dnet.pt")
     points = saved["operating_points"]
     assert set(points) == {"all", tiny.name, other.name}
+    assert points[tiny.name] != points[other.name]  # so the teacher check below can tell them apart
     assert saved["threshold"] == points["all"]
     by_source = run_data(config).maps_by_source("val")
     for name in (tiny.name, other.name):
@@ -309,3 +310,21 @@ def test_pooled_sources_get_an_operating_point_each(tiny, tmp_path):
     assert den.threshold == pytest.approx(points[other.name])
     with pytest.raises(ConfigError, match=f"operating_point=nowhere.*{tiny.name}"):
         DNetDenoiser(tmp_path / "dnet.pt", operating_point="nowhere")
+    # distilled from that export: per source, the student removes its teacher's share of that
+    # source's maps at the teacher's operating point of the same name
+    from dlc.data.denoise_dataset import LocalMapCache
+    from dlc.train.export import calibrate_operating_points
+
+    student = DenoiseNet(widths=[8, 16, 32], lstm_hidden=16, head=[16]).eval()
+    distilled = {**config, "data": {**config["data"], "teacher": str(tmp_path / "dnet.pt")}}
+    cals = calibrate_operating_points(student, distilled)
+    cache = LocalMapCache(tmp_path / "cache")
+    for name in (tiny.name, other.name):
+        teacher = DNetDenoiser(tmp_path / "dnet.pt", operating_point=name)
+        pts = [cache.get(k, fn)[0].points for k, fn in by_source[name]]
+        share = sum(int((~teacher(p).kept).sum()) for p in pts) / sum(len(p) for p in pts)
+        assert cals[name]["rule"] == "teacher_removal"
+        assert cals[name]["teacher_removed"] == pytest.approx(share)
+        mine = DNetDenoiser(model=student, threshold=cals[name]["threshold"])
+        removed = sum(int((~mine(p).kept).sum()) for p in pts) / sum(len(p) for p in pts)
+        assert abs(removed - share) <= 2.0 / sum(len(p) for p in pts) + 1e-9

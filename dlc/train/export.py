@@ -73,14 +73,15 @@ def calibration_patches(config: Mapping, maps: list, per_map: int = 8) -> Denois
                           fixed=True)  # fmt: skip
 
 
-def calibrate_to_teacher(model: DenoiseNet, config: Mapping, maps: list,
-                         operating_point: str | None = None) -> dict:  # fmt: skip
-    """Threshold at which a distilled D-Net removes the same fraction of ``maps`` (whole
-    validation maps, as the pipeline runs it) as its teacher (``config.data.teacher``) at the
-    teacher's own threshold (its ``operating_point`` where it has one of that name). Chosen on
-    validation over max-F1: the student then keeps the teacher's operating point, and with it
-    its distance of the kept points to the surfaces.
-    Returns ``{"rule", "threshold", "removed", "teacher_removed", "f1", "maps"}``."""
+def calibrate_to_teacher(model: DenoiseNet, config: Mapping,
+                         groups: Mapping[str, list]) -> dict[str, dict]:  # fmt: skip
+    """Per group ``name -> maps`` (whole validation maps, as the pipeline runs it): the
+    threshold at which a distilled D-Net removes the same fraction of those maps as its
+    teacher (``config.data.teacher``) at the teacher's own threshold (its operating point of
+    that name where it has one). Chosen on validation over max-F1: the student then keeps the
+    teacher's operating point, and with it its distance of the kept points to the surfaces.
+    Both networks run once per map, whatever the groups it is in. Returns per group
+    ``{"rule", "threshold", "removed", "teacher_removed", "f1", "maps"}``."""
     import numpy as np
 
     from dlc.data.denoise_dataset import LocalMapCache
@@ -90,23 +91,26 @@ def calibrate_to_teacher(model: DenoiseNet, config: Mapping, maps: list,
     data = run_data(config)
     cache = LocalMapCache(data.cache_dir)
     teacher = DNetDenoiser(data.teacher, runtime="torch", chunk=4096)
-    if operating_point in teacher.operating_points:
-        teacher.threshold = teacher.operating_points[operating_point]
     student = DNetDenoiser(model=model, runtime="torch", chunk=4096)
-    logits, removed_by_teacher, noise = [], [], []
-    for key, build_fn in maps:
-        local_map = cache.get(key, build_fn)[0]
-        pts = local_map.points
-        logits.append(student.network(pts, model.sample_neighbors(pts[:, :3], 0))["logit"])
-        removed_by_teacher.append(~teacher(pts).kept)
-        noise.append(is_noise(local_map.labels))
-    logits, removed_t, noise = map(np.concatenate, (logits, removed_by_teacher, noise))
-    share = float(removed_t.mean())
-    threshold = float(np.quantile(logits, 1.0 - share))
-    removed = logits > threshold
-    f1 = 2 * float((removed & noise).sum()) / max(float(removed.sum() + noise.sum()), 1.0)
-    return {"rule": "teacher_removal", "threshold": threshold, "removed": float(removed.mean()),
-            "teacher_removed": share, "f1": f1, "maps": len(maps)}  # fmt: skip
+    scored = {}  # map key -> (student logits, teacher logits, noise mask)
+    out = {}
+    for name, maps in groups.items():
+        for key, build_fn in maps:
+            if key not in scored:
+                local_map = cache.get(key, build_fn)[0]
+                pts = local_map.points
+                s_logit = student.network(pts, model.sample_neighbors(pts[:, :3], 0))["logit"]
+                scored[key] = (s_logit, teacher(pts).score, is_noise(local_map.labels))
+        rows = [scored[key] for key, _ in maps]
+        logits, t_logits, noise = (np.concatenate([r[i] for r in rows]) for i in range(3))
+        share = float(np.mean(t_logits > teacher.operating_points.get(name, teacher.threshold)))
+        threshold = float(np.quantile(logits, 1.0 - share))
+        removed = logits > threshold
+        f1 = 2 * float((removed & noise).sum()) / max(float(removed.sum() + noise.sum()), 1.0)
+        out[name] = {"rule": "teacher_removal", "threshold": threshold,
+                     "removed": float(removed.mean()), "teacher_removed": share, "f1": f1,
+                     "maps": len(maps)}  # fmt: skip
+    return out
 
 
 def calibrate_operating_points(model: DenoiseNet, config: Mapping, split: str = "val",
@@ -120,13 +124,12 @@ def calibrate_operating_points(model: DenoiseNet, config: Mapping, split: str = 
     groups = {"all": [m for maps in by_source.values() for m in maps]}
     if len(by_source) > 1:
         groups.update({name: maps for name, maps in by_source.items() if maps})
+    if (config.get("data") or {}).get("teacher"):
+        return calibrate_to_teacher(model, config, groups)
     out = {}
     for name, maps in groups.items():
-        if (config.get("data") or {}).get("teacher"):
-            out[name] = calibrate_to_teacher(model, config, maps, name)
-        else:
-            ds = calibration_patches(config, maps, per_map)
-            out[name] = {**calibrate_threshold(model, ds), "samples": len(ds)}
+        ds = calibration_patches(config, maps, per_map)
+        out[name] = {**calibrate_threshold(model, ds), "samples": len(ds)}
     return out
 
 
