@@ -17,6 +17,7 @@ from dlc.eval.real_checks import (
     wads_clouds,
 )
 from dlc.eval.script_config import compose_option
+from dlc.io import labels as labels_mod
 from dlc.io.kitti import write_labels, write_scan
 
 
@@ -41,8 +42,12 @@ def test_label_maps():
     np.testing.assert_array_equal(wads.display(labels), [1, 0, 0, 0, 1, 0])
     assert wads.display_names() == ["real", "falling snow"]
     dlc = LabelMap.from_config(compose_option("label_map", "dlc"))
-    np.testing.assert_array_equal(dlc.is_noise(np.array([0, 1, 2, 3, 110])), [0, 1, 1, 1, 0])
-    np.testing.assert_array_equal(dlc.display(np.array([0, 1, 2, 3])), [0, 1, 2, 3])
+    np.testing.assert_array_equal(dlc.is_noise(np.array([0, 1, 2, 3, 4, 110])), [0, 1, 1, 1, 1, 0])
+    np.testing.assert_array_equal(dlc.display(np.array([0, 1, 2, 3, 4])), [0, 1, 2, 3, 4])
+    # the simulator's label map scores what D-Net is trained to remove: every non-clean class
+    every_class = np.array(sorted(labels_mod.NAMES), np.uint32)
+    np.testing.assert_array_equal(dlc.is_noise(every_class), labels_mod.is_noise(every_class))
+    assert dlc.display_names()[1:] == [labels_mod.NAMES[c] for c in sorted(labels_mod.NAMES)[1:]]
 
 
 def test_score_clouds_by_hand():
