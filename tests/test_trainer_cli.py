@@ -171,12 +171,12 @@ def test_training_configs_compose_to_the_documented_schedules():
     epochs, lrs = schedule(cfg)
     assert epochs == 30 and lrs == pytest.approx([1e-3] * 3) and cfg.model.k_small == 16
     assert cfg.data.sources[-1].root == "datasets/synthetic_weather"
-    # the real-time D-Net: dnet_lite distilled from the shipped paper-size D-Net, 90 epochs,
-    # 1e-3 x0.3 every 36
+    # the real-time D-Net: dnet_lite distilled from the shipped paper-size D-Net, 120 epochs,
+    # 1e-3 x0.3 every 48
     cfg = composed("denoise", ["experiment=lite"])
     epochs, lrs = schedule(cfg)
-    assert epochs == 90 and lrs == pytest.approx([1e-3] * 3)
-    assert (cfg.trainer.scheduler.step_size, cfg.trainer.scheduler.gamma) == (36, 0.3)
+    assert epochs == 120 and lrs == pytest.approx([1e-3] * 3)
+    assert (cfg.trainer.scheduler.step_size, cfg.trainer.scheduler.gamma) == (48, 0.3)
     assert (cfg.model.k_small, cfg.model.widths, cfg.model.lstm_hidden) == (8, [16, 32, 64], 32)
     assert cfg.data.teacher == "checkpoints/denoise_net.pt" and cfg.loss.weights.distill == 1.0
     assert [src.root for src in cfg.data.sources] == [

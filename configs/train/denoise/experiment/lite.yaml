@@ -3,9 +3,10 @@
 # plus BCE against the teacher's soft outlier targets (its logits on every training map,
 # computed once and cached: dlc.data.teacher), on the teacher's data=transfer (every training
 # suite: five sensors, 5 / 10 Hz, snow and rain, low-ghost sequences; configs/train/denoise/
-# data/transfer.yaml). 90 epochs with the step at 36, ~25 min on 2 cores plus ~5 min for the
+# data/transfer.yaml). 120 epochs with the step at 48, ~28 min on 2 cores plus ~5 min for the
 # teacher's logits. Shorter schedules stopped short: best validation loss / F1 0.823 / 0.557 at
-# 30 epochs (step 12), 0.728 / 0.624 at 60 (step 24), 0.695 / 0.642 at 90.
+# 30 epochs (step 12), 0.728 / 0.624 at 60 (step 24), 0.695 / 0.642 at 90 (step 36), 0.683 /
+# 0.656 at 120.
 #   python train.py denoise experiment=lite out_dir=outputs/dn/lite
 defaults:
   - cpu
@@ -13,8 +14,8 @@ defaults:
   - override /data: transfer
 
 trainer:
-  epochs: 90
-  scheduler: {step_size: 36, gamma: 0.3}
+  epochs: 120
+  scheduler: {step_size: 48, gamma: 0.3}
 data:
   teacher: checkpoints/denoise_net.pt
 loss:
