@@ -12,8 +12,11 @@ from test_denoise_data import write_tiny_sequence
 
 from dlc.eval.denoise_metrics import (
     DISTANCE_KEYS,
+    LabelMap,
     MeshDistance,
     chamfer,
+    class_recall_table,
+    class_removal,
     prf,
     removal_counts,
     summarize,
@@ -37,6 +40,23 @@ def test_counts_prf_chamfer_by_hand():
     assert got["to_clean"] == pytest.approx(0.5) and got["from_clean"] == pytest.approx(0.0)
     assert got["chamfer"] == pytest.approx(0.25)
     assert np.isnan(chamfer(a[:0], b)["chamfer"])
+
+
+def test_removed_share_per_noise_class_by_hand():
+    lm = LabelMap("dlc", {1: "ghost", 2: "outlier", 4: "weather"})
+    labels = np.array([0, 1, 1, 1, 2, 0], np.uint32) | np.uint32(7 << 16)  # upper bits: ignored
+    kept = np.array([True, False, True, True, False, False])
+    got = class_removal(kept, labels, lm)
+    assert got == {"ghost": [1, 3], "outlier": [1, 1], "weather": [0, 0]}
+    base = {"tp": 0, "fp": 0, "fn": 0, "tn": 0, "n_points": 6, "n_kept": 3, "seconds": 0.0}
+    s = summarize([{**base, "class_removed": got},
+                   {**base, "class_removed": {"ghost": [3, 3], "outlier": [0, 1],
+                                              "weather": [0, 0]}}])  # fmt: skip
+    assert s["class_recall"] == {"ghost": 4 / 6, "outlier": 0.5, "weather": None}
+    table = class_recall_table({"dnet": s})
+    assert "| ghost removed [%] | outlier removed [%] | weather removed [%] |" in table
+    assert "| dnet | 66.7 | 50.0 | n/a |" in table
+    assert class_recall_table({"sor": summarize([base])}) is None  # records without classes
 
 
 def test_mesh_distance_plane():
@@ -164,6 +184,9 @@ def test_single_labelled_scan_in_a_folder(tmp_path):
     assert res["intensity_scale"] == {"snow": 255.0} and ror["maps"] == 1
     assert none["tp"] + none["fn"] == 150  # falling snow only: 111 is a real surface
     assert ror["recall"] > 0.8 and ror["real_kept"] > 0.9  # isolated flakes, dense surfaces
+    assert ror["class_recall"] == {"falling snow": pytest.approx(ror["recall"])}
+    assert none["class_recall"] == {"falling snow": 0.0}
+    assert "| falling snow removed [%] |" in (tmp_path / "auto" / "results.md").read_text()
     raw = evaluate(compose_eval([*base, f"out_dir={tmp_path / 'raw'}", "intensity_scale=raw"]))
     assert raw["intensity_scale"] == {"snow": "raw"}
 

@@ -70,6 +70,20 @@ def removal_counts(kept: np.ndarray, noise: np.ndarray) -> dict[str, int]:
     }
 
 
+def class_removal(
+    kept: np.ndarray, labels: np.ndarray, label_map: LabelMap
+) -> dict[str, list[int]]:
+    """Per noise class of ``label_map``: ``[removed, total]`` points of that class (which kinds
+    of noise a method finds: ghosts, outliers, mixed pixels, weather)."""
+    removed = ~np.asarray(kept, bool)
+    classes = noise_label(labels)
+    out = {}
+    for c, name in label_map.noise.items():
+        sel = classes == c
+        out[name] = [int(removed[sel].sum()), int(sel.sum())]
+    return out
+
+
 def prf(counts: Mapping[str, int]) -> dict[str, float]:
     """Precision, recall, F1 from ``tp/fp/fn`` (0 where undefined)."""
     tp, fp, fn = counts["tp"], counts["fp"], counts["fn"]
@@ -118,7 +132,8 @@ def real_kept(counts: Mapping[str, int]) -> float | None:
 
 def summarize(records: Sequence[Mapping]) -> dict:
     """Aggregate per-map records of one method: pooled P/R/F1 and real-kept fraction, mean
-    distances (None where no record has one: no ``clean/`` or mesh), ms/10k."""
+    distances (None where no record has one: no ``clean/`` or mesh), ms/10k, and the recall
+    per noise class (``class_recall``, from the records' ``class_removed``)."""
     counts = {k: sum(r[k] for r in records) for k in ("tp", "fp", "fn", "tn")}
     out = {**prf(counts), **counts, "real_kept": real_kept(counts), "maps": len(records)}
     for k in DISTANCE_KEYS:
@@ -128,6 +143,13 @@ def summarize(records: Sequence[Mapping]) -> dict:
     secs = sum(r["seconds"] for r in records)
     out["ms_per_10k"] = 1e3 * secs / max(pts, 1) * 1e4
     out["kept_frac"] = sum(r["n_kept"] for r in records) / max(pts, 1)
+    pooled: dict[str, list[int]] = {}
+    for r in records:
+        for name, (removed, total) in (r.get("class_removed") or {}).items():
+            acc = pooled.setdefault(name, [0, 0])
+            acc[0], acc[1] = acc[0] + removed, acc[1] + total
+    # recall per noise class, None for a class with no point in these maps
+    out["class_recall"] = {n: (rm / tot if tot else None) for n, (rm, tot) in pooled.items()}
     return out
 
 
@@ -157,3 +179,14 @@ def summary_table(summary: Mapping[str, Mapping]) -> str:
         for name, s in summary.items()
     ]
     return markdown_table(header, rows)
+
+
+def class_recall_table(summary: Mapping[str, Mapping]) -> str | None:
+    """One row per method: the share of each noise class it removed (%; ``n/a`` for a class
+    absent from the maps, ``None`` when the records hold no per-class counts)."""
+    names = list(dict.fromkeys(n for s in summary.values() for n in s.get("class_recall") or {}))
+    if not names:
+        return None
+    rows = [[method, *(_cell((s.get("class_recall") or {}).get(n), 100, 1) for n in names)]
+            for method, s in summary.items()]  # fmt: skip
+    return markdown_table(["method", *(f"{n} removed [%]" for n in names)], rows)

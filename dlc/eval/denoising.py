@@ -36,6 +36,8 @@ from dlc.eval.denoise_metrics import (
     LabelMap,
     MeshDistance,
     chamfer,
+    class_recall_table,
+    class_removal,
     removal_counts,
     summarize,
     summary_table,
@@ -166,19 +168,21 @@ def render(path: Path, maps_out: Mapping[str, tuple], title: str, label_map: Lab
 
 
 def score_map(
-    denoisers: Mapping[str, Denoiser], m: EvalMap, noise: np.ndarray, mesh: MeshDistance | None
+    denoisers: Mapping[str, Denoiser], m: EvalMap, label_map: LabelMap, mesh: MeshDistance | None
 ) -> tuple[list[dict], dict]:
-    """One record per method on one local map ``m`` (``noise``: its points' noise mask; the
-    distances only where ``m.clean`` / ``mesh`` exist), and the per-method ``(kept, points)``
-    for :func:`render`."""
+    """One record per method on one local map ``m`` (noise per ``label_map``, with the removed
+    share of each noise class; the distances only where ``m.clean`` / ``mesh`` exist), and the
+    per-method ``(kept, points)`` for :func:`render`."""
     from dlc.geometry.se3 import transform_points
 
     records, vis = [], {"input": (m.points, m.labels)}
+    noise = label_map.is_noise(m.labels)
     for n, den in denoisers.items():
         res = den(m.points)
         rec = {"method": n, "sequence": m.sequence, "keyframe": m.keyframe,
                "n_points": len(m.points), "n_kept": int(res.kept.sum()),
-               "seconds": res.seconds, **removal_counts(res.kept, noise)}  # fmt: skip
+               "seconds": res.seconds, **removal_counts(res.kept, noise),
+               "class_removed": class_removal(res.kept, m.labels, label_map)}  # fmt: skip
         if m.clean is not None:
             rec.update(chamfer(res.points, m.clean))
         if mesh is not None:
@@ -204,8 +208,7 @@ def score_all(cfg: DictConfig, plans: list[tuple], denoisers: Mapping[str, Denoi
         for i, m in enumerate(maps):
             if m.mesh is not None and m.sequence not in meshes:
                 meshes[m.sequence] = MeshDistance(*m.mesh)
-            noise = label_map.is_noise(m.labels)
-            recs, vis = score_map(denoisers, m, noise, meshes.get(m.sequence))
+            recs, vis = score_map(denoisers, m, label_map, meshes.get(m.sequence))
             for rec in recs:
                 records[rec["method"]].append(rec)
                 per_seq.setdefault(m.sequence, {}).setdefault(rec["method"], []).append(rec)
@@ -215,6 +218,12 @@ def score_all(cfg: DictConfig, plans: list[tuple], denoisers: Mapping[str, Denoi
                 title = f"sequence {m.sequence}, keyframe {m.keyframe}"
                 render(out_dir / "denoise.png", vis, title, label_map)
     return records, per_seq
+
+
+def _class_section(summary: Mapping[str, Mapping]) -> list[str]:
+    """Markdown lines of the per-noise-class recall table (none without per-class counts)."""
+    table = class_recall_table(summary)
+    return [] if table is None else ["", "Removed per noise class:", "", table]
 
 
 def evaluate(cfg: DictConfig) -> dict:
@@ -246,11 +255,14 @@ def evaluate(cfg: DictConfig) -> dict:
           f"{n_maps} local maps ({map_rule(cfg, plans)}, voxel {cfg.voxel_m} m); noise ="
           f" label_map {label_map.name} {dict(label_map.noise)}", "",
           *[f"- {n}" for n in notes], "", summary_table(summary)]  # fmt: skip
+    md += _class_section(summary)
     for s, d in results["per_sequence"].items():
-        md += [f"## sequence {s}", "", summary_table(d)]
+        md += [f"## sequence {s}", "", summary_table(d), *_class_section(d)]
     (out_dir / "results.md").write_text("\n".join(md))
     for note in notes:
         print(note)
     Console().print(summary_table(summary))
+    if (by_class := class_recall_table(summary)) is not None:
+        Console().print(by_class)
     print(f"results in {out_dir}")
     return results
