@@ -199,13 +199,14 @@ def test_bench_denoise_end_to_end(tiny_root, tmp_path):
 
 def test_onnxruntime_agrees_with_eager_torch(tiny_root, tmp_path):
     """The ONNX Runtime network gives eager torch's outputs and decisions on a tiny map, also
-    for a model without the intensity input (a pruned graph input)."""
+    for a model without the intensity input (a pruned graph input) and one that reads the
+    line-of-sight gap (an extra graph input)."""
     from dlc.denoise.dnet import DNetDenoiser
 
     pts = _tiny_map(tiny_root)
-    for i, cfg in enumerate((LITE, DenoiseNetConfig(k_small=4, k_large=6, widths=[8, 16],
-                                                    lstm_hidden=8, head=[8],
-                                                    intensity_feature=False))):  # fmt: skip
+    small = {"k_small": 4, "k_large": 6, "widths": [8, 16], "lstm_hidden": 8, "head": [8]}
+    for i, cfg in enumerate((LITE, DenoiseNetConfig(**small, intensity_feature=False),
+                             DenoiseNetConfig(**small, visibility_feature=True))):  # fmt: skip
         ckpt = save_dnet(tmp_path / f"m{i}.pt", cfg, seed=i)
         eager = DNetDenoiser(ckpt, runtime="torch", chunk=512)
         onnx = DNetDenoiser(ckpt, runtime="onnxruntime", chunk=1000)

@@ -4,7 +4,8 @@
 # (pooled with synthetic_loop); never evaluated on. Seeds 6000 + id, used by no other suite;
 # ids 40-44 collide with no other suite.
 #   python scripts/make_synthetic.py suite=pipeline_train      (~3,700 frames, about a minute)
-#   training 40-43 and 45-48 (urban x4, garden x2, corridor x2), validation 44 (urban)
+#   training 40-43 and 45-48 (urban x4, garden x2, corridor x2), validation 44 (urban) and 49
+#   (corridor: glass ghosts in a third or more of a map, where D-Net is weakest)
 name: pipeline_train
 root: datasets/synthetic_pipeline
 sequences:
@@ -62,3 +63,9 @@ sequences:
     frames: route
     scene_overrides: {blocks_x: 3, blocks_y: 3, block_size_m: [30.0, 40.0]}
     route: [[2, 2], [1, 2], [1, 1], [0, 1], [0, 0], [1, 0]]
+  "49":
+    scene: corridor
+    seed: 6049
+    frames: route
+    scene_overrides: {block_size_m: [20.0, 30.0]}
+    route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]]

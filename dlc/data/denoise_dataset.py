@@ -42,6 +42,7 @@ from dlc.geometry.normals import pca_normals
 from dlc.geometry.voxel import voxel_downsample_indices
 from dlc.io.labels import is_noise, noise_label
 from dlc.keyframes import keyframe_windows, merge_local_map
+from dlc.models.denoise_net import point_visibility
 
 
 @dataclass
@@ -211,6 +212,7 @@ class DenoisePatches(Dataset):
         self.fixed = fixed  # validation: same patches every epoch
         self.teacher = teacher
         self.epoch = 0
+        self._gaps: dict[str, np.ndarray] = {}
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
@@ -235,14 +237,25 @@ class DenoisePatches(Dataset):
         lm, noisy_idx, clean_idx = self.cache.get(key, fn)
         rng = np.random.default_rng([self.seed, 0 if self.fixed else self.epoch, i])
         teacher = None if self.teacher is None else self.teacher.logits(key, lm.points)
-        return patch_sample(lm, noisy_idx, clean_idx, self.model_cfg, self.patch, rng, teacher)
+        return patch_sample(lm, noisy_idx, clean_idx, self.model_cfg, self.patch, rng, teacher,
+                            self._visibility(key, lm))  # fmt: skip
+
+    def _visibility(self, key: str, lm: LocalMap) -> np.ndarray | None:
+        """The map's occlusion gaps when the model reads them (computed once per map)."""
+        if not getattr(self.model_cfg, "visibility_feature", False):
+            return None
+        if key not in self._gaps:
+            self._gaps[key] = point_visibility(self.model_cfg, lm.points[:, :3])
+        return self._gaps[key]
 
 
 def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
-                 rng: np.random.Generator,
-                 teacher_logit: np.ndarray | None = None) -> dict[str, torch.Tensor]:  # fmt: skip
+                 rng: np.random.Generator, teacher_logit: np.ndarray | None = None,
+                 visibility: np.ndarray | None = None) -> dict[str, torch.Tensor]:  # fmt: skip
     """One training sample (tensors with a leading ``views`` dimension) from a local map;
-    ``teacher_logit`` ``(N,)`` per map point adds the queries' ``teacher_logit``."""
+    ``teacher_logit`` ``(N,)`` per map point adds the queries' ``teacher_logit``, and
+    ``visibility`` ``(N,)`` (the map's occlusion gaps, :func:`dlc.models.point_visibility`)
+    the context points' ``visibility``."""
     noise = is_noise(lm.labels)
     if noise.any() and rng.random() < pcfg.noise_centre_prob:
         centre = lm.points[rng.choice(np.flatnonzero(noise)), :3]
@@ -296,6 +309,8 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
         })  # fmt: skip
         if teacher_logit is not None:
             views[-1]["teacher_logit"] = teacher_logit[ctx[: pcfg.n_query]]
+        if visibility is not None:  # the map's, before the views turn / scale it about the sensor
+            views[-1]["visibility"] = visibility[ctx]
     return {k: torch.from_numpy(np.stack([v[k] for v in views])) for k in views[0]}
 
 

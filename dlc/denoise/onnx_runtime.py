@@ -30,8 +30,8 @@ class _Outputs(nn.Module):
         super().__init__()
         self.model = model
 
-    def forward(self, xyz, intensity, query, nbr_small, nbr_large, counts):
-        out = self.model(xyz, intensity, query, nbr_small, nbr_large, counts)
+    def forward(self, xyz, intensity, query, nbr_small, nbr_large, counts, visibility):
+        out = self.model(xyz, intensity, query, nbr_small, nbr_large, counts, visibility)
         return tuple(out[k] for k in OUTPUTS)
 
 
@@ -72,10 +72,11 @@ class OnnxDenoiseNet:
             torch.randint(0, n, (n, k_s), generator=gen),
             torch.randint(0, n, (n, k_l), generator=gen),
             torch.randint(1, 48, (n, 2), generator=gen),
+            torch.rand(n, generator=gen),
         )
-        names = ["xyz", "intensity", "query", "nbr_small", "nbr_large", "counts"]
-        axes = {"xyz": {0: "cloud"}, "intensity": {0: "cloud"},
-                **{k: {0: "queries"} for k in names[2:]},
+        names = ["xyz", "intensity", "query", "nbr_small", "nbr_large", "counts", "visibility"]
+        axes = {"xyz": {0: "cloud"}, "intensity": {0: "cloud"}, "visibility": {0: "cloud"},
+                **{k: {0: "queries"} for k in names[2:6]},
                 **{k: {0: "queries"} for k in OUTPUTS}}  # fmt: skip
         buf = io.BytesIO()
         with warnings.catch_warnings():  # the exporter's notes on the LSTM's batch size
@@ -93,12 +94,13 @@ class OnnxDenoiseNet:
         xyz = np.ascontiguousarray(pts[:, :3])
         inten = pts[:, 3].copy() if pts.shape[1] > 3 else np.zeros(n, np.float32)
         small, large, counts = (np.ascontiguousarray(a, dtype=np.int64) for a in neighbors)
+        vis = self.model.point_visibility(xyz)
         parts: dict[str, list[np.ndarray]] = {k: [] for k in OUTPUTS}
         for start in range(0, n, chunk):
             sl = slice(start, min(start + chunk, n))
             feed = {"xyz": xyz, "intensity": inten, "query": np.arange(sl.start, sl.stop),
                     "nbr_small": small[sl], "nbr_large": large[sl],
-                    "counts": counts[sl]}  # fmt: skip
+                    "counts": counts[sl], "visibility": vis}  # fmt: skip
             feed = {k: v for k, v in feed.items() if k in self.inputs}
             for k, v in zip(OUTPUTS, self.session.run(list(OUTPUTS), feed), strict=True):
                 parts[k].append(v)

@@ -1,5 +1,5 @@
 """Networks. D-Net lives in :mod:`dlc.models.denoise_net`."""
 
-from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig
+from dlc.models.denoise_net import DenoiseNet, DenoiseNetConfig, point_visibility
 
-__all__ = ["DenoiseNet", "DenoiseNetConfig"]
+__all__ = ["DenoiseNet", "DenoiseNetConfig", "point_visibility"]

@@ -6,7 +6,8 @@ For every query point ``p`` two neighbour sets are sampled at random (``k_small`
 embeds every neighbour ``q`` from its relative coordinates ``(q - p) / r`` plus two inputs
 beyond the paper (the component of ``q - p`` along the sensor ray through ``p``, and the
 neighbour's intensity), and max-pools over the neighbours -> ``N x 2 x 256``. An LSTM runs over
-the two scales; an MLP head on its last hidden state (plus the point's range and intensity)
+the two scales; an MLP head on its last hidden state (plus the point's range and intensity, and
+optionally its line-of-sight gap: ``visibility_feature``, :mod:`dlc.geometry.visibility`)
 outputs a displacement (bounded by ``max_disp``, metres), a unit normal and an outlier logit.
 
 Efficiency: the first linear layer is applied once per *point* (``W1 q``) and the pair term is
@@ -26,6 +27,7 @@ import torch
 from torch import nn
 
 from dlc.geometry.neighbors import DEFAULT_MAX_CANDIDATES, build
+from dlc.geometry.visibility import occlusion_gap
 
 
 @dataclass
@@ -44,6 +46,11 @@ class DenoiseNetConfig:
     intensity_feature: bool = True
     count_feature: bool = True  # log #points inside each ball (capped) as a head input
     range_scale: float = 50.0  # metres; the head sees range / range_scale
+    # the point's line-of-sight gap (dlc.geometry.visibility.occlusion_gap over the whole cloud,
+    # from the frame's origin: the sensor) as a head input: returns behind glass
+    visibility_feature: bool = False
+    visibility_azimuth_deg: float = 1.0
+    visibility_elevation_deg: float = 0.5
     max_candidates: int = DEFAULT_MAX_CANDIDATES
     backend: str = "kdtree"
 
@@ -58,6 +65,16 @@ class DenoiseNetConfig:
             if k in data:
                 data[k] = [int(x) for x in data[k]]
         return cls(**data)
+
+
+def point_visibility(cfg: DenoiseNetConfig, xyz: np.ndarray) -> np.ndarray | None:
+    """D-Net's ``visibility`` input for a whole cloud ``(N, 3)`` (metres, sensor / keyframe
+    frame): ``float32 (N,)`` occlusion gaps at ``cfg``'s bin sizes, None without
+    ``cfg.visibility_feature``. Training computes it on the whole local map a patch is cut from,
+    inference on the whole cloud, so both see the same values."""
+    if not cfg.visibility_feature:
+        return None
+    return occlusion_gap(xyz, cfg.visibility_azimuth_deg, cfg.visibility_elevation_deg)
 
 
 class ScaleEncoder(nn.Module):
@@ -125,7 +142,7 @@ class DenoiseNet(nn.Module):
         self.enc_large = ScaleEncoder(cfg.widths, extra, cfg.ray_feature)
         self.lstm = nn.LSTM(cfg.widths[-1], cfg.lstm_hidden, batch_first=True)
         layers: list[nn.Module] = []
-        prev = cfg.lstm_hidden + 1 + extra + (2 if cfg.count_feature else 0)  # + range ...
+        prev = self._head_inputs()
         for w in cfg.head:
             layers += [nn.Linear(prev, w), nn.ReLU()]
             prev = w
@@ -138,6 +155,17 @@ class DenoiseNet(nn.Module):
     def config_dict(self) -> dict:
         return asdict(self.cfg)
 
+    def _head_inputs(self) -> int:
+        """Width of the head's input: LSTM state, range [, intensity] [, counts] [, gap]."""
+        c = self.cfg
+        return (c.lstm_hidden + 1 + (1 if c.intensity_feature else 0)
+                + (2 if c.count_feature else 0) + (1 if c.visibility_feature else 0))  # fmt: skip
+
+    def point_visibility(self, xyz: np.ndarray) -> np.ndarray | None:
+        """The ``visibility`` input of :meth:`forward` for a whole cloud (see
+        :func:`point_visibility`)."""
+        return point_visibility(self.cfg, xyz)
+
     # -- core
     def forward(
         self,
@@ -147,12 +175,15 @@ class DenoiseNet(nn.Module):
         nbr_small: torch.Tensor,
         nbr_large: torch.Tensor,
         counts: torch.Tensor | None = None,
+        visibility: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         """Predictions for ``query`` ``(Q,)`` indices of a flat cloud ``xyz`` ``(C, 3)``.
 
         ``intensity`` ``(C,)`` in [0, 1] (ignored unless ``intensity_feature``); neighbour
         indices ``(Q, k)`` point into the same cloud; ``counts`` ``(Q, 2)`` points inside the
-        two balls (required with ``count_feature``). Returns ``disp`` ``(Q, 3)`` metres,
+        two balls (required with ``count_feature``); ``visibility`` ``(C,)`` the cloud's
+        occlusion gaps (required with ``visibility_feature``: :meth:`point_visibility` of the
+        whole cloud the patch was cut from). Returns ``disp`` ``(Q, 3)`` metres,
         ``normal`` ``(Q, 3)`` unit, ``logit`` ``(Q,)`` (> 0: outlier), ``points`` = query + disp.
         """
         c = self.cfg
@@ -179,6 +210,10 @@ class DenoiseNet(nn.Module):
                 raise ValueError("count_feature needs the neighbour counts (Q, 2)")
             norm = float(np.log1p(c.max_candidates))
             head_in.append(torch.log1p(counts.to(p.dtype)) / norm)
+        if c.visibility_feature:
+            if visibility is None:
+                raise ValueError("visibility_feature needs the cloud's occlusion gaps (C,)")
+            head_in.append(visibility[query][:, None].to(p.dtype))
         out = self.head(torch.cat(head_in, dim=1)).float()
         disp = torch.tanh(out[:, :3]) * c.max_disp
         normal = nn.functional.normalize(out[:, 3:6], dim=1, eps=1e-6)
@@ -231,11 +266,14 @@ class DenoiseNet(nn.Module):
         ).to(device)
         ns, nl = torch.from_numpy(small).to(device), torch.from_numpy(large).to(device)
         cnt = torch.from_numpy(counts).to(device)
+        vis = self.point_visibility(pts[:, :3])
+        vis = None if vis is None else torch.from_numpy(vis).to(device)
         outs: dict[str, list[torch.Tensor]] = {"points": [], "disp": [], "normal": [], "logit": []}
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=dtype == torch.bfloat16):
             for s in range(0, n, chunk):
                 q = torch.arange(s, min(s + chunk, n), device=device)
-                o = self(xyz, inten, q, ns[s : s + chunk], nl[s : s + chunk], cnt[s : s + chunk])
+                o = self(xyz, inten, q, ns[s : s + chunk], nl[s : s + chunk], cnt[s : s + chunk],
+                         vis)  # fmt: skip
                 for k in outs:
                     outs[k].append(o[k].float())
         self.train(was_training)
@@ -251,10 +289,6 @@ class DenoiseNet(nn.Module):
         point_proj = 2 * (3 + (1 if c.intensity_feature else 0)) * w[0] * 2  # two scales, W1 p
         h = c.lstm_hidden
         lstm = 2 * 4 * h * (w[-1] + h)
-        dims = [
-            h + 1 + (1 if c.intensity_feature else 0) + (2 if c.count_feature else 0),
-            *c.head,
-            7,
-        ]
+        dims = [self._head_inputs(), *c.head, 7]
         head = sum(a * b for a, b in zip(dims[:-1], dims[1:], strict=True))
         return 2 * (enc + point_proj + lstm + head)

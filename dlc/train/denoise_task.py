@@ -51,6 +51,7 @@ class DenoiseTask(Task):
             (b["nbr_small"] + offset[:, :, None]).reshape(-1, b["nbr_small"].shape[-1]),
             (b["nbr_large"] + offset[:, :, None]).reshape(-1, b["nbr_large"].shape[-1]),
             b["counts"].reshape(-1, b["counts"].shape[-1]),
+            b["visibility"].reshape(-1) if "visibility" in b else None,
         )
         out = {k: v.reshape(p, q, *v.shape[1:]) for k, v in out.items()}
         return out, b

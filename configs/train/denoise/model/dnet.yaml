@@ -12,5 +12,8 @@ ray_feature: true         # beyond the paper: (q - p) along the sensor ray
 intensity_feature: true   # beyond the paper: intensity of neighbours and point
 count_feature: true       # beyond the paper: log #points inside each ball (capped)
 range_scale: 50.0
+visibility_feature: false # beyond the paper: the point's line-of-sight gap (returns behind glass;
+visibility_azimuth_deg: 1.0     #   dlc.geometry.visibility) as a head input, over bins of
+visibility_elevation_deg: 0.5   #   these sizes (degrees)
 max_candidates: 48        # candidates per query and density level (see neighbors.sample_two_radii)
 backend: ${geometry.neighbors.backend}   # neighbour search (configs/geometry/neighbors)
