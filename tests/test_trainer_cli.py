@@ -178,6 +178,7 @@ def test_training_configs_compose_to_the_documented_schedules():
     assert epochs == 120 and lrs == pytest.approx([1e-3] * 3)
     assert (cfg.trainer.scheduler.step_size, cfg.trainer.scheduler.gamma) == (48, 0.3)
     assert (cfg.model.k_small, cfg.model.widths, cfg.model.lstm_hidden) == (8, [16, 32, 64], 32)
+    assert cfg.model.visibility_feature and not composed("denoise", []).model.visibility_feature
     assert cfg.data.teacher == "checkpoints/denoise_net.pt" and cfg.loss.weights.distill == 1.0
     assert [src.root for src in cfg.data.sources] == [
         "datasets/synthetic_loop", "datasets/synthetic_pipeline", "datasets/synthetic_sensors",
