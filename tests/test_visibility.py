@@ -34,6 +34,9 @@ def test_gap_by_hand():
     # a one-bin window does not look into the neighbouring azimuth bin
     assert occlusion_gap(pts, 1.0, 0.5, azimuth_window=1)[2] == 0.0
     assert occlusion_gap(pts[:0]).shape == (0,)
+    # a driver's (0, 0, 0) "no return" hides nothing and gets 0 itself
+    zeros = np.r_[pts, np.zeros((2, 3))]
+    np.testing.assert_allclose(occlusion_gap(zeros), [*want, 0.0, 0.0], atol=1e-6)
     with pytest.raises(ValueError, match="odd"):
         occlusion_gap(pts, azimuth_window=2)
     with pytest.raises(ValueError, match="positive"):

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from dlc.errors import ConfigError
-from dlc.models.denoise_net import DenoiseNet
+from dlc.models.denoise_net import DenoiseNet, point_visibility
 
 OUTPUTS = ("points", "disp", "normal", "logit")
 
@@ -94,7 +94,7 @@ class OnnxDenoiseNet:
         xyz = np.ascontiguousarray(pts[:, :3])
         inten = pts[:, 3].copy() if pts.shape[1] > 3 else np.zeros(n, np.float32)
         small, large, counts = (np.ascontiguousarray(a, dtype=np.int64) for a in neighbors)
-        vis = self.model.point_visibility(xyz)
+        vis = point_visibility(self.model.cfg, xyz)
         parts: dict[str, list[np.ndarray]] = {k: [] for k in OUTPUTS}
         for start in range(0, n, chunk):
             sl = slice(start, min(start + chunk, n))

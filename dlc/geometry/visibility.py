@@ -7,7 +7,8 @@ it mirrors, in front of it. :func:`occlusion_gap` measures that per point: the c
 azimuth and elevation around the origin, and each point gets ``1 - r_near / r``. Here ``r`` is its
 range and ``r_near`` the smallest range in its elevation bin within ``azimuth_window`` azimuth
 bins around its own. So the gap is 0 for the nearest return in its direction and approaches 1
-for a point far behind another one. Depth edges and a local map merged from several poses give
+for a point far behind another one. Points at the origin (a driver's "no return" zeros) take
+no part and get 0. Depth edges and a local map merged from several poses give
 real points a gap too, so it is a cue for D-Net's head (``visibility_feature``), not a decision.
 """
 
@@ -46,14 +47,15 @@ def occlusion_gap(
     el = (np.degrees(np.arcsin(np.clip(p[:, 2] / safe, -1.0, 1.0))) + 90.0) / elevation_step_deg
     ia = np.floor(az).astype(np.int64) % n_az
     ie = np.clip(np.floor(el).astype(np.int64), 0, n_el - 1)
+    seen = r > 1e-6  # zeros are no returns: they would hide every point in their direction
     image = np.full(n_el * n_az, np.inf)
-    np.minimum.at(image, ie * n_az + ia, r)
+    np.minimum.at(image, (ie * n_az + ia)[seen], r[seen])
     image = image.reshape(n_el, n_az)
     nearest = image.copy()
     for shift in range(1, azimuth_window // 2 + 1):  # azimuth wraps around
         nearest = np.minimum(nearest, np.roll(image, shift, axis=1))
         nearest = np.minimum(nearest, np.roll(image, -shift, axis=1))
-    gap = 1.0 - nearest[ie, ia] / safe
+    gap = np.where(seen, 1.0 - nearest[ie, ia] / safe, 0.0)
     return np.clip(gap, 0.0, 1.0).astype(np.float32)
 
 

@@ -161,11 +161,6 @@ class DenoiseNet(nn.Module):
         return (c.lstm_hidden + 1 + (1 if c.intensity_feature else 0)
                 + (2 if c.count_feature else 0) + (1 if c.visibility_feature else 0))  # fmt: skip
 
-    def point_visibility(self, xyz: np.ndarray) -> np.ndarray | None:
-        """The ``visibility`` input of :meth:`forward` for a whole cloud (see
-        :func:`point_visibility`)."""
-        return point_visibility(self.cfg, xyz)
-
     # -- core
     def forward(
         self,
@@ -182,7 +177,7 @@ class DenoiseNet(nn.Module):
         ``intensity`` ``(C,)`` in [0, 1] (ignored unless ``intensity_feature``); neighbour
         indices ``(Q, k)`` point into the same cloud; ``counts`` ``(Q, 2)`` points inside the
         two balls (required with ``count_feature``); ``visibility`` ``(C,)`` the cloud's
-        occlusion gaps (required with ``visibility_feature``: :meth:`point_visibility` of the
+        occlusion gaps (required with ``visibility_feature``: :func:`point_visibility` of the
         whole cloud the patch was cut from). Returns ``disp`` ``(Q, 3)`` metres,
         ``normal`` ``(Q, 3)`` unit, ``logit`` ``(Q,)`` (> 0: outlier), ``points`` = query + disp.
         """
@@ -266,7 +261,7 @@ class DenoiseNet(nn.Module):
         ).to(device)
         ns, nl = torch.from_numpy(small).to(device), torch.from_numpy(large).to(device)
         cnt = torch.from_numpy(counts).to(device)
-        vis = self.point_visibility(pts[:, :3])
+        vis = point_visibility(self.cfg, pts[:, :3])
         vis = None if vis is None else torch.from_numpy(vis).to(device)
         outs: dict[str, list[torch.Tensor]] = {"points": [], "disp": [], "normal": [], "logit": []}
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=dtype == torch.bfloat16):
