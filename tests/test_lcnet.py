@@ -119,6 +119,27 @@ def _cloud(rng: np.random.Generator, n: int = 3000) -> np.ndarray:
     return np.stack([r * np.cos(az), r * np.sin(az), z, rng.uniform(0, 1, n)], 1).astype("f4")
 
 
+def test_detector_describes_keyframes_as_the_checkpoint_was_trained():
+    """context_m=auto follows the checkpoint's setting: a checkpoint trained without context
+    never gets it, one trained with auto gets 40 m on a narrow field of view only."""
+    from dlc.loop.context import NARROW_FOV_CONTEXT_M
+    from dlc.loop.lcnet import trained_context
+
+    cfg = LCNetConfig(**SMALL)
+    proj = RangeProjection(rows=16, cols=120, fov_up_deg=10.0, fov_down_deg=-30.0)
+    livox = {"name": "livox_avia", "rows": 6, "fov_up_deg": 38.6, "fov_down_deg": -38.6,
+             "fov_h_deg": 70.4}  # fmt: skip
+
+    def det(**kw):
+        return LCNetDetector(model=LCNet(cfg), train_projection=proj, sensor=livox, **kw)
+
+    assert det().context_m == 0.0  # a model passed in: trained on keyframes alone by default
+    assert det(trained_context_m="auto").context_m == NARROW_FOV_CONTEXT_M
+    assert det(trained_context_m="auto", context_m=12).context_m == 12.0  # an override wins
+    assert trained_context({"model_config": {"rows": 16}}) == 0.0  # older checkpoints
+    assert trained_context({"model_config": {"context_m": "auto"}}) == "auto"
+
+
 def test_detector_retrieval_exclusion_and_errors(tmp_path):
     torch.manual_seed(0)
     cfg = LCNetConfig(**SMALL)
@@ -159,6 +180,41 @@ def test_detector_retrieval_exclusion_and_errors(tmp_path):
         ok.add(Keyframe.of_cloud(0, np.eye(4), narrow))
 
 
+def test_narrow_field_of_view_gets_its_own_checkpoint(tmp_path):
+    """narrow_fov_checkpoint serves sensors whose horizontal field of view is narrow: chosen
+    from the sensor config's fov_h_deg at once, else on the first keyframe's azimuth coverage;
+    its recorded context setting (auto) then gives the trailing context."""
+    from dlc.checkpoint import atomic_save
+    from dlc.loop.context import NARROW_FOV_CONTEXT_M
+
+    torch.manual_seed(0)
+    cfg = LCNetConfig(**SMALL)
+    proj = RangeProjection(rows=16, cols=120, fov_up_deg=10.0, fov_down_deg=-30.0)
+    for name, context in (("wide.pt", 0.0), ("narrow.pt", "auto")):
+        atomic_save({"model": LCNet(cfg).state_dict(), "model_name": "lc_net",
+                     "model_config": {**cfg.to_dict(), "projection": proj.to_dict(),
+                                      "context_m": context}}, tmp_path / name)  # fmt: skip
+    kw = dict(checkpoint=tmp_path / "wide.pt", narrow_fov_checkpoint=tmp_path / "narrow.pt")
+    elevation = {"rows": 16, "fov_up_deg": 10.0, "fov_down_deg": -30.0}
+    livox = LCNetDetector(sensor={**elevation, "fov_h_deg": 70.4}, **kw)
+    assert livox.checkpoint.name == "narrow.pt" and livox.context_m == NARROW_FOV_CONTEXT_M
+    spinning = LCNetDetector(sensor={**elevation, "fov_h_deg": 360.0}, **kw)
+    assert spinning.checkpoint.name == "wide.pt" and spinning.context_m == 0.0
+    # no fov_h_deg: decided on the first keyframe (an empty one waits for the next)
+    rng = np.random.default_rng(0)
+    cloud = _cloud(rng)
+    wedge = cloud[np.abs(np.arctan2(cloud[:, 1], cloud[:, 0])) < np.deg2rad(35.0)]
+    for points, expected, context in ((wedge, "narrow.pt", NARROW_FOV_CONTEXT_M),
+                                      (cloud, "wide.pt", 0.0)):  # fmt: skip
+        det = LCNetDetector(sensor=elevation, **kw)
+        assert det.model is None
+        det.add(Keyframe.of_cloud(0, np.eye(4), points[:10]))  # too few points: no decision
+        assert det.model is None
+        det.add(Keyframe.of_cloud(1, np.eye(4), points, time=1.0))
+        assert det.checkpoint.name == expected and det.context_m == context
+        assert len(det._index.vectors()) == 2  # the empty keyframe kept its database place
+
+
 def test_pair_dataset_labels_and_yaw_augmentation():
     from dlc.data.loop_pairs import KeyframeBank, LoopPairDataset
     from dlc.geometry.se3 import make_pose, rotz
@@ -184,3 +240,27 @@ def test_pair_dataset_labels_and_yaw_augmentation():
     neg = LoopPairDataset([bank], "range", yaw_cols=60, epoch_size=8, pos_fraction=0.0,
                           hard_fraction=1.0)  # fmt: skip
     assert all(neg[i]["label"].item() == 0.0 for i in range(8))
+
+
+def test_init_from_starts_training_from_a_checkpoint(tmp_path):
+    """train.py's init_from (fine-tuning, experiment=narrow_fov): the task's network starts
+    from the checkpoint's weights; a checkpoint of another model is refused by name."""
+    from dlc.checkpoint import atomic_save
+    from dlc.train.loopnet_task import LoopNetTask
+    from dlc.train.run import init_weights
+
+    cfg = LCNetConfig(**SMALL)
+    proj = RangeProjection(rows=16, cols=120, fov_up_deg=10.0, fov_down_deg=-30.0)
+    torch.manual_seed(1)
+    source = LoopNetTask(cfg, loss=None, projection=proj)
+    atomic_save({"model": source.model.state_dict(), "model_name": "lc_net",
+                 "model_config": source.model_config()}, tmp_path / "lc.pt")  # fmt: skip
+    torch.manual_seed(2)
+    task = LoopNetTask(cfg, loss=None, projection=proj)
+    assert not torch.equal(task.model.head[0].weight, source.model.head[0].weight)
+    init_weights(task, tmp_path / "lc.pt")
+    for name, value in source.model.state_dict().items():
+        assert torch.equal(task.model.state_dict()[name], value), name
+    atomic_save({"model": {}, "model_name": "DenoiseNet"}, tmp_path / "dn.pt")
+    with pytest.raises(DataError, match="checkpoint is for model 'DenoiseNet', not 'lc_net'"):
+        init_weights(task, tmp_path / "dn.pt")

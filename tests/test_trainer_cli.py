@@ -255,8 +255,9 @@ def test_loopnet_train_export_and_load(tiny, tmp_path):
     x = torch.rand(2, 4, 8, 60)
     outs = []
     for path in (out / "last.ckpt", tmp_path / "lc.pt"):  # training and exported layouts
-        model, proj, _ = load_lcnet(path)
+        model, proj, ckpt = load_lcnet(path)
         assert proj.rows == 8 and proj.cols == 60
+        assert ckpt["model_config"]["context_m"] == 0.0  # the detector describes alike
         with torch.no_grad():
             outs.append(model(x, torch.roll(x, 6, -1))["overlap_logit"])
     assert torch.equal(outs[0], outs[1])

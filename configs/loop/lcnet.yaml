@@ -3,6 +3,7 @@
 _target_: dlc.loop.lcnet.LCNetDetector
 _partial_: true            # a factory: the SLAM stage / evaluation call it with sensor=
 checkpoint: checkpoints/lc_net.pt
+narrow_fov_checkpoint: null  # for a horizontal FOV < 180 deg (dlc.loop.context)
 projection: sensor        # sensor: this sensor's vertical FOV in the checkpoint's grid | checkpoint
 rows: null                # null = the checkpoint's; another size is refused
 cols: null
@@ -11,5 +12,6 @@ min_time_gap_s: 30.0      # candidates are at least this many seconds older than
 min_travelled_m: 8.0      # and at least this many metres back along the trajectory
 min_points: 100
 top_k: 1
+context_m: auto           # auto: as the checkpoint was trained (dlc.loop.context); metres override
 threads: null
 device: auto              # auto: a GPU when torch sees one | cpu | cuda

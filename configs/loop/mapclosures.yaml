@@ -11,3 +11,5 @@ min_time_gap_s: 30.0      # candidates are at least this many seconds older than
 min_travelled_m: 8.0      # and at least this many metres back along the trajectory
 min_points: 100
 top_k: 1
+context_m: 0              # trailing context (dlc.loop.context): none; on the Livox validation
+                          # sequence 39 F1max is 0.000 alone and with 40 m

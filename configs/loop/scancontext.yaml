@@ -10,3 +10,6 @@ min_time_gap_s: 30.0      # candidates are at least this many seconds older than
 min_travelled_m: 8.0      # and at least this many metres back along the trajectory
 min_points: 100           # fewer returns: no descriptor
 top_k: 1
+context_m: 0              # trailing context (dlc.loop.context): none; on the Livox validation
+                          # sequence 39 it lowers F1max (keyframe alone 0.302, 30 m 0.163,
+                          # 40 m 0.149)

@@ -5,7 +5,10 @@ their LC-Net inputs and the mined pairs with their OverlapNet overlap and ground
 per query up to ``pairs_per_query`` candidates, the ones closer than ``near_radius`` metres
 first (revisits older than ``revisit_gap_s`` before the rest), then ``far_per_query`` between
 ``near_radius`` and ``search_radius`` (mostly hard negatives). Banks are cached as
-two ``.npz`` per sequence: the mined pairs, and the model inputs (cheap to rebuild).
+two ``.npz`` per sequence: the mined pairs, and the model inputs (cheap to rebuild). With
+trailing context (``context_m`` > 0, :mod:`dlc.loop.context`) every keyframe's cloud, for its
+input and its overlaps alike, is the description a detector would build: the keyframe merged
+with the keyframes of the last ``context_m`` metres.
 
 :class:`LoopPairDataset` samples, per epoch, positives (overlap > ``pos_threshold`` and at
 most ``pos_max_distance`` metres apart, the evaluation's loop radius), hard negatives (mined
@@ -33,6 +36,8 @@ from dlc.cache import cache_key
 from dlc.geometry.se3 import inverse
 from dlc.io import KittiSequence
 from dlc.keyframes import select_keyframes
+from dlc.loop.base import travelled_m
+from dlc.loop.context import resolve_context_m, with_context
 from dlc.loop.overlap import overlap_with_range, relative_yaw, wrap_angle
 from dlc.loop.preprocess import Preprocessor, network_projection
 from dlc.loop.range_image import RangeProjection, gt_projection_for, sequence_sensor
@@ -63,11 +68,13 @@ def build_bank(root: str | Path, sequence: str, pre: Preprocessor, gt_projection
                min_distance: float = 2.0, search_radius: float = 15.0, pairs_per_query: int = 10,
                near_radius: float = 6.0, far_per_query: int = 4, revisit_gap_s: float = 30.0,
                max_keyframes: int | None = None, cache_dir: str | Path | None = None,
-               seed: int = 0, progress: bool = True) -> KeyframeBank:  # fmt: skip
+               seed: int = 0, progress: bool = True,
+               context_m: float = 0.0) -> KeyframeBank:  # fmt: skip
     """Build (or load from ``cache_dir``) the bank of ``root/sequences/<sequence>``: keyframes
     every ``min_distance`` metres, per query ``pairs_per_query`` candidates within
     ``search_radius`` metres (``far_per_query`` of them beyond ``near_radius``; revisits are
-    more than ``revisit_gap_s`` seconds apart)."""
+    more than ``revisit_gap_s`` seconds apart), each described with ``context_m`` metres of
+    trailing context."""
     seq = KittiSequence(root, sequence)
     if seq.poses is None:
         from dlc.errors import DataError
@@ -75,6 +82,8 @@ def build_bank(root: str | Path, sequence: str, pre: Preprocessor, gt_projection
         raise DataError(seq.path, "loop-closure training needs ground-truth poses")
     common = dict(root=str(Path(root).resolve()), seq=sequence, n=len(seq), md=min_distance,
                   mk=max_keyframes)  # fmt: skip
+    if context_m > 0:
+        common["context_m"] = float(context_m)
     pair_key = cache_key(
         **common, gt=gt_projection.to_dict(), sr=search_radius, ppq=pairs_per_query,
         near=near_radius, far=far_per_query, gap=revisit_gap_s, seed=seed,
@@ -96,6 +105,7 @@ def build_bank(root: str | Path, sequence: str, pre: Preprocessor, gt_projection
     if not (have_pairs and have_inputs):
         for i in tqdm(kf, desc=f"keyframes {sequence}", disable=not progress, leave=False):
             clouds.append(seq[int(i)].points)
+        clouds = with_context(clouds, poses, travelled_m(poses), context_m)
     if have_inputs:
         inputs = np.load(input_path)["inputs"]
     else:
@@ -262,11 +272,16 @@ def banks_from_config(
     """One bank per sequence, mining settings from ``cfg`` (``configs/train/loopnet/data``).
     Each sequence's inputs and overlap ground truth use its own sensor (simulator
     ``meta.yaml``, else ``sensor``): the network's grid over that sensor's vertical field of
-    view, as :class:`~dlc.loop.lcnet.LCNetDetector` projects with ``projection=sensor``."""
+    view, as :class:`~dlc.loop.lcnet.LCNetDetector` projects with ``projection=sensor``, and
+    its trailing context is ``cfg["context_m"]`` resolved for that sensor (``auto``: by its
+    horizontal field of view, :func:`dlc.loop.context.resolve_context_m`)."""
     banks = []
     for s in sequences:
         seq = KittiSequence(root, str(s))
         seq_sensor = sequence_sensor(seq, sensor)
+        context_m = resolve_context_m(cfg.get("context_m", 0.0), seq_sensor)
+        if context_m is None:  # auto without the sensor's fov_h_deg: look at a scan
+            context_m = resolve_context_m("auto", seq_sensor, seq[0].points)
         pre = Preprocessor(model_cfg, network_projection(seq_sensor, model_cfg))
         banks.append(build_bank(
             root,
@@ -281,5 +296,6 @@ def banks_from_config(
             revisit_gap_s=float(cfg.get("revisit_gap_s", 30.0)),
             max_keyframes=cfg.get("max_keyframes"),
             cache_dir=cache_dir,
+            context_m=context_m,
         ))  # fmt: skip
     return banks

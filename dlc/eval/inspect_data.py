@@ -4,7 +4,8 @@ Reads the first ``frames`` scans of ``cfg.dataset`` and reports the sensor (beam
 field of view, from the sensor config or inferred from the scans' elevations with
 ``sensor=auto``), the intensity range and the raw scale the reader divides by, the scan rate,
 points per scan, per-point times, the deskew and scan-correction decisions, the keyframe
-spacing and the loop-verification thresholds this sensor gets; it warns on scan names that
+spacing, the loop-verification thresholds this sensor gets and whether loop detectors describe
+its keyframes with trailing context (narrow fields of view); it warns on scan names that
 sort differently as text and as numbers, identical consecutive scans and all-zero scans.
 """
 
@@ -20,6 +21,7 @@ from dlc.errors import ConfigError
 from dlc.eval.script_config import compose_option
 from dlc.io.validation import unpadded_names
 from dlc.keyframes import KeyframeRule
+from dlc.loop.context import context_decision
 from dlc.loop.range_image import RangeProjection, sequence_sensor
 from dlc.slam.odometry import resolve_deskew, resolve_scan_correction
 from dlc.slam.scan_checks import ScanChecks
@@ -88,6 +90,8 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
     values = np.concatenate(intensities)
     times = np.asarray(seq.times, float)
     sensor = sensor_summary(seq, cfg.sensor, first)
+    seq_sensor = sequence_sensor(seq, OmegaConf.to_container(cfg.sensor, resolve=True))
+    empty = np.zeros((0, 4), np.float32)
     facts = {
         "dataset": f"{dataset_choice or '?'}: {seq.path}",
         "frames": len(seq),
@@ -106,9 +110,8 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
             cfg.scan_correction, dataset_choice, seq, OmegaConf.select(cfg, "sensor.name")
         ),
         "keyframes": keyframe_spacing(seq.poses, cfg.keyframes),
-        "loop_verification": loop_verification(
-            sequence_sensor(seq, OmegaConf.to_container(cfg.sensor, resolve=True))
-        ),
+        "loop_verification": loop_verification(seq_sensor),
+        "loop_context": context_decision(seq_sensor, first if first is not None else empty),
     }
     order = unpadded_names(list(getattr(seq, "scan_paths", [])))
     found = [order] if order else []

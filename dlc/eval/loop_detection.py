@@ -23,11 +23,12 @@ from dlc.loop.base import LoopDetector
 
 
 def make_detector(node: DictConfig, sensor: dict) -> LoopDetector:
-    """A detector from its ``configs/loop`` node (a ``checkpoint`` path taken from the working
+    """A detector from its ``configs/loop`` node (checkpoint paths taken from the working
     directory), built as a factory called with ``sensor`` (the ``configs/sensor`` mapping;
     every detector takes it, those that do not project with it ignore it)."""
-    if node.get("checkpoint"):
-        node.checkpoint = to_absolute_path(str(node.checkpoint))
+    for key in ("checkpoint", "narrow_fov_checkpoint"):
+        if node.get(key):
+            node[key] = to_absolute_path(str(node[key]))
     return instantiate(node, _partial_=True)(sensor=sensor)
 
 

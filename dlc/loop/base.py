@@ -16,9 +16,13 @@ travel): the travel keeps a vehicle that stood still for longer than the time ga
 matching the keyframe it left from.
 
 Keyframes are :class:`dlc.keyframes.Keyframe` objects; a detector reads ``id``, ``time``,
-``pose`` (world_T_lidar, for the distance travelled only) and the cloud
+``pose`` (world_T_lidar, for the distance travelled and the trailing context) and the cloud
 (:meth:`~dlc.keyframes.Keyframe.cloud`: the local map, else the scan, ``(N, 4)`` in the
 keyframe's LiDAR frame).
+
+Described cloud: with ``context_m`` > 0 (default 0; ``auto``: 40 m for a narrow horizontal
+field of view, none for sensors that see all around; :mod:`dlc.loop.context`), a keyframe is
+described by its cloud merged with the keyframes of the last ``context_m`` metres of travel.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ import numpy as np
 
 from dlc.errors import DataError
 from dlc.keyframes import Keyframe
+from dlc.loop.context import TrailingContext, resolve_context_m
 
 #: default candidate exclusion: seconds between a candidate and the query (and the ground
 #: truth's ``min_time_gap``)
@@ -77,6 +82,9 @@ class LoopDetector(ABC):
         sensor: the recording's sensor config (``configs/sensor``). Every detector takes it:
             the ``loop=`` configs are factories (``_partial_``) called with ``sensor=``;
             detectors that do not project with it ignore it.
+        context_m: metres of trailing context in a keyframe's description (0: the keyframe
+            alone), or ``auto`` (:func:`dlc.loop.context.resolve_context_m`: by the sensor's
+            horizontal field of view, else by the first keyframe's azimuth coverage).
     """
 
     name = "base"
@@ -88,8 +96,13 @@ class LoopDetector(ABC):
         min_points: int = 100,
         top_k: int = 1,
         sensor: Mapping[str, Any] | None = None,
+        context_m: float | str = 0.0,
     ):
         self.sensor = sensor
+        self.context_setting = context_m
+        self.context_m = resolve_context_m(context_m, sensor)  # None: on the first cloud
+        self._context: TrailingContext | None = None
+        self._described: tuple[int, np.ndarray] | None = None  # (keyframe id, cloud)
         self.min_time_gap_s = float(min_time_gap_s)
         self.min_travelled_m = float(min_travelled_m)
         self.min_points = int(min_points)
@@ -136,28 +149,50 @@ class LoopDetector(ABC):
         self._last_pose = np.asarray(keyframe.pose, dtype=np.float64)
         self.ids.append(int(keyframe.id))
 
+    def described_cloud(self, keyframe: Keyframe) -> np.ndarray:
+        """``float32 (N, 4)`` the cloud a detector describes ``keyframe`` by (LiDAR frame): its
+        own, merged with the trailing context when ``context_m`` > 0."""
+        if self._described is not None and self._described[0] == int(keyframe.id):
+            return self._described[1]
+        pts = keyframe.cloud()
+        if self.context_m is None:
+            self.context_m = self._decide_context(pts)
+        if self.context_m > 0:
+            if self._context is None:
+                self._context = TrailingContext(self.context_m)
+            pts = self._context.describe(pts, keyframe.pose, self.travelled_to(keyframe.pose))
+        self._described = (int(keyframe.id), pts)
+        return pts
+
     def add(self, keyframe: Keyframe) -> None:
         """Insert a keyframe into the database."""
-        pts = keyframe.cloud()
-        if not self._usable(pts):
+        own = keyframe.cloud()
+        if not self._usable(own):
             self._skipped.add(int(keyframe.id))
             self._add_empty(int(keyframe.id))
         else:
-            self._add(int(keyframe.id), pts)
+            self._add(int(keyframe.id), self.described_cloud(keyframe))
+        if self._context is not None:
+            self._context.push(own, keyframe.pose, self.travelled_to(keyframe.pose))
+        self._described = None
         self._record(keyframe)
 
     def query(self, keyframe: Keyframe, k: int | None = None) -> list[LoopCandidate]:
         """Best candidates for ``keyframe`` (not added), best first; ``[]`` when no database
-        entry is searchable or the keyframe has too few points."""
+        entry is searchable or the keyframe has too few points of its own."""
         k = self.top_k if k is None else int(k)
-        pts = keyframe.cloud()
         n_searchable = self.n_searchable(keyframe)
-        if n_searchable == 0 or not self._usable(pts):
+        if n_searchable == 0 or not self._usable(keyframe.cloud()):
             return []
-        out = self._query(int(keyframe.id), pts, k, n_searchable)
+        out = self._query(int(keyframe.id), self.described_cloud(keyframe), k, n_searchable)
         return sorted(out, key=lambda c: -c.score)[:k]
 
     # --- implementations -------------------------------------------------------------
+    def _decide_context(self, points: np.ndarray) -> float:
+        """Metres of context when the constructor could not tell (``auto`` without the
+        sensor's ``fov_h_deg``), from the first keyframe's ``points``."""
+        return float(resolve_context_m(self.context_setting, self.sensor, points))
+
     @abstractmethod
     def _add(self, kf_id: int, points: np.ndarray) -> None: ...
 

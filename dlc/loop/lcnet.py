@@ -11,6 +11,12 @@ Projection: ``projection=sensor`` (default) projects with the current sensor's v
 of view into the checkpoint's ``rows x cols`` grid, so a network trained on one sensor runs on
 another; ``projection=checkpoint`` uses the training grid as is. Asking for another image size
 than the checkpoint's (``rows``/``cols``) is refused with a clear error.
+
+Trailing context (:mod:`dlc.loop.context`): ``context_m=auto`` describes keyframes as the
+checkpoint was trained (its ``model_config["context_m"]``, itself ``auto`` or metres; a
+checkpoint without it was trained on keyframes alone); a number overrides it. A sensor with a
+narrow horizontal field of view gets ``narrow_fov_checkpoint`` when one is set (the shipped
+``checkpoints/lc_net_narrow.pt``, trained with ``auto``: 40 m of trailing keyframes).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weigh
 from dlc.device import resolve_device
 from dlc.errors import ConfigError, DataError
 from dlc.loop.base import MIN_TIME_GAP_S, MIN_TRAVELLED_M, LoopCandidate, LoopDetector
+from dlc.loop.context import is_narrow_fov, resolve_context_m
 from dlc.loop.index import GrowingIndex
 from dlc.loop.preprocess import Preprocessor, network_projection
 from dlc.loop.range_image import RangeProjection
@@ -50,6 +57,18 @@ def load_lcnet(path: str | Path) -> tuple[LCNet, RangeProjection, dict]:
     return model, RangeProjection(**proj), ckpt
 
 
+def trained_context(ckpt: Mapping[str, Any]) -> float | str:
+    """The trailing-context setting an LC-Net checkpoint was trained with (metres or
+    ``auto``; 0 for checkpoints from before it existed)."""
+    return (ckpt.get("model_config") or {}).get("context_m", 0.0)
+
+
+def _loaded(path: str | Path) -> tuple[LCNet, RangeProjection, float | str, str | Path]:
+    """``(model, training projection, trained context setting, path)`` of a checkpoint."""
+    model, projection, ckpt = load_lcnet(path)
+    return model, projection, trained_context(ckpt), path
+
+
 class LCNetDetector(LoopDetector):
     """See the module docstring."""
 
@@ -71,34 +90,81 @@ class LCNetDetector(LoopDetector):
         model: LCNet | None = None,
         train_projection: RangeProjection | None = None,
         device: str = "auto",
+        context_m: float | str = "auto",
+        trained_context_m: float | str = 0.0,
+        narrow_fov_checkpoint: str | Path | None = None,
     ):
-        super().__init__(min_time_gap_s=min_time_gap_s, min_travelled_m=min_travelled_m,
-                         min_points=min_points, top_k=top_k, sensor=sensor)  # fmt: skip
+        """``narrow_fov_checkpoint``: the weights for a narrow horizontal field of view
+        (:func:`dlc.loop.context.is_narrow_fov`: the sensor's ``fov_h_deg``, else the first
+        keyframe's azimuth coverage); None: ``checkpoint`` for every sensor.
+        ``trained_context_m``: the context setting of a ``model`` passed in (a loaded
+        checkpoint brings its own)."""
+        if projection not in ("sensor", "checkpoint"):
+            raise ConfigError(f"loop.projection must be sensor|checkpoint, got {projection!r}")
         if threads:
             torch.set_num_threads(int(threads))
-        if model is None:
-            model, train_projection, _ = load_lcnet(checkpoint)
         self.device = resolve_device(device)  # auto: a GPU when torch sees one
+        self._asked_size = (rows, cols)
+        self._asked_context = context_m
+        self._projection_mode = projection
+        self._pre: Preprocessor | None = None
+        self.num_candidates = int(num_candidates)
+        self._feats: list[torch.Tensor | None] = []
+        self.model: LCNet | None = None
+        self.checkpoint: Path | None = None
+        narrow = is_narrow_fov(sensor)
+        #: both loaded (a damaged file fails here) when the field of view is not known yet
+        self._pending: dict[bool, tuple] | None = None
+        if model is not None:
+            self._use(model, train_projection, trained_context_m, checkpoint)
+        elif narrow_fov_checkpoint is None or narrow is not None:
+            self._use(*_loaded(narrow_fov_checkpoint if narrow and narrow_fov_checkpoint
+                               else checkpoint))  # fmt: skip
+        else:
+            self._pending = {False: _loaded(checkpoint), True: _loaded(narrow_fov_checkpoint)}
+        # without a model yet the context is decided with it, on the first keyframe
+        setting = self._context_setting() if self.model is not None else None
+        super().__init__(min_time_gap_s=min_time_gap_s, min_travelled_m=min_travelled_m,
+                         min_points=min_points, top_k=top_k, sensor=sensor,
+                         context_m=setting)  # fmt: skip
+        if self.model is None:
+            self.context_m = None
+
+    def _context_setting(self) -> float | str:
+        return self._trained_context if self._asked_context == "auto" else self._asked_context
+
+    def _use(self, model: LCNet, projection: RangeProjection | None, trained: float | str,
+             path: str | Path) -> None:  # fmt: skip
         self.model = model.eval().to(self.device)
         self.cfg = model.cfg
+        self.checkpoint = Path(path)
+        self._train_projection = projection
+        self._trained_context = trained
+        rows, cols = self._asked_size
         if (rows is not None and rows != self.cfg.rows) or (
             cols is not None and cols != self.cfg.cols
         ):
             raise DataError(
-                checkpoint,
+                path,
                 f"checkpoint was trained for a {self.cfg.rows}x{self.cfg.cols} range image, "
                 f"the config asks for {rows or self.cfg.rows}x{cols or self.cfg.cols}",
             )
-        if projection not in ("sensor", "checkpoint"):
-            raise ConfigError(f"loop.projection must be sensor|checkpoint, got {projection!r}")
-        self._train_projection = train_projection
-        self._projection_mode = projection
-        self._pre: Preprocessor | None = None
-        self.num_candidates = int(num_candidates)
         self._index = GrowingIndex(self.cfg.descriptor_dim)
-        self._feats: list[torch.Tensor] = []
+        for _ in self._feats:  # keyframes without a descriptor, added before the model
+            self._index.add(np.full(self.cfg.descriptor_dim, 1e3, dtype=np.float32))
+
+    def _ensure_model(self, points: np.ndarray) -> None:
+        """Take the checkpoint for this field of view, decided on ``points``."""
+        if self.model is None:
+            self._use(*self._pending[bool(is_narrow_fov(self.sensor, points))])
+            self._pending = None
+
+    def _decide_context(self, points: np.ndarray) -> float:
+        self._ensure_model(points)
+        return float(resolve_context_m(self._context_setting(), self.sensor, points))
 
     def _preprocessor(self, points: np.ndarray) -> Preprocessor:
+        self._ensure_model(points)
         if self._pre is None:
             if self._projection_mode == "checkpoint" or self.sensor is None:
                 proj = self._train_projection
@@ -123,7 +189,8 @@ class LCNetDetector(LoopDetector):
 
     def _add_empty(self, kf_id: int) -> None:
         self._feats.append(None)
-        self._index.add(np.full(self.cfg.descriptor_dim, 1e3, dtype=np.float32))
+        if self.model is not None:  # else _use adds its placeholder
+            self._index.add(np.full(self.cfg.descriptor_dim, 1e3, dtype=np.float32))
 
     @torch.no_grad()
     def _query(

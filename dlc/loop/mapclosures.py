@@ -35,7 +35,7 @@ class MapClosuresDetector(LoopDetector):
                  hamming_distance_threshold: int = 50, inliers_threshold: int = 5,
                  num_candidates: int = 10, **base: Any):  # fmt: skip
         """``base``: :class:`~dlc.loop.base.LoopDetector`'s settings (``min_time_gap_s``,
-        ``min_travelled_m``, ``min_points``, ``top_k``, ``sensor``)."""
+        ``min_travelled_m``, ``min_points``, ``top_k``, ``sensor``, ``context_m``)."""
         super().__init__(**base)
         try:
             from map_closures.config import MapClosuresConfig

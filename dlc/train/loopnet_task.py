@@ -35,15 +35,19 @@ class LoopNetTask(Task):
     model_name = "lc_net"
 
     def __init__(self, model_cfg: LCNetConfig, loss: Callable[..., dict],
-                 projection: RangeProjection):  # fmt: skip
+                 projection: RangeProjection, context_m: float | str = 0.0):  # fmt: skip
+        """``context_m``: the data's trailing-context setting (metres or ``auto``), recorded in
+        the checkpoint so that the detector describes keyframes the same way."""
         super().__init__()
         self.model = LCNet(model_cfg)
         self.loss = loss
         self.projection = projection
+        self.context_m = context_m
         self._val: list[tuple[np.ndarray, np.ndarray]] = []
 
     def model_config(self) -> dict:
-        return {**self.model.cfg.to_dict(), "projection": self.projection.to_dict()}
+        return {**self.model.cfg.to_dict(), "projection": self.projection.to_dict(),
+                "context_m": self.context_m}  # fmt: skip
 
     def _loss(self, batch) -> tuple[dict, dict]:
         out = self.model(batch["query"], batch["cand"])
@@ -85,7 +89,8 @@ class LoopData:
     ``extra_sources`` pools more roots: ``[{root, train_sequences, val_sequences}, ...]``
     (the multi-sensor suite, ``data=sensors``). Every sequence is projected with its own
     sensor (simulator ``meta.yaml``, else the config's ``sensor``), as the detector does with
-    ``projection=sensor``.
+    ``projection=sensor``. ``context_m`` (metres or ``auto``) is the trailing context of each
+    keyframe's description (:mod:`dlc.loop.context`), recorded in the checkpoint.
     """
 
     root: str
@@ -111,6 +116,7 @@ class LoopData:
     epoch_size: int
     val_size: int
     extra_sources: list = field(default_factory=list)
+    context_m: float | str = "auto"
 
     def sources(self) -> list[tuple[str, list[str], list[str]]]:
         """``(root, training names, validation names)`` per source, after the checks."""
@@ -180,5 +186,6 @@ def make_loopnet_task(
         flush=True,
     )
     torch.manual_seed(int(seed))
-    task = LoopNetTask(model, loss, projection)
+    context = data.context_m if isinstance(data.context_m, str) else float(data.context_m)
+    task = LoopNetTask(model, loss, projection, context)
     return TaskSetup(task=task, train_set=train_set, val_set=val_set)

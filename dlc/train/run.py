@@ -13,6 +13,21 @@ from dlc.train.run_dir import prepare_out_dir
 from dlc.train.trainer import Trainer
 
 
+def init_weights(task, path: str | Path) -> None:
+    """Start ``task``'s network from the weights of checkpoint ``path`` (fine-tuning; a
+    training or exported checkpoint of the same network, refused clearly otherwise). A resumed
+    run then continues from its own ``last.ckpt``."""
+    from hydra.utils import to_absolute_path
+
+    from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weights
+
+    path = to_absolute_path(str(path))
+    ckpt = load_checkpoint(path)
+    check_model_name(ckpt, task.model_name, path)
+    load_network_weights(task.model, ckpt, path)
+    print(f"initialised {task.model_name} from {path}", flush=True)
+
+
 def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
     """Train the task of a composed ``configs/train/<task>/train.yaml``.
 
@@ -20,7 +35,8 @@ def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
     ``model``, ``loss``, ``data`` nodes, ...); ``cfg.trainer`` holds the trainer settings with
     ``_partial_`` optimizer and scheduler nodes. The run goes to ``out_dir`` (default: the Hydra
     run directory), which is checked against ``resume`` / ``overwrite`` before the task and its
-    data are built (:func:`dlc.train.run_dir.prepare_out_dir`). Returns the trainer's summary.
+    data are built (:func:`dlc.train.run_dir.prepare_out_dir`). ``cfg.init_from`` (optional)
+    starts the network from a checkpoint's weights. Returns the trainer's summary.
     """
     from hydra.utils import instantiate
 
@@ -31,6 +47,8 @@ def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
     tcfg = TrainerConfig.from_any(cfg.trainer)
     prepare_out_dir(out_dir, tcfg.resume, tcfg.overwrite, is_main=dist_env().rank == 0)
     setup = instantiate(cfg.task, _convert_="all")
+    if cfg.get("init_from"):
+        init_weights(setup.task, cfg.init_from)
     trainer = Trainer(
         tcfg,
         setup.task,

@@ -26,6 +26,7 @@ out_dir: outputs/train/loopnet/${now:%Y-%m-%d_%H-%M-%S}
 # (last/best.ckpt, metrics.jsonl, summary.json, tb/) unless overwrite=true, which removes it.
 resume: false
 overwrite: false
+init_from: null            # a checkpoint whose weights start the network (fine-tuning)
 
 trainer:
   epochs: 12               # x data.epoch_size 2048 pairs: ~770 steps, ~20 min on the shared 2 cores

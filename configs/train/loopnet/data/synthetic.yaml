@@ -22,3 +22,6 @@ pos_fraction: 0.5
 hard_fraction: 0.25                   # the rest: random far-apart / cross-sequence negatives
 epoch_size: 2048
 val_size: 512
+context_m: 0                          # trailing context (dlc.loop.context), metres or auto
+                                      # (40 m for a narrow field of view, none for 360 deg
+                                      # sensors; data=narrow_fov); recorded in the checkpoint
