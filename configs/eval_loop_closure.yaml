@@ -13,10 +13,10 @@ val_root: auto             # where val_sequence lives; auto: simulator data -> s
 synthetic_val_root: datasets/synthetic_loop   # LC-Net's training-side sequences (10-19)
 # Per-sensor operating thresholds (val_sequence=auto on simulator data): a test sequence recorded
 # with one of these sensors (its meta.yaml) is scored at the F1max threshold of that sensor's
-# validation sequence under sensor_val_root (configs/suite/sensors.yaml; never a test sequence);
-# any other sensor (hdl64) at val_sequence's.
+# validation sequence under sensor_val_root (configs/suite/sensors.yaml; never a test sequence;
+# a list pools the queries of several); any other sensor (hdl64) at val_sequence's.
 sensor_val_root: datasets/synthetic_sensors
-sensor_val_sequences: {vlp16: "35", vlp32c: "36", ouster64: "38", livox_avia: "39"}
+sensor_val_sequences: {vlp16: "35", vlp32c: "36", ouster64: "38", livox_avia: ["39", "58"]}
 # Method lists: each entry is an option of the config group, composed by Hydra
 # (dlc.eval.script_config.compose_option); on the command line loops=[a,b] denoisers=[a,b].
 loops: [lcnet, scancontext, mapclosures]   # options of configs/loop

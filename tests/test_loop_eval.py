@@ -205,23 +205,24 @@ def test_a_sequence_of_another_sensor_is_scored_at_that_sensors_validation_thres
     meta = {"sensor_config": {"name": "vlp16", "rows": 16, "fov_up_deg": 15.0,
                               "fov_down_deg": -15.0, "columns": 1800}}  # fmt: skip
     for root, name, seed in ((test_root, "00", 1), (test_root, "01", 4), (val_root, "19", 2),
-                             (val_root, "35", 3)):  # fmt: skip
+                             (val_root, "35", 3), (val_root, "36", 5)):  # fmt: skip
         _write_sequence(root, name, seed)
-        if name in ("00", "35"):  # vlp16; 01 and 19 record no sensor
+        if name in ("00", "35", "36"):  # vlp16; 01 and 19 record no sensor
             (root / "sequences" / name / "meta.yaml").write_text(yaml.safe_dump(meta))
     out = tmp_path / "run"
     cmd = [
         sys.executable, str(ROOT / "scripts" / "eval_loop_closure.py"),
         f"dataset.root={test_root}", "sequences=[00,01]", f"val_root={val_root}",
-        f"sensor_val_root={val_root}", "sensor_val_sequences={vlp16: '35'}",
+        f"sensor_val_root={val_root}", "sensor_val_sequences={vlp16: ['35', '36']}",
         "loops=[scancontext]", "denoisers=[none]", "keyframes.min_distance=0.5",
         "progress=false", f"out_dir={out}", "cache_dir=null",
     ]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert res.returncode == 0, res.stderr[-3000:]
     got = json.loads((out / "results.json").read_text())["results"]["scancontext"]
-    assert got["00"]["val_sequence"] == "val/35" and got["01"]["val_sequence"] == "val/19"
-    assert got["00"]["threshold"] == pytest.approx(got["val:35"]["f1_max_threshold"])
+    assert got["00"]["val_sequence"] == "val/35+36" and got["01"]["val_sequence"] == "val/19"
+    # one threshold chosen over both validation sequences' queries pooled, each scored at it
+    assert got["00"]["threshold"] == got["val:35"]["threshold"] == got["val:36"]["threshold"]
     assert got["01"]["threshold"] == pytest.approx(got["val:19"]["f1_max_threshold"])
     assert 0 <= got["00"]["f1"] <= got["00"]["f1_max"] + 1e-9
     # a sensor's validation sequence cannot also be a test sequence

@@ -53,15 +53,16 @@ class Split:
     sequences: list[str]
     val_root: Path
     val_sequence: str | None
-    #: sensor name -> (root, validation sequence) for test sequences of that sensor
-    sensor_val: dict[str, tuple[Path, str]] = field(default_factory=dict)
+    #: sensor name -> (root, validation sequences) for test sequences of that sensor
+    sensor_val: dict[str, tuple[Path, tuple[str, ...]]] = field(default_factory=dict)
 
-    def val_for(self, sensor_name: str) -> tuple[Path, str] | None:
-        """The validation sequence whose F1max threshold a test sequence of ``sensor_name``
-        is scored at: the sensor's own (``sensor_val_sequences``), else ``val_sequence``."""
+    def val_for(self, sensor_name: str) -> tuple[Path, tuple[str, ...]] | None:
+        """The validation sequences whose pooled F1max threshold a test sequence of
+        ``sensor_name`` is scored at: the sensor's own (``sensor_val_sequences``), else
+        ``val_sequence``."""
         if sensor_name in self.sensor_val:
             return self.sensor_val[sensor_name]
-        return (self.val_root, self.val_sequence) if self.val_sequence else None
+        return (self.val_root, (self.val_sequence,)) if self.val_sequence else None
 
 
 def resolve_sequences(cfg: DictConfig, root: Path) -> list[str]:
@@ -109,23 +110,25 @@ def pick_val_sequence(cfg: DictConfig, root: Path, test_root: Path) -> str | Non
     return v
 
 
-def pick_sensor_val(cfg: DictConfig, root: Path) -> dict[str, tuple[Path, str]]:
-    """``sensor_val_sequences`` under ``sensor_val_root`` (those that exist), used when
-    ``val_sequence=auto`` on simulator data whose sensor is read from meta.yaml."""
+def pick_sensor_val(cfg: DictConfig, root: Path) -> dict[str, tuple[Path, tuple[str, ...]]]:
+    """``sensor_val_sequences`` under ``sensor_val_root`` (a sequence or a list per sensor;
+    those that exist), used when ``val_sequence=auto`` on simulator data whose sensor is read
+    from meta.yaml."""
     if cfg.val_sequence != "auto" or not cfg.sensor_from_meta or not cfg.get("sensor_val_root"):
         return {}
     if not any((root / "sequences").glob("*/meta.yaml")):
         return {}
     vroot = Path(to_absolute_path(str(cfg.sensor_val_root)))
     out = {}
-    for name, s in (cfg.get("sensor_val_sequences") or {}).items():
-        s = sequence_name(s)
-        if (vroot / "sequences" / s).is_dir():
-            out[str(name)] = (vroot, s)
+    for name, given in (cfg.get("sensor_val_sequences") or {}).items():
+        names = [given] if isinstance(given, (str, int)) else list(given)
+        found = tuple(n for n in map(sequence_name, names) if (vroot / "sequences" / n).is_dir())
+        if found:
+            out[str(name)] = (vroot, found)
         else:
             log.warning(
                 "no %s/sequences/%s: %s test sequences use val_sequence's threshold "
-                "(python scripts/make_synthetic.py suite=sensors)", vroot, s, name,
+                "(python scripts/make_synthetic.py suite=sensors)", vroot, names, name,
             )  # fmt: skip
     return out
 
@@ -135,12 +138,13 @@ def resolve_split(cfg: DictConfig) -> Split:
     val_root = pick_val_root(cfg, root)
     sequences = resolve_sequences(cfg, root)
     sensor_val = pick_sensor_val(cfg, root)
-    for name, (vroot, v) in sensor_val.items():
-        if vroot == root and v in sequences:
-            raise ConfigError(
-                f"sequence {v} is the validation sequence of {name} (sensor_val_sequences): "
-                "evaluate it with val_sequence=none, or leave it out of sequences="
-            )
+    for name, (vroot, vals) in sensor_val.items():
+        for v in vals:
+            if vroot == root and v in sequences:
+                raise ConfigError(
+                    f"sequence {v} is a validation sequence of {name} (sensor_val_sequences): "
+                    "evaluate it with val_sequence=none, or leave it out of sequences="
+                )
     return Split(root, sequences, val_root, pick_val_sequence(cfg, val_root, root),
                  sensor_val)  # fmt: skip
 
@@ -218,7 +222,7 @@ class _Run:
         self.curves: dict[str, dict[str, dict]] = {s: {} for s in split.sequences}
         self._denoiser: Denoiser | None = None  # of the current denoiser pass
         #: per validation sequence (root, name), the detectors' thresholds of the current pass
-        self._validated: dict[tuple[Path, str], dict[str, float | None]] = {}
+        self._validated: dict[tuple[Path, tuple[str, ...]], dict[str, float | None]] = {}
 
     def denoiser_pass(self, dn: str) -> None:
         """Every detector on the test sequences, keyframes cleaned by denoiser ``dn`` (built
@@ -241,7 +245,7 @@ class _Run:
                     det, gt, thresholds[m] if thresholds else None
                 )
                 if val:
-                    metrics["val_sequence"] = f"{val[0].name}/{val[1]}"
+                    metrics["val_sequence"] = f"{val[0].name}/{'+'.join(val[1])}"
                 self.curves[s][label] = {
                     k: v.tolist() for k, v in pr_curve(det.score, correct, has_loop).items()
                 }
@@ -269,20 +273,27 @@ class _Run:
         )  # fmt: skip
         return seq, sensor, kfs, ground_truth(cfg, self.split.root, seq, kfs, sensor)
 
-    def _validation(self, val: tuple[Path, str], dn: str, per_method: dict) -> dict:
-        """Per detector, the F1max threshold on validation sequence ``val`` (root, name),
-        computed once per denoiser pass; its metrics go under ``val:<name>``."""
+    def _validation(self, val: tuple[Path, tuple[str, ...]], dn: str, per_method: dict) -> dict:
+        """Per detector, the F1max threshold over the pooled queries of the validation
+        sequences ``val`` (root, names), computed once per denoiser pass; each sequence's
+        metrics at it go under ``val:<name>``."""
         if val in self._validated:
             return self._validated[val]
-        _, sensor, kfs, gt = self._prepare(*val, dn)
+        root, names = val
+        prepared = [(v, *self._prepare(root, v, dn)[1:]) for v in names]
         out: dict[str, float | None] = {}
         for m in self.loops:
-            det = run_detector(build_detector(m, self.cfg, sensor), kfs, self.cfg.progress,
-                               f"{m} val {val[1]}")  # fmt: skip
-            correct, has_loop = judge(det, gt)
-            _, thr = pr.max_f1(pr_curve(det.score, correct, has_loop))
+            runs = []
+            for v, sensor, kfs, gt in prepared:
+                det = run_detector(build_detector(m, self.cfg, sensor), kfs, self.cfg.progress,
+                                   f"{m} val {v}")  # fmt: skip
+                runs.append((v, det, gt, *judge(det, gt)))
+            pooled = [np.concatenate([r[i] for r in runs]) for i in (3, 4)]
+            scores = np.concatenate([r[1].score for r in runs])
+            _, thr = pr.max_f1(pr_curve(scores, *pooled))
             out[m] = thr if math.isfinite(thr) else None
-            per_method[m][f"val:{val[1]}"] = sequence_metrics(det, gt, out[m])
+            for v, det, gt, _, _ in runs:
+                per_method[m][f"val:{v}"] = sequence_metrics(det, gt, out[m])
         self._validated[val] = out
         return out
 
