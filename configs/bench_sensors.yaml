@@ -5,7 +5,10 @@
 root: datasets/synthetic_sensors_test
 sequences: ["50", "51", "52"]     # vlp16, ouster64, livox_avia
 loops: [lcnet, scancontext]
-lcnet_checkpoint: null            # null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt
+lcnet_checkpoint: null            # null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt (its
+                                  # narrow_fov_checkpoint serves livox_avia either way: try another
+                                  # with loop_eval_overrides=[+loop_overrides.lcnet.narrow_fov_checkpoint=P]
+                                  # slam_overrides=[denoiser=dnet,loop=lcnet,loop.narrow_fov_checkpoint=P])
 loop_eval_overrides: []           # more eval_loop_closure overrides
 slam: true                        # also run pipeline=full on each and count far loops
 slam_overrides: [denoiser=dnet, loop=lcnet]

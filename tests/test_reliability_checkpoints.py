@@ -234,7 +234,7 @@ def test_shipped_checkpoints_carry_a_verified_hash():
     files = sorted((REPO / "checkpoints").glob("*.pt")) + sorted(
         (REPO / "checkpoints" / "ablations").glob("*.pt")
     )
-    assert len(files) == 8  # D-Net real-time + paper size, LC-Net, five loss ablations
+    assert len(files) == 9  # D-Net real-time + paper size, LC-Net wide + narrow FOV, 5 ablations
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a legacy (hashless) file would warn
         for path in files:

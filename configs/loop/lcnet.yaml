@@ -3,7 +3,7 @@
 _target_: dlc.loop.lcnet.LCNetDetector
 _partial_: true            # a factory: the SLAM stage / evaluation call it with sensor=
 checkpoint: checkpoints/lc_net.pt
-narrow_fov_checkpoint: null  # for a horizontal FOV < 180 deg (dlc.loop.context)
+narrow_fov_checkpoint: checkpoints/lc_net_narrow.pt  # for a horizontal FOV < 180 deg (dlc.loop.context)
 projection: sensor        # sensor: this sensor's vertical FOV in the checkpoint's grid | checkpoint
 rows: null                # null = the checkpoint's; another size is refused
 cols: null
