@@ -90,6 +90,7 @@ overrides = [
     "backend=isam2",
     f"denoiser.checkpoint={REPO / 'checkpoints' / 'denoise_net.pt'}",
     f"loop.checkpoint={REPO / 'checkpoints' / 'lc_net.pt'}",
+    f"loop.narrow_fov_checkpoint={REPO / 'checkpoints' / 'lc_net_narrow.pt'}",
     f"out_dir={out_dir}", "progress=false", "plots=false",
 ]
 with hydra.initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):

@@ -126,3 +126,14 @@ def test_detector_describes_narrow_fov_keyframes_with_their_trail():
     kf = Keyframe.of_cloud(1, _along_x(2.0), _wedge(360.0, seed=1))
     assert np.array_equal(full.described_cloud(kf), kf.cloud())
     assert ScanContextDetector(sensor=sensor).context_m == 0.0  # the default: keyframes alone
+
+
+def test_a_new_keyframe_object_is_described_anew_even_with_the_same_id():
+    """query(kf) then add(kf) merge once; another cloud under the same id (a turned copy of a
+    query, as the LC-Net notebook makes) is merged again, never served the cached one."""
+    det = ScanContextDetector(sensor={"fov_h_deg": 70.4}, context_m="auto")
+    det.add(Keyframe.of_cloud(0, _along_x(0.0), _wedge(70.0, seed=0)))
+    kf = Keyframe.of_cloud(1, _along_x(2.0), _wedge(70.0, seed=1), time=1.0)
+    assert det.described_cloud(kf) is det.described_cloud(kf)
+    turned = Keyframe.of_cloud(1, _along_x(2.0), _wedge(70.0, seed=2), time=1.0)
+    assert not np.array_equal(det.described_cloud(turned), det.described_cloud(kf))

@@ -102,7 +102,7 @@ class LoopDetector(ABC):
         self.context_setting = context_m
         self.context_m = resolve_context_m(context_m, sensor)  # None: on the first cloud
         self._context: TrailingContext | None = None
-        self._described: tuple[int, np.ndarray] | None = None  # (keyframe id, cloud)
+        self._described: tuple[Keyframe, np.ndarray] | None = None  # the last, with context
         self.min_time_gap_s = float(min_time_gap_s)
         self.min_travelled_m = float(min_travelled_m)
         self.min_points = int(min_points)
@@ -152,8 +152,8 @@ class LoopDetector(ABC):
     def described_cloud(self, keyframe: Keyframe) -> np.ndarray:
         """``float32 (N, 4)`` the cloud a detector describes ``keyframe`` by (LiDAR frame): its
         own, merged with the trailing context when ``context_m`` > 0."""
-        if self._described is not None and self._described[0] == int(keyframe.id):
-            return self._described[1]
+        if self._described is not None and self._described[0] is keyframe:
+            return self._described[1]  # query(kf) then add(kf): merged once
         pts = keyframe.cloud()
         if self.context_m is None:
             self.context_m = self._decide_context(pts)
@@ -161,7 +161,7 @@ class LoopDetector(ABC):
             if self._context is None:
                 self._context = TrailingContext(self.context_m)
             pts = self._context.describe(pts, keyframe.pose, self.travelled_to(keyframe.pose))
-        self._described = (int(keyframe.id), pts)
+            self._described = (keyframe, pts)
         return pts
 
     def add(self, keyframe: Keyframe) -> None:
