@@ -37,9 +37,10 @@ def test_facts_match_the_files(tmp_path):
     assert (facts["sensor"], facts["beams"]) == ("vlp16 (meta.yaml)", 16)  # the simulated one
     # the VLP-16 keeps the default verification thresholds
     assert facts["loop_verification"] == "fitness >= 0.7, structure >= 0.8, at most 4 m apart"
-    # a spinning sensor needs no trailing context for its loop descriptions
+    # a spinning sensor needs no trailing context for its loop descriptions (its config says
+    # 360 deg; the simulator's meta.yaml does not record it)
     assert facts["loop_context"] == (
-        "none, each keyframe alone: horizontal field of view 360 deg (measured on the first scan)"
+        "none, each keyframe alone: horizontal field of view 360 deg (sensor config)"
     )
     assert out["warnings"] == []
 

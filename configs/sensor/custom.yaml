@@ -1,4 +1,5 @@
-# A custom spinning LiDAR given by its beam count and elevation limits, e.g.
+# A custom spinning LiDAR given by its beam count and elevation limits (its horizontal field of
+# view is measured on the first keyframe for loop detection unless sensor.fov_h_deg is set), e.g.
 #   sensor=custom sensor.rows=32 sensor.fov_up_deg=10.67 sensor.fov_down_deg=-30.67   (HDL-32E)
 name: custom
 type: spinning

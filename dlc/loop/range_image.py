@@ -273,8 +273,9 @@ def gt_projection_for(
 
 
 #: per-sensor pipeline settings a ``configs/sensor/<name>.yaml`` may set (odometry, loop
-#: verification); a simulator meta.yaml's sensor lacks them
-PIPELINE_KEYS = ("odometry", "verification")
+#: verification, the horizontal field of view for loop context); a simulator meta.yaml's
+#: sensor may lack them
+PIPELINE_KEYS = ("odometry", "verification", "fov_h_deg")
 
 
 def sensor_pipeline_settings(name: str) -> dict:
