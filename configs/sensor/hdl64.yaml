@@ -5,7 +5,7 @@ rows: 64                # beams
 beams: ${.rows}
 fov_up_deg: 2.0
 fov_down_deg: -24.8
-fov_h_deg: 360.0         # all around (loop detectors add trailing context below 180 deg)
+fov_h_deg: 360.0         # all around (LC-Net adds trailing context below 180 deg)
 columns: 320            # azimuth samples per sweep, 1.125 deg (real HDL-64E at 10 Hz: ~2000;
                         # 320 keeps suite=default within ~3 GB). Range images: 64 x 320.
 min_range_m: 2.5

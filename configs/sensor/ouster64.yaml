@@ -5,7 +5,7 @@ rows: 64
 beams: ${.rows}
 fov_up_deg: 22.5
 fov_down_deg: -22.5
-fov_h_deg: 360.0         # all around (loop detectors add trailing context below 180 deg)
+fov_h_deg: 360.0         # all around (LC-Net adds trailing context below 180 deg)
 columns: 1024
 min_range_m: 0.8
 max_range_m: 120.0

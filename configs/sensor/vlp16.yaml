@@ -5,7 +5,7 @@ rows: 16
 beams: ${.rows}
 fov_up_deg: 15.0
 fov_down_deg: -15.0
-fov_h_deg: 360.0         # all around (loop detectors add trailing context below 180 deg)
+fov_h_deg: 360.0         # all around (LC-Net adds trailing context below 180 deg)
 columns: 1800           # 0.2 deg at 10 Hz
 min_range_m: 1.0
 max_range_m: 100.0

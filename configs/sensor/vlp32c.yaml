@@ -8,7 +8,7 @@ rows: 32                # beams
 beams: ${.rows}
 fov_up_deg: 15.0
 fov_down_deg: -25.0
-fov_h_deg: 360.0         # all around (loop detectors add trailing context below 180 deg)
+fov_h_deg: 360.0         # all around (LC-Net adds trailing context below 180 deg)
 columns: 600            # azimuth samples per sweep, 0.6 deg (real VLP-32C at 10 Hz: 1800, 0.2 deg).
                         # 32 x 600 = 19.2 k rays, like hdl64's 64 x 320 (20.5 k): ~0.8 MB per
                         # simulated frame (velodyne + labels + timestamps + clean), so training

@@ -4,9 +4,9 @@ Reads the first ``frames`` scans of ``cfg.dataset`` and reports the sensor (beam
 field of view, from the sensor config or inferred from the scans' elevations with
 ``sensor=auto``), the intensity range and the raw scale the reader divides by, the scan rate,
 points per scan, per-point times, the deskew and scan-correction decisions, the keyframe
-spacing, the loop-verification thresholds this sensor gets and whether loop detectors describe
-its keyframes with trailing context (narrow fields of view); it warns on scan names that
-sort differently as text and as numbers, identical consecutive scans and all-zero scans.
+spacing, the loop-verification thresholds this sensor gets and whether LC-Net (``loop=lcnet``)
+describes its keyframes with trailing context (narrow fields of view); it warns on scan names
+that sort differently as text and as numbers, identical consecutive scans and all-zero scans.
 """
 
 from __future__ import annotations

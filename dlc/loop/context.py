@@ -55,16 +55,27 @@ def horizontal_coverage_deg(points: np.ndarray, min_range_m: float = 0.5) -> flo
     return float(len(np.unique(np.clip(bins, 0, _COVERAGE_BINS - 1))) * 360.0 / _COVERAGE_BINS)
 
 
+def horizontal_fov_deg(
+    sensor: Mapping[str, Any] | str | None, sample_points: np.ndarray | None = None
+) -> tuple[float | None, str]:
+    """``(degrees, source)``: the sensor config's ``fov_h_deg`` (``"sensor config"``), else the
+    azimuth coverage of ``sample_points`` (``"measured on the first scan"``); ``(None, "")``
+    without either."""
+    fov = sensor.get("fov_h_deg") if isinstance(sensor, Mapping) else None
+    if fov is not None:
+        return float(fov), "sensor config"
+    if sample_points is not None and len(sample_points):
+        return horizontal_coverage_deg(sample_points), "measured on the first scan"
+    return None, ""
+
+
 def is_narrow_fov(
     sensor: Mapping[str, Any] | str | None, sample_points: np.ndarray | None = None
 ) -> bool | None:
-    """Whether the horizontal field of view is below :data:`NARROW_FOV_DEG`: the sensor
-    config's ``fov_h_deg``, else the azimuth coverage of ``sample_points``; None without
-    either."""
-    fov = sensor.get("fov_h_deg") if isinstance(sensor, Mapping) else None
-    if fov is None and sample_points is not None and len(sample_points):
-        fov = horizontal_coverage_deg(sample_points)
-    return None if fov is None else float(fov) < NARROW_FOV_DEG
+    """Whether the horizontal field of view (:func:`horizontal_fov_deg`) is below
+    :data:`NARROW_FOV_DEG`; None when neither the sensor nor ``sample_points`` tell."""
+    fov, _ = horizontal_fov_deg(sensor, sample_points)
+    return None if fov is None else fov < NARROW_FOV_DEG
 
 
 def resolve_context_m(
@@ -96,14 +107,14 @@ def resolve_context_m(
 
 def context_decision(sensor: Mapping[str, Any] | str | None, sample_points: np.ndarray) -> str:
     """The ``auto`` decision for a recording, in words (``scripts/inspect_data.py``)."""
-    fov = sensor.get("fov_h_deg") if isinstance(sensor, Mapping) else None
-    source = "sensor config" if fov is not None else "measured on the first scan"
-    if fov is None:
-        fov = horizontal_coverage_deg(sample_points)
-    metres = resolve_context_m("auto", {"fov_h_deg": fov})
-    view = f"horizontal field of view {float(fov):.0f} deg ({source})"
-    if metres > 0:
-        return f"{metres:.0f} m of trailing keyframes: {view} < {NARROW_FOV_DEG:.0f} deg"
+    fov, source = horizontal_fov_deg(sensor, sample_points)
+    if fov is None:  # an empty first scan: nothing is seen
+        fov, source = 0.0, "measured on the first scan"
+    view = f"horizontal field of view {fov:.0f} deg ({source})"
+    if fov < NARROW_FOV_DEG:
+        return (
+            f"{NARROW_FOV_CONTEXT_M:.0f} m of trailing keyframes: {view} < {NARROW_FOV_DEG:.0f} deg"
+        )
     return f"none, each keyframe alone: {view}"
 
 
