@@ -116,8 +116,10 @@ projection = gt_projection_for(seq, sensor, None, None)
 ov = overlap(keyframes[q].cloud(), keyframes[c].cloud(), query_T_cand, projection)
 gt_yaw = float(relative_yaw(poses[q], poses[c]))
 
-# a database of the candidate alone, searchable for any later query (no time or travel gap)
-pair = LCNetDetector(CHECKPOINT, sensor=sensor, min_time_gap_s=0.0, min_travelled_m=0.0)
+# a database of the candidate alone, searchable for any later query (no time or travel gap);
+# the network's own yaw and score, without the registration of candidate refinement
+pair = LCNetDetector(CHECKPOINT, sensor=sensor, min_time_gap_s=0.0, min_travelled_m=0.0,
+                     refine=False)
 pair.add(keyframes[c])
 (found,) = pair.query(keyframes[q], k=1)
 print(f"query keyframe {q} (frame {ids[q]}), candidate {c} (frame {ids[c]}): "

@@ -13,5 +13,7 @@ min_travelled_m: 8.0      # and at least this many metres back along the traject
 min_points: 100
 top_k: 1
 context_m: auto           # auto: as the checkpoint was trained (dlc.loop.context); metres override
+refine: true              # the top candidate moves to the keyframe nearest where registration
+                          # puts the query (dlc.loop.refine) | auto: with context only | false
 threads: null
 device: auto              # auto: a GPU when torch sees one | cpu | cuda

@@ -13,3 +13,4 @@ min_points: 100
 top_k: 1
 context_m: 0              # trailing context (dlc.loop.context): none; on the Livox validation
                           # sequence 39 F1max is 0.000 alone and with 40 m
+refine: false             # as published; true: candidate refinement (dlc.loop.refine)

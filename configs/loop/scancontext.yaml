@@ -13,3 +13,4 @@ top_k: 1
 context_m: 0              # trailing context (dlc.loop.context): none; on the Livox validation
                           # sequence 39 it lowers F1max (keyframe alone 0.302, 30 m 0.163,
                           # 40 m 0.149)
+refine: false             # as published; true: candidate refinement (dlc.loop.refine)

@@ -34,9 +34,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from dlc.errors import DataError
+from dlc.errors import ConfigError, DataError
 from dlc.keyframes import Keyframe
 from dlc.loop.context import TrailingContext, resolve_context_m
+from dlc.loop.refine import CandidateRefiner, make_refiner
 
 #: default candidate exclusion: seconds between a candidate and the query (and the ground
 #: truth's ``min_time_gap``)
@@ -85,6 +86,9 @@ class LoopDetector(ABC):
         context_m: metres of trailing context in a keyframe's description (0: the keyframe
             alone), or ``auto`` (:func:`dlc.loop.context.resolve_context_m`: by the sensor's
             horizontal field of view, else by the first keyframe's azimuth coverage).
+        refine: candidate refinement (:mod:`dlc.loop.refine`): ``auto`` (on when keyframes are
+            described with trailing context), true, false, or the
+            :class:`~dlc.loop.refine.CandidateRefiner` fields (on).
     """
 
     name = "base"
@@ -97,7 +101,13 @@ class LoopDetector(ABC):
         top_k: int = 1,
         sensor: Mapping[str, Any] | None = None,
         context_m: float | str = 0.0,
+        refine: bool | str | Mapping[str, Any] | CandidateRefiner | None = False,
     ):
+        if isinstance(refine, str) and refine != "auto":
+            raise ConfigError(f"loop.refine must be auto, true, false or a mapping, got {refine!r}")
+        self.refine_setting = refine
+        self._refiner: CandidateRefiner | None = None
+        self._refine_decided = False
         self.sensor = sensor
         self.context_setting = context_m
         self.context_m = resolve_context_m(context_m, sensor)  # None: on the first cloud
@@ -111,6 +121,8 @@ class LoopDetector(ABC):
         self._times: list[float] = []  # per entry: Keyframe.time (s), non-decreasing
         self._travelled: list[float] = []  # per entry: metres travelled since the first entry
         self._last_pose: np.ndarray | None = None  # world_T_lidar of the last entry
+        self._poses: list[np.ndarray] = []  # per entry: world_T_lidar at insertion
+        self._position_of: dict[int, int] = {}  # keyframe id -> database position
         self._skipped: set[int] = set()
 
     def __len__(self) -> int:
@@ -147,6 +159,8 @@ class LoopDetector(ABC):
         self._travelled.append(self.travelled_to(keyframe.pose))
         self._times.append(time)
         self._last_pose = np.asarray(keyframe.pose, dtype=np.float64)
+        self._poses.append(self._last_pose)
+        self._position_of[int(keyframe.id)] = len(self.ids)
         self.ids.append(int(keyframe.id))
 
     def described_cloud(self, keyframe: Keyframe) -> np.ndarray:
@@ -164,14 +178,31 @@ class LoopDetector(ABC):
             self._described = (keyframe, pts)
         return pts
 
+    def refiner(self) -> CandidateRefiner | None:
+        """The candidate refiner, decided with the context (``refine=auto``: on when
+        keyframes are described with trailing context); None before that or when off."""
+        if not self._refine_decided and self.context_m is not None:
+            setting = self.refine_setting
+            if setting == "auto":
+                setting = self.context_m > 0
+            self._refiner = make_refiner(setting)
+            self._refine_decided = True
+            for _ in self.ids if self._refiner is not None else ():
+                self._refiner.add(None)  # entries added before: keyframes without one
+        return self._refiner
+
     def add(self, keyframe: Keyframe) -> None:
         """Insert a keyframe into the database."""
         own = keyframe.cloud()
         if not self._usable(own):
             self._skipped.add(int(keyframe.id))
             self._add_empty(int(keyframe.id))
+            described = None
         else:
-            self._add(int(keyframe.id), self.described_cloud(keyframe))
+            described = self.described_cloud(keyframe)
+            self._add(int(keyframe.id), described)
+        if self.refiner() is not None:
+            self._refiner.add(described)
         if self._context is not None:
             self._context.push(own, keyframe.pose, self.travelled_to(keyframe.pose))
         self._described = None
@@ -184,8 +215,18 @@ class LoopDetector(ABC):
         n_searchable = self.n_searchable(keyframe)
         if n_searchable == 0 or not self._usable(keyframe.cloud()):
             return []
-        out = self._query(int(keyframe.id), self.described_cloud(keyframe), k, n_searchable)
-        return sorted(out, key=lambda c: -c.score)[:k]
+        described = self.described_cloud(keyframe)
+        out = sorted(self._query(int(keyframe.id), described, k, n_searchable),
+                     key=lambda c: -c.score)[:k]  # fmt: skip
+        refiner = self.refiner()
+        if refiner is None or not out:
+            return out
+        poses = np.stack(self._poses[:n_searchable])
+        refined: dict[int, LoopCandidate] = {}
+        for c in out:  # best first: a keyframe two candidates refine to keeps the better
+            at, yaw = refiner.refine(described, self._position_of[c.candidate_id], c.yaw, poses)
+            refined.setdefault(self.ids[at], LoopCandidate(self.ids[at], c.score, yaw))
+        return list(refined.values())
 
     # --- implementations -------------------------------------------------------------
     def _decide_context(self, points: np.ndarray) -> float:

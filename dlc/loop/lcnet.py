@@ -17,6 +17,9 @@ checkpoint was trained (its ``model_config["context_m"]``, itself ``auto`` or me
 checkpoint without it was trained on keyframes alone); a number overrides it. A sensor with a
 narrow horizontal field of view gets ``narrow_fov_checkpoint`` when one is set (the shipped
 ``checkpoints/lc_net_narrow.pt``, trained with ``auto``: 40 m of trailing keyframes).
+
+Refinement (``refine``, on by default): the top candidate moves to the database keyframe where
+registering the query to it puts the query (:mod:`dlc.loop.refine`).
 """
 
 from __future__ import annotations
@@ -93,6 +96,7 @@ class LCNetDetector(LoopDetector):
         context_m: float | str = "auto",
         trained_context_m: float | str = 0.0,
         narrow_fov_checkpoint: str | Path | None = None,
+        refine: bool | str | Mapping[str, Any] = True,
     ):
         """``narrow_fov_checkpoint``: the weights for a narrow horizontal field of view
         (:func:`dlc.loop.context.is_narrow_fov`: the sensor's ``fov_h_deg``, else the first
@@ -126,7 +130,7 @@ class LCNetDetector(LoopDetector):
         setting = self._context_setting() if self.model is not None else None
         super().__init__(min_time_gap_s=min_time_gap_s, min_travelled_m=min_travelled_m,
                          min_points=min_points, top_k=top_k, sensor=sensor,
-                         context_m=setting)  # fmt: skip
+                         context_m=setting, refine=refine)  # fmt: skip
         if self.model is None:
             self.context_m = None
 

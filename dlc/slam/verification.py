@@ -19,10 +19,10 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import open3d as o3d
 from scipy.spatial import cKDTree
 
 from dlc.errors import ConfigError
+from dlc.geometry.registration import cloud_with_normals, point_to_plane_icp
 from dlc.geometry.se3 import make_pose, rotz, transform_points
 from dlc.geometry.voxel import voxel_downsample
 
@@ -64,9 +64,11 @@ class LoopVerifier:
             ``structure_max_abs_nz``); skipped when the query has fewer than ``min_points``.
         max_rmse_m: maximum inlier RMSE to accept.
         max_translation_m: a loop joins keyframes at most this far apart (metres) by its own
-            registration (the loop radius of the evaluation): farther pairs register well on
-            validation sequences, walls seen from a few metres on, yet are not the same place
-            by the loop definition; None: no limit.
+            registration: the evaluation's 4 m loop radius less the registration's error in
+            that distance, up to 0.2 m for well-registered pairs (fitness > 0.7) on the
+            validation sequences 35, 38, 39 and 58 (VLP-16, Ouster, Livox; 0.08 m at the 90th
+            percentile). Farther pairs register well on validation sequences, walls seen from
+            a few metres on, yet are not the same place by the loop definition; None: no limit.
         min_points: clouds with fewer points are rejected without registration.
         max_iterations: iterations per stage (None: 30 for open3d, 500 for kiss, whose
             point-to-point steps converge more slowly).
@@ -83,7 +85,7 @@ class LoopVerifier:
     min_structure_fitness: float = 0.8
     structure_max_abs_nz: float = 0.7
     max_rmse_m: float = 0.3
-    max_translation_m: float | None = 4.0
+    max_translation_m: float | None = 3.8
     min_points: int = 100
     max_iterations: int | None = None
     sensor_thresholds: bool = True
@@ -160,38 +162,16 @@ class LoopVerifier:
         inliers = np.isfinite(dist)
         fitness = float(inliers.mean()) if len(dist) else 0.0
         rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else np.inf
-        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(moved))
-        cloud.estimate_normals(
-            o3d.geometry.KDTreeSearchParamHybrid(radius=3 * self.voxel_size_m, max_nn=20)
-        )
+        cloud = cloud_with_normals(moved, 3 * self.voxel_size_m)
         structure_mask = np.abs(np.asarray(cloud.normals)[:, 2]) < self.structure_max_abs_nz
         if structure_mask.sum() < self.min_points:
             return fitness, rmse, None
         return fitness, rmse, float(inliers[structure_mask].mean())
 
     def _icp_open3d(self, query: np.ndarray, target: np.ndarray, guess: np.ndarray):
-        src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(query[:, :3].astype(np.float64)))
-        dst = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(target[:, :3].astype(np.float64)))
-        dst.estimate_normals(
-            o3d.geometry.KDTreeSearchParamHybrid(radius=3 * self.voxel_size_m, max_nn=20)
-        )
-        pose = guess
-        criteria = o3d.pipelines.registration.ICPConvergenceCriteria(
-            max_iteration=self.max_iterations
-        )
-        for distance in self.max_correspondence_m:
-            result = o3d.pipelines.registration.registration_icp(
-                src,
-                dst,
-                distance,
-                pose,
-                o3d.pipelines.registration.TransformationEstimationPointToPlane(
-                    o3d.pipelines.registration.TukeyLoss(k=distance)
-                ),
-                criteria,
-            )
-            pose = np.asarray(result.transformation)
-        return pose
+        dst = cloud_with_normals(target, 3 * self.voxel_size_m)
+        return point_to_plane_icp(query, dst, guess, self.max_correspondence_m,
+                                  self.max_iterations)  # fmt: skip
 
     def _icp_kiss(self, query: np.ndarray, target: np.ndarray, guess: np.ndarray):
         from kiss_icp.mapping import VoxelHashMap
