@@ -36,7 +36,7 @@ def test_facts_match_the_files(tmp_path):
     assert facts["scan_correction"] == "none"  # simulated scans never get KITTI's fix
     assert (facts["sensor"], facts["beams"]) == ("vlp16 (meta.yaml)", 16)  # the simulated one
     # the VLP-16 keeps the default verification thresholds
-    assert facts["loop_verification"] == "fitness >= 0.7, structure >= 0.8, at most 4 m apart"
+    assert facts["loop_verification"] == "fitness >= 0.7, structure >= 0.8, at most 3.8 m apart"
     # a spinning sensor needs no trailing context for its loop descriptions (its config says
     # 360 deg; the simulator's meta.yaml does not record it)
     assert facts["loop_context"] == (

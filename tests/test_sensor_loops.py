@@ -39,7 +39,7 @@ def test_a_loop_farther_than_the_loop_radius_is_rejected_however_well_it_registe
     np.testing.assert_allclose(result.candidate_T_query[:3, 3], [offset_m, 0, 0], atol=0.05)
     assert result.accepted is accepted
     if not accepted:
-        assert "5.0 m apart, more than 4.0 m" in result.reason
+        assert "5.0 m apart, more than 3.8 m" in result.reason
     # max_translation_m=None: no distance gate
     assert (
         LoopVerifier(max_translation_m=None)

@@ -8,7 +8,9 @@ min_fitness: 0.7            # chosen on validation sequence 19 (scripts/calibrat
 min_structure_fitness: 0.8  # inlier fraction of wall/pole points (the ground matches anywhere)
 structure_max_abs_nz: 0.7
 max_rmse_m: 0.3
-max_translation_m: 4.0     # registered keyframe distance (m) above which no loop is accepted
+max_translation_m: 3.8     # registered keyframe distance (m) above which no loop is accepted:
+                           # the 4 m loop radius less the registration's distance error
+                           # (up to 0.2 m on validation sequences 35/38/39/58)
 min_points: 100
 max_iterations: null   # 30 for open3d, 500 for kiss
 sensor_thresholds: true   # a sensor config's verification.<method> thresholds replace these (false: as given)
