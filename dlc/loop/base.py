@@ -23,6 +23,10 @@ keyframe's LiDAR frame).
 Described cloud: with ``context_m`` > 0 (default 0; ``auto``: 40 m for a narrow horizontal
 field of view, none for sensors that see all around; :mod:`dlc.loop.context`), a keyframe is
 described by its cloud merged with the keyframes of the last ``context_m`` metres of travel.
+
+Refinement: with ``refine`` on (LC-Net's default; :mod:`dlc.loop.refine`), each returned
+candidate is replaced by the searchable keyframe nearest to where registering the query's
+described cloud to the candidate's puts the query (database poses, world_T_lidar).
 """
 
 from __future__ import annotations
@@ -187,8 +191,9 @@ class LoopDetector(ABC):
                 setting = self.context_m > 0
             self._refiner = make_refiner(setting)
             self._refine_decided = True
-            for _ in self.ids if self._refiner is not None else ():
-                self._refiner.add(None)  # entries added before: keyframes without one
+            if self._refiner is not None:
+                for _ in self.ids:  # entries added before: keyframes without a description
+                    self._refiner.add(None)
         return self._refiner
 
     def add(self, keyframe: Keyframe) -> None:
