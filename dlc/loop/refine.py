@@ -45,7 +45,8 @@ class CandidateRefiner:
     Args:
         voxel_size_m: both described clouds are downsampled to this before registration.
         radius_m: the refined keyframe is at most this far from the detector's candidate
-            (metres, database poses).
+            (metres, database poses). 6, 12 and 20 m gave the same validation F1max on 35,
+            39 and 58; it only bounds how far the odometry is trusted.
         max_correspondence_m: ICP correspondence distances, coarse to fine (metres).
         max_iterations: ICP iterations per distance.
         min_points: an entry with fewer downsampled points is never registered against.
