@@ -55,3 +55,10 @@ def voxel_representatives(points: np.ndarray, voxel_size: float) -> tuple[np.nda
 def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
     """One point (the first) per voxel; keeps all columns."""
     return np.asarray(points)[voxel_downsample_indices(points, voxel_size)]
+
+
+def voxel_downsample_xyz(points: np.ndarray, voxel_size_m: float) -> np.ndarray:
+    """``float64 (M, 3)``: the xyz of ``points`` ``(N, 3+)``, one point per ``voxel_size_m``
+    voxel (as given when the size is not positive or the cloud is empty)."""
+    xyz = np.asarray(points)[:, :3].astype(np.float64)
+    return voxel_downsample(xyz, voxel_size_m) if len(xyz) and voxel_size_m > 0 else xyz

@@ -91,7 +91,7 @@ class LoopDetector(ABC):
             alone), or ``auto`` (:func:`dlc.loop.context.resolve_context_m`: by the sensor's
             horizontal field of view, else by the first keyframe's azimuth coverage).
         refine: candidate refinement (:mod:`dlc.loop.refine`): ``auto`` (on when keyframes are
-            described with trailing context), true, false, or the
+            described with trailing context), true, false, or a mapping of
             :class:`~dlc.loop.refine.CandidateRefiner` fields (on).
     """
 
@@ -105,7 +105,7 @@ class LoopDetector(ABC):
         top_k: int = 1,
         sensor: Mapping[str, Any] | None = None,
         context_m: float | str = 0.0,
-        refine: bool | str | Mapping[str, Any] | CandidateRefiner | None = False,
+        refine: bool | str | Mapping[str, Any] | None = False,
     ):
         if isinstance(refine, str) and refine != "auto":
             raise ConfigError(f"loop.refine must be auto, true, false or a mapping, got {refine!r}")

@@ -27,7 +27,7 @@ It costs one registration per query: 5 -> 33-44 ms per query on the 360 deg sens
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,7 @@ import numpy as np
 from dlc.errors import ConfigError
 from dlc.geometry.registration import cloud_with_normals, point_to_plane_icp
 from dlc.geometry.se3 import inverse, make_pose, rotz, yaw_of
-from dlc.geometry.voxel import voxel_downsample
+from dlc.geometry.voxel import voxel_downsample_xyz
 
 
 @dataclass
@@ -58,6 +58,9 @@ class CandidateRefiner:
     max_iterations: int = 30
     min_points: int = 50
     _targets: list = field(default_factory=list, init=False, repr=False)
+    #: the last query's cloud and its downsampled xyz: the detector adds the same keyframe
+    #: right after querying with it
+    _last: tuple = field(default=(None, None), init=False, repr=False)
 
     def __post_init__(self):
         if self.voxel_size_m <= 0 or self.radius_m < 0:
@@ -68,10 +71,11 @@ class CandidateRefiner:
         self.max_correspondence_m = tuple(float(d) for d in self.max_correspondence_m)
 
     def _downsample(self, points: np.ndarray) -> np.ndarray:
-        return voxel_downsample(np.asarray(points)[:, :3].astype(np.float64), self.voxel_size_m)
-
-    def __len__(self) -> int:
-        return len(self._targets)
+        if self._last[0] is points:
+            return self._last[1]
+        xyz = voxel_downsample_xyz(points, self.voxel_size_m)
+        self._last = (points, xyz)
+        return xyz
 
     def add(self, points: np.ndarray | None) -> None:
         """Append a database entry: its described cloud (LiDAR frame; None: no descriptor)."""
@@ -111,20 +115,15 @@ class CandidateRefiner:
         return best, float(yaw_of(inverse(world_T_query) @ poses[best]))
 
 
-def make_refiner(
-    setting: bool | Mapping[str, Any] | CandidateRefiner | None,
-) -> CandidateRefiner | None:
+def make_refiner(setting: bool | Mapping[str, Any] | None) -> CandidateRefiner | None:
     """A refiner from a resolved ``refine`` setting (not ``auto``): false/None: none; true:
     the defaults; a mapping: :class:`CandidateRefiner` fields."""
     if setting is None or setting is False:
         return None
-    if isinstance(setting, CandidateRefiner):
-        return setting
     if setting is True:
         return CandidateRefiner()
     if isinstance(setting, Mapping):
-        unknown = set(setting) - {"voxel_size_m", "radius_m", "max_correspondence_m",
-                                  "max_iterations", "min_points"}  # fmt: skip
+        unknown = set(setting) - {f.name for f in fields(CandidateRefiner) if f.init}
         if unknown:
             raise ConfigError(f"loop.refine sets unknown keys {sorted(unknown)}")
         return CandidateRefiner(**dict(setting))

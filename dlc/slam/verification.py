@@ -24,7 +24,7 @@ from scipy.spatial import cKDTree
 from dlc.errors import ConfigError
 from dlc.geometry.registration import cloud_with_normals, point_to_plane_icp
 from dlc.geometry.se3 import make_pose, rotz, transform_points
-from dlc.geometry.voxel import voxel_downsample
+from dlc.geometry.voxel import voxel_downsample_xyz
 
 
 @dataclass
@@ -127,8 +127,8 @@ class LoopVerifier:
             if initial_guess is None
             else (np.asarray(initial_guess, dtype=np.float64))
         )
-        query = _downsample(query_points, self.voxel_size_m)
-        target = _downsample(candidate_map, self.voxel_size_m)
+        query = voxel_downsample_xyz(query_points, self.voxel_size_m)
+        target = voxel_downsample_xyz(candidate_map, self.voxel_size_m)
         if len(query) < self.min_points or len(target) < self.min_points:
             return VerificationResult(False, 0.0, np.inf, guess, "too few points")
         if self.method == "open3d":
@@ -186,8 +186,3 @@ class LoopVerifier:
                 query[:, :3].astype(np.float64), voxel_map, pose, distance, distance / 3
             )
         return pose
-
-
-def _downsample(points: np.ndarray, voxel_size_m: float) -> np.ndarray:
-    xyz = np.asarray(points)[:, :3].astype(np.float64)
-    return voxel_downsample(xyz, voxel_size_m) if len(xyz) and voxel_size_m > 0 else xyz
