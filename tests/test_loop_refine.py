@@ -62,8 +62,9 @@ def test_refiner_moves_a_near_miss_to_the_registered_place():
     # an opposite-direction revisit at x = 30.4 m; the detector said keyframe 18 (x = 36 m)
     query_pose = make_pose(rotz(np.pi - 0.05), [30.4, 0.3, 0.0])
     query = _seen_from(world, query_pose)
-    at, yaw = refiner.refine(query, 18, np.pi, poses)
+    at, yaw, weight = refiner.refine(query, 18, np.pi, poses)
     assert at == 15  # x = 30 m
+    assert weight == 1.0  # the recesses and boxes pin the place down along the street
     true_yaw = np.arctan2(*(inverse(query_pose) @ poses[15])[[1, 0], 0])
     assert abs(np.angle(np.exp(1j * (yaw - true_yaw)))) < np.deg2rad(1.0)
     # the answer stays within radius_m of the candidate and among the searchable entries
@@ -85,8 +86,37 @@ def test_refiner_keeps_the_candidate_when_it_cannot_register():
     refiner.add(None)  # a keyframe without a description
     poses = np.stack([kf.pose for kf in keyframes])
     few = np.zeros((10, 4), np.float32)
-    assert refiner.refine(few, 2, 0.3, poses) == (2, 0.3)
-    assert refiner.refine(keyframes[1].cloud(), 4, 0.3, poses) == (4, 0.3)
+    assert refiner.refine(few, 2, 0.3, poses) == (2, 0.3, 1.0)
+    assert refiner.refine(keyframes[1].cloud(), 4, 0.3, poses) == (4, 0.3, 1.0)
+
+
+def _flat_street(length_m: float = 80.0) -> np.ndarray:
+    """World points: ground and two flat facades along x, the same at every x."""
+    x = np.arange(-5.0, length_m + 5.0, 0.25)
+    height = np.arange(0.0, 6.0, 0.25)
+    across = np.arange(-8.0, 8.0, 0.25)
+    gx, gy = np.meshgrid(x, across)
+    parts = [np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])]
+    for side in (-8.0, 8.0):
+        fx, fz = np.meshgrid(x, height)
+        parts.append(np.column_stack([fx.ravel(), np.full(fx.size, side), fz.ravel()]))
+    pts = np.concatenate(parts)
+    return np.column_stack([pts, np.zeros(len(pts))]).astype(np.float32)
+
+
+def test_distinctiveness_scores_a_featureless_street_as_no_place():
+    world = _flat_street()
+    keyframes = _drive(world, 30)
+    poses = np.stack([kf.pose for kf in keyframes])
+    query = _seen_from(world, make_pose(np.eye(3), [30.0, 0.0, 0.0]))
+    scored, unscored = CandidateRefiner(), CandidateRefiner(min_distinctiveness=0)
+    for kf in keyframes:
+        scored.add(kf.cloud())
+        unscored.add(kf.cloud())
+    # it registers to any keyframe along the street: nothing but the ends of the field of view
+    # tells one place from another (the street with recesses and boxes keeps weight 1)
+    assert scored.refine(query, 15, 0.0, poses).weight < 0.3
+    assert unscored.refine(query, 15, 0.0, poses).weight == 1.0
 
 
 class _FirstEntry(LoopDetector):
@@ -131,5 +161,7 @@ def test_refine_auto_follows_the_context():
         ScanContextDetector(refine="yes")
     with pytest.raises(ConfigError, match="unknown keys"):
         make_refiner({"radius": 5})
-    with pytest.raises(ConfigError, match="voxel_size_m must be > 0"):
+    with pytest.raises(ConfigError, match="voxel_size_m=0: voxel_size_m, shift_m, inlier_m"):
         CandidateRefiner(voxel_size_m=0)
+    with pytest.raises(ConfigError, match="min_distinctiveness=-1"):
+        CandidateRefiner(min_distinctiveness=-1)

@@ -26,7 +26,9 @@ described by its cloud merged with the keyframes of the last ``context_m`` metre
 
 Refinement: with ``refine`` on (LC-Net's default; :mod:`dlc.loop.refine`), each returned
 candidate is replaced by the searchable keyframe nearest to where registering the query's
-described cloud to the candidate's puts the query (database poses, world_T_lidar).
+described cloud to the candidate's puts the query (database poses, world_T_lidar), its score
+weighted down when the alignment is not distinctive (it still holds with the query moved along
+its least constrained direction); candidates are then sorted by that score.
 """
 
 from __future__ import annotations
@@ -228,10 +230,13 @@ class LoopDetector(ABC):
             return out
         poses = np.stack(self._poses[:n_searchable])
         refined: dict[int, LoopCandidate] = {}
-        for c in out:  # best first: a keyframe two candidates refine to keeps the better
-            at, yaw = refiner.refine(described, self._position_of[c.candidate_id], c.yaw, poses)
-            refined.setdefault(self.ids[at], LoopCandidate(self.ids[at], c.score, yaw))
-        return list(refined.values())
+        for c in out:
+            r = refiner.refine(described, self._position_of[c.candidate_id], c.yaw, poses)
+            better = LoopCandidate(self.ids[r.index], c.score * r.weight, r.yaw)
+            earlier = refined.get(better.candidate_id)  # two candidates refined to one keyframe
+            if earlier is None or better.score > earlier.score:
+                refined[better.candidate_id] = better
+        return sorted(refined.values(), key=lambda c: -c.score)
 
     # --- implementations -------------------------------------------------------------
     def _decide_context(self, points: np.ndarray) -> float:

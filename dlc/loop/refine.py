@@ -10,7 +10,16 @@ knows better. :class:`CandidateRefiner` aligns the query's described cloud to th
 detector's yaw), places the query in the world with the candidate's pose (world_T_query =
 world_T_cand @ cand_T_query) and returns the searchable database keyframe nearest to that
 position, at most ``radius_m`` from the candidate (the odometry is only trusted locally), with
-its yaw in the query frame. The score stays the detector's.
+its yaw in the query frame.
+
+Its score is the detector's, weighted by the alignment's **distinctiveness**: how much of the
+alignment is lost when the query is moved ``shift_m`` along its least constrained direction
+(the weakest eigenvector of the matched target normals' information, sum n n^T):
+1 - (inliers after the shift) / (inliers in place), the worse of the two shift signs, inliers
+within ``inlier_m``. A place whose alignment still holds after the shift cannot be told from
+its neighbours; below ``min_distinctiveness`` the score is scaled by distinctiveness /
+``min_distinctiveness``. On the Livox Avia validation sequences most false positives were such
+places: queries on a straight street of flat facades matching keyframes 50-80 m along it.
 
 Chosen on validation sequences only (``scripts/eval_loop_closure.py``; LC-Net F1max /
 recall@1 without -> with refinement):
@@ -22,20 +31,62 @@ recall@1 without -> with refinement):
 
 It costs one registration per query: 5 -> 33-44 ms per query on the 360 deg sensors, about
 160 ms with the Livox's 40 m of context.
+
+The distinctiveness weight (validation only, LC-Net F1max with refinement, without -> with):
+HDL-64 19 0.730 -> 0.752, VLP-16 35 0.926 -> 0.926, Ouster 38 0.933 -> 0.933, Livox Avia
+39 + 58 pooled 0.382 -> 0.491 (39: 0.353 -> 0.444, 58: 0.433 -> 0.545). The rule: the
+largest pooled Livox F1max among 3 and 6 m shifts and weights (score x d^p, p = 0.25-2; a
+ramp or a step below 0.15-0.5) that lowers no 360 deg validation sequence. Multiplying by d
+(6 m) had scored 19 / 35 / 38 / Livox 0.764 / 0.936 / 0.918 / 0.478. Its cost is three
+nearest-neighbour lookups of the query's downsampled cloud.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
 
 from dlc.errors import ConfigError
 from dlc.geometry.registration import cloud_with_normals, point_to_plane_icp
-from dlc.geometry.se3 import inverse, make_pose, rotz, yaw_of
+from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points, yaw_of
 from dlc.geometry.voxel import voxel_downsample_xyz
+
+
+class Refinement(NamedTuple):
+    """A refined candidate: database index, yaw (candidate heading in the query frame,
+    radians) and the weight of its score (0-1, from the alignment's distinctiveness; 1 when
+    it was not registered)."""
+
+    index: int
+    yaw: float
+    weight: float
+
+
+def distinctiveness(
+    source: np.ndarray, target: o3d.geometry.PointCloud, shift_m: float, inlier_m: float
+) -> float:
+    """1 - (inliers of ``source`` ``(N, 3)``, already in the target frame, moved ``shift_m``
+    metres along the least constrained direction, the better sign) / (inliers in place): see
+    the module docstring. 0 when nothing is within ``inlier_m`` metres in place."""
+    tree = cKDTree(np.asarray(target.points))
+    dist, nearest = tree.query(source, distance_upper_bound=inlier_m)
+    matched = np.isfinite(dist)
+    if not matched.any():
+        return 0.0
+    normals = np.asarray(target.normals)[nearest[matched]]
+    weakest = np.linalg.eigh(normals.T @ normals)[1][:, 0]
+    shifted = max(
+        np.isfinite(
+            tree.query(source + sign * shift_m * weakest, distance_upper_bound=inlier_m)[0]
+        ).sum()
+        for sign in (1.0, -1.0)
+    )
+    return float(np.clip(1.0 - shifted / matched.sum(), 0.0, 1.0))
 
 
 @dataclass
@@ -50,6 +101,10 @@ class CandidateRefiner:
         max_correspondence_m: ICP correspondence distances, coarse to fine (metres).
         max_iterations: ICP iterations per distance.
         min_points: an entry with fewer downsampled points is never registered against.
+        min_distinctiveness: below it the score is scaled by distinctiveness / this; 0: scores
+            are left as they are.
+        shift_m: the distinctiveness shift (metres).
+        inlier_m: a shifted or aligned query point within this of the target is an inlier.
     """
 
     voxel_size_m: float = 1.0
@@ -57,16 +112,24 @@ class CandidateRefiner:
     max_correspondence_m: tuple[float, ...] = (3.0, 1.0, 0.5)
     max_iterations: int = 30
     min_points: int = 50
+    min_distinctiveness: float = 0.3
+    shift_m: float = 3.0
+    inlier_m: float = 0.5
     _targets: list = field(default_factory=list, init=False, repr=False)
     #: the last query's cloud and its downsampled xyz: the detector adds the same keyframe
     #: right after querying with it
     _last: tuple = field(default=(None, None), init=False, repr=False)
 
     def __post_init__(self):
-        if self.voxel_size_m <= 0 or self.radius_m < 0:
+        positive = {"voxel_size_m": self.voxel_size_m, "shift_m": self.shift_m,
+                    "inlier_m": self.inlier_m}  # fmt: skip
+        non_negative = {"radius_m": self.radius_m, "min_distinctiveness": self.min_distinctiveness}
+        bad = [f"{k}={v}" for k, v in positive.items() if not v > 0]
+        bad += [f"{k}={v}" for k, v in non_negative.items() if not v >= 0]
+        if bad:
             raise ConfigError(
-                f"loop.refine: voxel_size_m must be > 0 and radius_m >= 0, got "
-                f"{self.voxel_size_m} and {self.radius_m}"
+                f"loop.refine: {', '.join(bad)}: {', '.join(positive)} must be > 0, "
+                f"{', '.join(non_negative)} >= 0"
             )
         self.max_correspondence_m = tuple(float(d) for d in self.max_correspondence_m)
 
@@ -88,21 +151,26 @@ class CandidateRefiner:
 
     def refine(
         self, query_points: np.ndarray, candidate: int, yaw: float, poses: np.ndarray
-    ) -> tuple[int, float]:
-        """``(database index, yaw)`` for the query's described cloud ``query_points`` given
-        the detector's ``candidate`` (database index) and ``yaw`` (candidate heading in the
-        query frame, radians), among the searchable entries whose world_T_lidar ``poses``
-        ``(n_searchable, 4, 4)`` are given; the candidate itself when it cannot be
+    ) -> Refinement:
+        """The refinement of the detector's ``candidate`` (database index) and ``yaw``
+        (candidate heading in the query frame, radians) for the query's described cloud
+        ``query_points``, among the searchable entries whose world_T_lidar ``poses``
+        ``(n_searchable, 4, 4)`` are given; the candidate itself, weight 1, when it cannot be
         registered."""
         target = self._targets[candidate]
         query = self._downsample(query_points)
         if target is None or len(query) < self.min_points:
-            return candidate, yaw
+            return Refinement(candidate, yaw, 1.0)
         # query_T_cand ~ rotz(yaw), so the guess for cand_T_query is its inverse
         guess = make_pose(rotz(-yaw), np.zeros(3))
         cand_T_query = point_to_plane_icp(
             query, target, guess, self.max_correspondence_m, self.max_iterations
         )
+        weight = 1.0
+        if self.min_distinctiveness > 0:
+            in_candidate = transform_points(cand_T_query, query[:, :3])
+            distinct = distinctiveness(in_candidate, target, self.shift_m, self.inlier_m)
+            weight = min(1.0, distinct / self.min_distinctiveness)
         world_T_query = poses[candidate] @ cand_T_query
         positions = poses[:, :3, 3]
         near_candidate = np.linalg.norm(positions - positions[candidate], axis=1) <= self.radius_m
@@ -111,8 +179,8 @@ class CandidateRefiner:
         dist[~usable] = np.inf
         best = int(np.argmin(dist))
         if not np.isfinite(dist[best]):
-            return candidate, yaw
-        return best, float(yaw_of(inverse(world_T_query) @ poses[best]))
+            return Refinement(candidate, yaw, weight)
+        return Refinement(best, float(yaw_of(inverse(world_T_query) @ poses[best])), weight)
 
 
 def make_refiner(setting: bool | Mapping[str, Any] | None) -> CandidateRefiner | None:
