@@ -14,6 +14,8 @@ min_points: 100
 top_k: 1
 context_m: auto           # auto: as the checkpoint was trained (dlc.loop.context); metres override
 refine: true              # the top candidate moves to the keyframe nearest where registration
-                          # puts the query (dlc.loop.refine) | auto: with context only | false
+                          # puts the query, its score weighted by the alignment's
+                          # distinctiveness (dlc.loop.refine) | auto: with context only | false
+                          # | a mapping of CandidateRefiner fields, e.g. {min_distinctiveness: 0}
 threads: null
 device: auto              # auto: a GPU when torch sees one | cpu | cuda

@@ -34,11 +34,12 @@ It costs one registration per query: 5 -> 33-44 ms per query on the 360 deg sens
 
 The distinctiveness weight (validation only, LC-Net F1max with refinement, without -> with):
 HDL-64 19 0.730 -> 0.752, VLP-16 35 0.926 -> 0.926, Ouster 38 0.933 -> 0.933, Livox Avia
-39 + 58 pooled 0.382 -> 0.491 (39: 0.353 -> 0.444, 58: 0.433 -> 0.545). The rule: the
-largest pooled Livox F1max among 3 and 6 m shifts and weights (score x d^p, p = 0.25-2; a
-ramp or a step below 0.15-0.5) that lowers no 360 deg validation sequence. Multiplying by d
-(6 m) had scored 19 / 35 / 38 / Livox 0.764 / 0.936 / 0.918 / 0.478. Its cost is three
-nearest-neighbour lookups of the query's downsampled cloud.
+39 + 58 pooled 0.382 -> 0.491 (39: 0.353 -> 0.444, 58: 0.433 -> 0.545). The rule: of 3 and
+6 m shifts and continuous weights (score x d^p, p = 0.25-2, or a ramp below 0.15-0.5), the
+best pooled Livox F1max that lowers no 360 deg validation sequence; ramps below 0.3, 0.4 and
+0.5 tied, 0.3 changes the fewest scores. Multiplying by d (6 m) had scored 19 / 35 / 38 /
+Livox 0.764 / 0.936 / 0.918 / 0.478. Its cost is three nearest-neighbour lookups of the
+query's downsampled cloud.
 """
 
 from __future__ import annotations
