@@ -19,6 +19,7 @@ from dlc.errors import ConfigError
 from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points
 from dlc.io.kitti import write_calib, write_poses, write_scan, write_times
 from dlc.loop.range_image import sequence_sensor
+from dlc.sim.config import suite_for_root
 from dlc.slam.outputs import LOOP_COLUMNS
 from dlc.slam.verification import LoopVerifier
 from dlc.train.loopnet_task import LoopData
@@ -191,9 +192,17 @@ def test_sensor_checks_pass_and_fail_by_the_targets():
     assert "| 50 | vlp16 | s/35 | 0.700 |" in table and "| 6.00 |" in table
 
 
-def test_bench_sensors_names_the_suite_to_generate_when_its_sequences_are_missing(tmp_path):
+def test_bench_sensors_names_the_suite_to_generate_when_its_sequences_are_missing(
+    tmp_path, monkeypatch
+):
     cmd = [sys.executable, str(ROOT / "scripts" / "bench_sensors.py"), f"root={tmp_path}",
            f"out_dir={tmp_path / 'out'}"]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert res.returncode == 2
-    assert "suite=sensors_test" in res.stderr and "['50', '51', '52']" in res.stderr
+    assert "no configs/suite option writes there" in res.stderr
+    assert "['50', '51', '52']" in res.stderr
+    # the suite that writes the default root (and the second test set's) is named; suite roots
+    # are relative to the working directory
+    monkeypatch.chdir(ROOT)
+    assert suite_for_root("datasets/synthetic_sensors_test") == "sensors_test"
+    assert suite_for_root("datasets/synthetic_sensors_check") == "sensors_check"

@@ -33,6 +33,7 @@ from dlc.eval.script_config import sequence_name
 from dlc.io import KittiSequence
 from dlc.loop.range_image import recorded_sensor_name
 from dlc.markdown import markdown_table
+from dlc.sim.config import suite_for_root
 from dlc.slam.outputs import read_loops
 
 REPO = Path(__file__).resolve().parents[2]
@@ -143,9 +144,12 @@ def run(cfg: DictConfig) -> dict:
     sequences = [sequence_name(s) for s in cfg.sequences]
     missing = [s for s in sequences if not (root / "sequences" / s).is_dir()]
     if missing:
+        suite = suite_for_root(root)
+        make = (f"python scripts/make_synthetic.py suite={suite}" if suite else
+                "generate them (no configs/suite option writes there)")  # fmt: skip
         raise ConfigError(
-            f"{root}/sequences lacks {missing}: python scripts/make_synthetic.py "
-            "suite=sensors_test (and suite=sensors for the validation sequences)"
+            f"{root}/sequences lacks {missing}: {make} (and suite=sensors for the validation "
+            "sequences)"
         )
     if {"lcnet", "scancontext"} - {str(x) for x in cfg.loops}:
         raise ConfigError(f"loops={list(cfg.loops)} must hold lcnet and scancontext")

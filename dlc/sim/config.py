@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+from pathlib import Path
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
@@ -28,6 +29,17 @@ def load_option(group: str, name: str) -> dict:
         options = sorted(p.stem for p in path.parent.glob("*.yaml"))
         raise ConfigError(f"{group}={name}: no {path}; options: {', '.join(options)}")
     return to_dict(OmegaConf.load(path))
+
+
+def suite_for_root(root: str | Path) -> str | None:
+    """The name of the ``configs/suite`` option whose ``root`` is ``root`` (compared as
+    resolved paths from the working directory); None when no suite writes there."""
+    want = Path(root).resolve()
+    for path in sorted((config_dir() / "suite").glob("*.yaml")):
+        suite_root = OmegaConf.load(path).get("root")
+        if suite_root and Path(str(suite_root)).resolve() == want:
+            return path.stem
+    return None
 
 
 def deep_merge(base: dict, over: dict | None) -> dict:
