@@ -439,18 +439,21 @@ def test_make_synthetic_root_is_the_command_line_one_else_the_suite_one():
         assert compose("make_synthetic", ["suite=tiny", "root=/x"]).root == "/x"
 
 
-def test_no_two_suite_sequences_share_a_seed():
+def test_no_two_suite_sequences_share_a_seed_or_a_name():
     """Test sets (sensors_test, sensors_check) are independent of the training and validation
-    suites only if no sequence of any suite reuses another's seed."""
+    suites only if no sequence of any suite reuses another's seed; a sequence name means one
+    sequence whichever suite's root it is under."""
     from omegaconf import OmegaConf
 
-    owner: dict[int, str] = {}
+    seeds: dict[int, str] = {}
+    names: dict[str, str] = {}
     for path in sorted((config_dir() / "suite").glob("*.yaml")):
         for name, entry in (OmegaConf.load(path).get("sequences") or {}).items():
             where = f"{path.stem}/{name}"
-            assert entry.seed not in owner, f"{where} reuses the seed of {owner[entry.seed]}"
-            owner[entry.seed] = where
-    assert len(owner) > 20
+            assert entry.seed not in seeds, f"{where} reuses the seed of {seeds[entry.seed]}"
+            assert str(name) not in names, f"{where} reuses the name of {names[str(name)]}"
+            seeds[entry.seed] = names[str(name)] = where
+    assert len(seeds) > 20
 
 
 def test_local_map_lies_on_the_mesh_in_the_last_sweep_frame():
