@@ -153,6 +153,22 @@ def test_detectors_refine_through_the_common_query():
     assert found[0].yaw == pytest.approx(-0.04, abs=np.deg2rad(1.0))
 
 
+def test_the_common_query_weights_a_featureless_alignment_down():
+    world = _flat_street()
+    keyframes = _drive(world, 12)
+    query_pose = make_pose(np.eye(3), [4.0, 0.0, 0.0])
+    query = Keyframe.of_cloud(99, query_pose, _seen_from(world, query_pose), 99, 500.0)
+
+    def score(refine):
+        det = _FirstEntry(refine=refine, min_travelled_m=0.0)
+        for kf in keyframes:
+            det.add(kf)
+        return det.query(query, k=1)[0].score
+
+    assert score({"min_distinctiveness": 0}) == 1.0  # weight off: the detector's score
+    assert score(True) < 0.3  # on: the street looks the same 3 m along
+
+
 def test_refine_auto_follows_the_context():
     assert ScanContextDetector(refine="auto", context_m=0).refiner() is None
     assert isinstance(ScanContextDetector(refine="auto", context_m=20).refiner(), CandidateRefiner)

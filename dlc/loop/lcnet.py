@@ -19,7 +19,8 @@ narrow horizontal field of view gets ``narrow_fov_checkpoint`` when one is set (
 ``checkpoints/lc_net_narrow.pt``, trained with ``auto``: 40 m of trailing keyframes).
 
 Refinement (``refine``, on by default): the top candidate moves to the database keyframe where
-registering the query to it puts the query (:mod:`dlc.loop.refine`).
+registering the query to it puts the query, its score weighted down when that alignment is not
+distinctive (:mod:`dlc.loop.refine`).
 """
 
 from __future__ import annotations
