@@ -1,7 +1,8 @@
 """Loop candidates are excluded by time and distance travelled (dlc.loop.base): a short
 handheld loop is found, a revisit too soon or after standing still is not, the searchable
 prefix matches a brute-force count, and the evaluation's ground truth never counts a pair the
-detectors may not propose."""
+detectors may not propose. A candidate whose yaw disagrees with the poses' heading change is
+dropped."""
 
 from __future__ import annotations
 
@@ -10,11 +11,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dlc.errors import DataError
+from dlc.errors import ConfigError, DataError
 from dlc.eval.loop_ground_truth import distance_ground_truth, overlap_ground_truth
 from dlc.geometry.se3 import inverse, make_pose, rotz, transform_points
 from dlc.keyframes import Keyframe
-from dlc.loop.base import NoLoopDetector, travelled_m
+from dlc.loop.base import (
+    HEADING_TOLERANCE_DEG,
+    NoLoopDetector,
+    heading_disagreement_deg,
+    travelled_m,
+)
 from dlc.loop.range_image import RangeProjection
 from dlc.loop.scancontext import ScanContextDetector
 
@@ -194,3 +200,46 @@ def test_overlap_ground_truth_keeps_the_travel_criterion():
         gt = distance_ground_truth(np.arange(4), poses, times, min_travelled_m=travel)
         gt = overlap_ground_truth(gt, lambda i: clouds[i], proj, threshold=0.3)
         assert (2 in gt.positives[3]) is expect
+
+
+def _drifted(kf: Keyframe, heading_error_deg: float) -> Keyframe:
+    """``kf`` whose pose is turned by ``heading_error_deg`` about z (its cloud unchanged): a
+    query whose odometry heading has drifted."""
+    pose = kf.pose @ make_pose(rotz(np.radians(heading_error_deg)), np.zeros(3))
+    return Keyframe.of_cloud(kf.id, pose, kf.cloud(), time=kf.time)
+
+
+def test_a_candidate_whose_yaw_disagrees_with_the_poses_is_dropped():
+    """Scan Context finds the start of the handheld loop with yaw 0; a query pose turned by
+    90 deg (a look-alike cross street) loses it, one turned by 20 deg (drift) keeps it, and
+    without the check (``heading_tolerance_deg=None``, Scan Context as published) it stays."""
+    world = _world(np.random.default_rng(0))
+    kfs = [_keyframe(i, p, t, world) for i, (p, t) in enumerate(_handheld_loop(35.0))]
+    for turn, kept in ((0.0, True), (20.0, True), (-20.0, True), (90.0, False), (180.0, False)):
+        detector = ScanContextDetector(heading_tolerance_deg=HEADING_TOLERANCE_DEG)
+        found = _run(detector, kfs[:-1] + [_drifted(kfs[-1], turn)])
+        assert (0 in [c.candidate_id for c in found]) == kept, turn
+    found = _run(ScanContextDetector(), kfs[:-1] + [_drifted(kfs[-1], 90.0)])  # as published
+    assert found and found[0].candidate_id == 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    query_yaw=st.floats(-np.pi, np.pi),
+    cand_yaw=st.floats(-np.pi, np.pi),
+    error_deg=st.floats(-179.0, 179.0),
+    turns=st.integers(-2, 2),
+)
+def test_heading_disagreement_is_the_wrapped_yaw_error(query_yaw, cand_yaw, error_deg, turns):
+    """A detector yaw equal to the poses' heading change plus ``error_deg`` (plus whole
+    turns) disagrees by ``|error_deg|``, whatever the two headings."""
+    query = make_pose(rotz(query_yaw), np.array([1.0, 2.0, 0.0]))
+    cand = make_pose(rotz(cand_yaw), np.array([-3.0, 0.5, 0.0]))
+    yaw = cand_yaw - query_yaw + np.radians(error_deg) + 2 * np.pi * turns
+    assert heading_disagreement_deg(yaw, query, cand) == pytest.approx(abs(error_deg), abs=1e-6)
+
+
+@pytest.mark.parametrize("bad", [0.0, -5.0, 200.0])
+def test_heading_tolerance_outside_0_180_is_refused(bad):
+    with pytest.raises(ConfigError, match="heading_tolerance_deg"):
+        ScanContextDetector(heading_tolerance_deg=bad)

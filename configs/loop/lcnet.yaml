@@ -10,6 +10,8 @@ cols: null
 num_candidates: 10
 min_time_gap_s: 30.0      # candidates are at least this many seconds older than the query
 min_travelled_m: 8.0      # and at least this many metres back along the trajectory
+heading_tolerance_deg: 45.0  # drop candidates whose yaw disagrees with the poses' heading
+                             # change by more (degrees, dlc.loop.base) | null: off
 min_points: 100
 top_k: 1
 context_m: auto           # auto: as the checkpoint was trained (dlc.loop.context); metres override

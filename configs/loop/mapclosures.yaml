@@ -9,6 +9,7 @@ inliers_threshold: 5
 num_candidates: 10
 min_time_gap_s: 30.0      # candidates are at least this many seconds older than the query
 min_travelled_m: 8.0      # and at least this many metres back along the trajectory
+heading_tolerance_deg: null  # as published; 45.0 gives it LC-Net's heading check
 min_points: 100
 top_k: 1
 context_m: 0              # trailing context (dlc.loop.context): none; on the Livox validation

@@ -8,6 +8,7 @@ lidar_height: 2.0         # added to z so bin heights are positive (metres)
 num_candidates: 10        # ring-key kd-tree shortlist
 min_time_gap_s: 30.0      # candidates are at least this many seconds older than the query
 min_travelled_m: 8.0      # and at least this many metres back along the trajectory
+heading_tolerance_deg: null  # as published; 45.0 gives it LC-Net's heading check
 min_points: 100           # fewer returns: no descriptor
 top_k: 1
 context_m: 0              # trailing context (dlc.loop.context): none; on the Livox validation

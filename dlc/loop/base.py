@@ -24,6 +24,14 @@ Described cloud: with ``context_m`` > 0 (default 0; ``auto``: 40 m for a narrow 
 field of view, none for sensors that see all around; :mod:`dlc.loop.context`), a keyframe is
 described by its cloud merged with the keyframes of the last ``context_m`` metres of travel.
 
+Heading consistency: a candidate's yaw (in the query frame) must agree with the heading change
+between the query's and the candidate's poses to within ``heading_tolerance_deg``; the others
+are dropped before the best ones are taken (LC-Net's default :data:`HEADING_TOLERANCE_DEG`;
+the baselines' None: no check). Odometry drifts in heading far less than a look-alike place
+differs: on the validation sequences most wrong answers were a cross street (90 deg off) or a
+street driven the other way (180 deg), the right ones within a few degrees
+(:func:`heading_disagreement_deg`).
+
 Refinement: with ``refine`` on (LC-Net's default; :mod:`dlc.loop.refine`), each returned
 candidate is replaced by the searchable keyframe nearest to where registering the query's
 described cloud to the candidate's puts the query (database poses, world_T_lidar), its score
@@ -41,6 +49,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from dlc.errors import ConfigError, DataError
+from dlc.geometry.se3 import inverse, yaw_of
 from dlc.keyframes import Keyframe
 from dlc.loop.context import TrailingContext, resolve_context_m
 from dlc.loop.refine import CandidateRefiner, make_refiner
@@ -51,6 +60,11 @@ MIN_TIME_GAP_S = 30.0
 #: default candidate exclusion: metres travelled between a candidate and the query (twice the
 #: 4 m loop radius; the ground truth's ``min_travelled_m``)
 MIN_TRAVELLED_M = 8.0
+#: default heading consistency (degrees): half way between the right answers (a few degrees
+#: off: detector yaw error plus the poses' heading drift between the two keyframes) and a cross
+#: street (90 deg). Chosen on the validation sequences (HDL-64 19, VLP-16 35, Ouster 38, Livox
+#: Avia 39 + 58), where 20, 45 and 90 deg were compared: see the README's loop-closure section.
+HEADING_TOLERANCE_DEG = 45.0
 
 
 def step_m(from_pose: np.ndarray, to_pose: np.ndarray) -> float:
@@ -65,6 +79,13 @@ def travelled_m(poses: np.ndarray) -> np.ndarray:
     for i in range(1, len(poses)):
         out[i] = out[i - 1] + step_m(poses[i - 1], poses[i])
     return out
+
+
+def heading_disagreement_deg(yaw: float, query_pose: np.ndarray, cand_pose: np.ndarray) -> float:
+    """Degrees (0-180) between a detector's ``yaw`` (radians, the candidate's heading in the
+    query frame) and the one the poses give (world_T_lidar: ``yaw_of(query^-1 @ cand)``)."""
+    from_poses = yaw_of(inverse(np.asarray(query_pose)) @ np.asarray(cand_pose))
+    return float(np.degrees(abs(np.angle(np.exp(1j * (float(yaw) - from_poses))))))
 
 
 class LoopCandidate(NamedTuple):
@@ -95,6 +116,10 @@ class LoopDetector(ABC):
         refine: candidate refinement (:mod:`dlc.loop.refine`): ``auto`` (on when keyframes are
             described with trailing context), true, false, or a mapping of
             :class:`~dlc.loop.refine.CandidateRefiner` fields (on).
+        heading_tolerance_deg: candidates whose yaw disagrees with the poses' heading change
+            by more than this (degrees, 0-180) are dropped; None: no heading check. The
+            poses' heading drift between a loop's two keyframes must stay below it. LC-Net's
+            default is :data:`HEADING_TOLERANCE_DEG`; the baselines run as published (None).
     """
 
     name = "base"
@@ -108,9 +133,18 @@ class LoopDetector(ABC):
         sensor: Mapping[str, Any] | None = None,
         context_m: float | str = 0.0,
         refine: bool | str | Mapping[str, Any] | None = False,
+        heading_tolerance_deg: float | None = None,
     ):
         if isinstance(refine, str) and refine != "auto":
             raise ConfigError(f"loop.refine must be auto, true, false or a mapping, got {refine!r}")
+        if heading_tolerance_deg is not None and not 0 < float(heading_tolerance_deg) <= 180:
+            raise ConfigError(
+                f"loop.heading_tolerance_deg must be in (0, 180] degrees or null (no heading "
+                f"check), got {heading_tolerance_deg!r}"
+            )
+        self.heading_tolerance_deg = (
+            None if heading_tolerance_deg is None else float(heading_tolerance_deg)
+        )
         self.refine_setting = refine
         self._refiner: CandidateRefiner | None = None
         self._refine_decided = False
@@ -223,8 +257,8 @@ class LoopDetector(ABC):
         if n_searchable == 0 or not self._usable(keyframe.cloud()):
             return []
         described = self.described_cloud(keyframe)
-        out = sorted(self._query(int(keyframe.id), described, k, n_searchable),
-                     key=lambda c: -c.score)[:k]  # fmt: skip
+        found = self._query(int(keyframe.id), described, k, n_searchable)
+        out = sorted(self._heading_consistent(keyframe.pose, found), key=lambda c: -c.score)[:k]
         refiner = self.refiner()
         if refiner is None or not out:
             return out
@@ -237,6 +271,19 @@ class LoopDetector(ABC):
             if earlier is None or better.score > earlier.score:
                 refined[better.candidate_id] = better
         return sorted(refined.values(), key=lambda c: -c.score)
+
+    def _heading_consistent(
+        self, query_pose: np.ndarray, candidates: list[LoopCandidate]
+    ) -> list[LoopCandidate]:
+        """The ``candidates`` whose yaw agrees with the poses (``heading_tolerance_deg``)."""
+        if self.heading_tolerance_deg is None:
+            return list(candidates)
+        return [
+            c for c in candidates
+            if heading_disagreement_deg(
+                c.yaw, query_pose, self._poses[self._position_of[c.candidate_id]]
+            ) <= self.heading_tolerance_deg
+        ]  # fmt: skip
 
     # --- implementations -------------------------------------------------------------
     def _decide_context(self, points: np.ndarray) -> float:

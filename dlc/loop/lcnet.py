@@ -35,7 +35,13 @@ import torch
 from dlc.checkpoint import check_model_name, load_checkpoint, load_network_weights
 from dlc.device import resolve_device
 from dlc.errors import ConfigError, DataError
-from dlc.loop.base import MIN_TIME_GAP_S, MIN_TRAVELLED_M, LoopCandidate, LoopDetector
+from dlc.loop.base import (
+    HEADING_TOLERANCE_DEG,
+    MIN_TIME_GAP_S,
+    MIN_TRAVELLED_M,
+    LoopCandidate,
+    LoopDetector,
+)
 from dlc.loop.context import is_narrow_fov, resolve_context_m
 from dlc.loop.index import GrowingIndex
 from dlc.loop.preprocess import Preprocessor, network_projection
@@ -98,6 +104,7 @@ class LCNetDetector(LoopDetector):
         trained_context_m: float | str = 0.0,
         narrow_fov_checkpoint: str | Path | None = None,
         refine: bool | str | Mapping[str, Any] = True,
+        heading_tolerance_deg: float | None = HEADING_TOLERANCE_DEG,
     ):
         """``narrow_fov_checkpoint``: the weights for a narrow horizontal field of view
         (:func:`dlc.loop.context.is_narrow_fov`: the sensor's ``fov_h_deg``, else the first
@@ -131,7 +138,8 @@ class LCNetDetector(LoopDetector):
         setting = self._context_setting() if self.model is not None else None
         super().__init__(min_time_gap_s=min_time_gap_s, min_travelled_m=min_travelled_m,
                          min_points=min_points, top_k=top_k, sensor=sensor,
-                         context_m=setting, refine=refine)  # fmt: skip
+                         context_m=setting, refine=refine,
+                         heading_tolerance_deg=heading_tolerance_deg)  # fmt: skip
         if self.model is None:
             self.context_m = None
 
