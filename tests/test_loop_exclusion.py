@@ -239,7 +239,7 @@ def test_heading_disagreement_is_the_wrapped_yaw_error(query_yaw, cand_yaw, erro
     assert heading_disagreement_deg(yaw, query, cand) == pytest.approx(abs(error_deg), abs=1e-6)
 
 
-@pytest.mark.parametrize("bad", [0.0, -5.0, 200.0])
+@pytest.mark.parametrize("bad", [0.0, -5.0, 200.0, "wide", True])
 def test_heading_tolerance_outside_0_180_is_refused(bad):
     with pytest.raises(ConfigError, match="heading_tolerance_deg"):
         ScanContextDetector(heading_tolerance_deg=bad)

@@ -88,6 +88,22 @@ def heading_disagreement_deg(yaw: float, query_pose: np.ndarray, cand_pose: np.n
     return float(np.degrees(abs(np.angle(np.exp(1j * (float(yaw) - from_poses))))))
 
 
+def _heading_tolerance(value: Any) -> float | None:
+    """``loop.heading_tolerance_deg`` checked: degrees in (0, 180], or None."""
+    if value is None:
+        return None
+    try:
+        degrees = float(value)
+    except (TypeError, ValueError):
+        degrees = float("nan")
+    if isinstance(value, bool) or not 0 < degrees <= 180:
+        raise ConfigError(
+            f"loop.heading_tolerance_deg must be in (0, 180] degrees or null (no heading "
+            f"check), got {value!r}"
+        )
+    return degrees
+
+
 class LoopCandidate(NamedTuple):
     """A detector's answer: database keyframe id, score (higher = more likely a loop) and the
     candidate's yaw in the query frame (radians; ``query_T_cand ~ rotz(yaw)``, the initial
@@ -137,14 +153,7 @@ class LoopDetector(ABC):
     ):
         if isinstance(refine, str) and refine != "auto":
             raise ConfigError(f"loop.refine must be auto, true, false or a mapping, got {refine!r}")
-        if heading_tolerance_deg is not None and not 0 < float(heading_tolerance_deg) <= 180:
-            raise ConfigError(
-                f"loop.heading_tolerance_deg must be in (0, 180] degrees or null (no heading "
-                f"check), got {heading_tolerance_deg!r}"
-            )
-        self.heading_tolerance_deg = (
-            None if heading_tolerance_deg is None else float(heading_tolerance_deg)
-        )
+        self.heading_tolerance_deg = _heading_tolerance(heading_tolerance_deg)
         self.refine_setting = refine
         self._refiner: CandidateRefiner | None = None
         self._refine_decided = False
