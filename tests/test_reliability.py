@@ -445,7 +445,10 @@ def test_two_runs_into_one_folder_at_once(root, tmp_path):
     (ok_code, ok_err), (refused_code, refused_err) = results
     assert (ok_code, error_lines(ok_err)) == (0, [])
     assert refused_code == 2 and len(error_lines(refused_err)) == 1
-    assert re.match(rf"error: {out}: (another run \(pid \d+ on {HOST}\) is writing into this"
+    # the owner writes its pid just after taking the lock: a run refused in between names
+    # "another process"
+    owner = rf"(pid \d+ on {HOST}|another process)"
+    assert re.match(rf"error: {out}: (another run \({owner}\) is writing into this"
                     r" folder|is not empty)", error_lines(refused_err)[0])  # fmt: skip
     left_ok(out, None, ok_err)
     assert len(csv_rows(out / "timing.csv")) == FRAMES
