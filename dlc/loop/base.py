@@ -28,9 +28,9 @@ Heading consistency: a candidate's yaw (in the query frame) must agree with the 
 between the query's and the candidate's poses to within ``heading_tolerance_deg``; the others
 are dropped before the best ones are taken (LC-Net's default :data:`HEADING_TOLERANCE_DEG`;
 the baselines' None: no check). Odometry drifts in heading far less than a look-alike place
-differs: on the validation sequences most wrong answers were a cross street (90 deg off) or a
-street driven the other way (180 deg), the right ones within a few degrees
-(:func:`heading_disagreement_deg`).
+can be turned: on the Livox Avia validation sequences 39 + 58, 24 of LC-Net's 42 wrong top-1
+answers to revisits came with a yaw 51-90 deg (a cross street) or 180 deg off the poses', and
+nearly all right ones within a degree (:func:`heading_disagreement_deg`).
 
 Refinement: with ``refine`` on (LC-Net's default; :mod:`dlc.loop.refine`), each returned
 candidate is replaced by the searchable keyframe nearest to where registering the query's
