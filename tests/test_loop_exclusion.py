@@ -243,3 +243,22 @@ def test_heading_disagreement_is_the_wrapped_yaw_error(query_yaw, cand_yaw, erro
 def test_heading_tolerance_outside_0_180_is_refused(bad):
     with pytest.raises(ConfigError, match="heading_tolerance_deg"):
         ScanContextDetector(heading_tolerance_deg=bad)
+
+
+def test_lcnet_checks_the_heading_by_default_and_the_baselines_do_not():
+    """configs/loop: LC-Net's check at HEADING_TOLERANCE_DEG, Scan Context and MapClosures
+    as published (the README's claim), and the code defaults agree."""
+    import inspect
+
+    from omegaconf import OmegaConf
+
+    from dlc.config_path import config_dir
+    from dlc.loop.lcnet import LCNetDetector
+
+    loops = config_dir() / "loop"
+    assert OmegaConf.load(loops / "lcnet.yaml").heading_tolerance_deg == HEADING_TOLERANCE_DEG
+    for name in ("scancontext", "mapclosures"):
+        assert OmegaConf.load(loops / f"{name}.yaml").heading_tolerance_deg is None
+    default = inspect.signature(LCNetDetector).parameters["heading_tolerance_deg"].default
+    assert default == HEADING_TOLERANCE_DEG
+    assert ScanContextDetector().heading_tolerance_deg is None

@@ -49,9 +49,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from dlc.errors import ConfigError, DataError
-from dlc.geometry.se3 import inverse, yaw_of
 from dlc.keyframes import Keyframe
 from dlc.loop.context import TrailingContext, resolve_context_m
+from dlc.loop.overlap import relative_yaw, wrap_angle
 from dlc.loop.refine import CandidateRefiner, make_refiner
 
 #: default candidate exclusion: seconds between a candidate and the query (and the ground
@@ -83,9 +83,10 @@ def travelled_m(poses: np.ndarray) -> np.ndarray:
 
 def heading_disagreement_deg(yaw: float, query_pose: np.ndarray, cand_pose: np.ndarray) -> float:
     """Degrees (0-180) between a detector's ``yaw`` (radians, the candidate's heading in the
-    query frame) and the one the poses give (world_T_lidar: ``yaw_of(query^-1 @ cand)``)."""
-    from_poses = yaw_of(inverse(np.asarray(query_pose)) @ np.asarray(cand_pose))
-    return float(np.degrees(abs(np.angle(np.exp(1j * (float(yaw) - from_poses))))))
+    query frame) and the one the poses give (world_T_lidar,
+    :func:`dlc.loop.overlap.relative_yaw`)."""
+    error = wrap_angle(float(yaw) - relative_yaw(np.asarray(query_pose), np.asarray(cand_pose)))
+    return float(np.degrees(abs(error)))
 
 
 def _heading_tolerance(value: Any) -> float | None:
