@@ -3,6 +3,7 @@
 # real KITTI keyframe and F1 on labelled synthetic test maps, beside SOR / ROR / DROR; fp32
 # matmul peak measured in the same run. Table (results.md / .json) + accuracy_vs_cost.png.
 defaults:
+  - sensor: null           # sensor=NAME: the intensity scale (dataset=generic / rosbag: auto)
   - dataset: synthetic     # the F1 maps and the 20 k-point timing map (its sequence 00)
   - label_map: dlc
   - _self_

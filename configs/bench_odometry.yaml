@@ -1,8 +1,8 @@
 # python scripts/bench_odometry.py dataset=synthetic dataset.root=datasets/synthetic dataset.sequence=00
 # Bare KissICP.register_frame vs the harness (pipeline=odometry), same process, same frames.
 defaults:
-  - dataset: kitti
   - sensor: hdl64       # the sensor's scan correction and odometry defaults, as in run_slam.yaml
+  - dataset: kitti
   - odometry: kiss_icp
   - pipeline: odometry
   - _self_

@@ -7,8 +7,8 @@
 # pipeline.stages.0.loop_closer.drift_ratio=null): a candidate is true when its keyframes are
 # within true_distance_m (ground truth). Never calibrate on a test sequence.
 defaults:
-  - dataset: synthetic
   - sensor: null          # sensor=NAME: the runs must be of that sensor (meta.yaml); a choice
+  - dataset: synthetic
                           # that only tightens the configured thresholds (losing no true
                           # candidate) is printed as its configs/sensor/NAME.yaml block
   - verification: open3d  # the method the runs used; its thresholds are scored as the default

@@ -6,6 +6,7 @@
 # dataset has no poses. Labels alone give precision / recall / F1 and the real points kept;
 # Chamfer and point-to-mesh appear only where clean/ and mesh.ply exist (n/a otherwise).
 defaults:
+  - sensor: null           # sensor=NAME: the intensity scale (dataset=generic / rosbag: auto)
   - dataset: synthetic
   - label_map: dlc         # which label classes are noise: dlc (simulator) | wads (110 snow)
   - _self_

@@ -2,8 +2,8 @@
 #     loops=[lcnet,scancontext,mapclosures] denoisers=[none,dnet]
 # python scripts/eval_loop_closure.py dataset=synthetic        (our suite: 00/02/05/08/60/70)
 defaults:
-  - dataset: synthetic
   - sensor: hdl64          # range-image projection (LC-Net, overlap GT); sensor=auto infers it
+  - dataset: synthetic
   - _self_
 
 sequences: auto            # auto: those of 00/02/05/08/60/70 that exist under dataset.root

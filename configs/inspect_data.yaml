@@ -1,8 +1,8 @@
 # python scripts/inspect_data.py dataset=... [sensor=...] [frames=20]
 # What the pipeline will assume about a recording (dlc.eval.inspect_data), before a long run.
 defaults:
-  - dataset: kitti
   - sensor: hdl64          # the sensor= a run would use (auto: inferred from the scans)
+  - dataset: kitti
   - odometry: kiss_icp     # its deskew setting
   - _self_
   - override hydra/job_logging: stdout   # no .log file in the working directory

@@ -1,8 +1,8 @@
 # python scripts/run_baseline.py method=kiss_slam dataset=kitti dataset.root=ROOT \
 #     dataset.sequence=00 out_dir=DIR          (method=kiss_icp: bare KISS-ICP)
 defaults:
-  - dataset: kitti
   - sensor: hdl64        # as in run_slam.yaml: the sensor's scan correction and odometry defaults
+  - dataset: kitti
   - method: kiss_slam
   - odometry: kiss_icp   # KISS-ICP settings shared by every method
   - _self_

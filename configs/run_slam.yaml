@@ -1,8 +1,8 @@
 # python scripts/run_slam.py dataset=kitti dataset.root=ROOT dataset.sequence=00 \
 #     pipeline=odometry out_dir=DIR          (dataset=synthetic / dataset=generic dataset.path=...)
 defaults:
+  - sensor: hdl64          # the recording's sensor (dataset=generic / rosbag: auto, inferred)
   - dataset: kitti
-  - sensor: hdl64          # range-image projection / filter parameters of the recording
   - odometry: kiss_icp
   - pipeline: odometry     # odometry (bare KISS-ICP) | full (the groups below)
   - denoiser: none         # pipeline=full: none | sor | ror | dror | dnet

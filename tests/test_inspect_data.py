@@ -61,3 +61,17 @@ def test_suspicious_input_is_warned_about(tmp_path):
     assert "scan names are not zero-padded" in text  # the reader's own check
     assert "all zeros" in text and "frames 2" in text
     assert "repeat the scan before them" in text and "frames 4" in text
+
+
+def test_a_folder_of_scans_gets_the_sensor_inferred_from_them(tmp_path):
+    """dataset=generic without sensor=: the beams and field of view come from the scans (the
+    simulated VLP-16's +-15 deg), not from the HDL-64 default that KITTI runs keep."""
+    seq = tiny_synthetic(tmp_path) / "sequences" / "00"
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        cfg = compose("inspect_data", ["dataset=generic", f"dataset.path={seq / 'velodyne'}",
+                                       "frames=8"])  # fmt: skip
+    facts = inspect(cfg, "generic")["facts"]
+    assert facts["sensor"] == "auto (inferred)"
+    low, high = facts["fov_deg"]
+    assert -18.0 < low < -14.0 and 14.0 < high < 17.0  # the VLP-16's +-15 deg (HDL-64: -24.8, 2)
+    assert facts["loop_context"].endswith("360 deg (measured on the first scan)")

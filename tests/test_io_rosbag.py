@@ -10,13 +10,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
-from omegaconf import OmegaConf
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
+from dlc.config_path import config_dir
 from dlc.errors import ConfigError, DataError
 from dlc.geometry.se3 import make_pose
 from dlc.io import KittiSequence, RosbagSequence, write_scan
@@ -30,7 +31,6 @@ from dlc.io.kitti import (
     write_times,
 )
 
-REPO = Path(__file__).resolve().parents[1]
 STORES = {"ros1": get_typestore(Stores.ROS1_NOETIC), "ros2": get_typestore(Stores.ROS2_HUMBLE)}
 PC2 = "sensor_msgs/msg/PointCloud2"
 KINDS = ("ros1", "sqlite3", "mcap")
@@ -410,10 +410,11 @@ def test_streams_random_access_pickles_and_reopens(tmp_path):
 def test_hydra_config_builds_the_sequence(tmp_path):
     scans, offsets = make_scans(n=2)
     bag = scan_bag(tmp_path, "ros1", scans, offsets)
-    cfg = OmegaConf.load(REPO / "configs" / "dataset" / "rosbag.yaml")
-    cfg.path = str(bag)
-    seq = instantiate(cfg)
+    with initialize_config_dir(str(config_dir()), version_base="1.3"):
+        cfg = compose("run_slam", ["dataset=rosbag", f"dataset.path={bag}"])
+    seq = instantiate(cfg.dataset)
     assert isinstance(seq, RosbagSequence) and len(seq) == 2 and seq.topic == "/points"
+    assert cfg.sensor.name == "auto"  # a bag is the user's own sensor: inferred from the scans
 
 
 def kitti_layout(root: Path, scans, offsets_ns, poses: np.ndarray) -> None:

@@ -98,6 +98,23 @@ def test_odometry_range_and_voxel_per_sensor(sensor, range_m, voxel_m):
     assert mine.odometry.max_range_m == 80.0
 
 
+@pytest.mark.parametrize("dataset", ["generic", "rosbag"])
+@pytest.mark.parametrize(
+    "script",
+    ["run_slam", "run_baseline", "bench_odometry", "inspect_data", "eval_loop_closure",
+     "eval_denoise", "bench_denoise"],
+)  # fmt: skip
+def test_own_recordings_default_to_the_sensor_inferred_from_them(script, dataset):
+    """A folder of scans or a bag is a user's own sensor: sensor=auto unless sensor= names one;
+    KITTI keeps its HDL-64E."""
+    own = [f"dataset={dataset}", "dataset.path=x"]
+    assert composed(script, own).sensor.name == "auto"
+    assert composed(script, [*own, "sensor=vlp16"]).sensor.name == "vlp16"
+    assert composed(script, [*own, "sensor=hdl64"]).sensor.name == "hdl64"
+    if script in ("run_slam", "run_baseline", "bench_odometry", "inspect_data"):
+        assert composed(script, ["dataset=kitti"]).sensor.name == "hdl64"
+
+
 def intensity_setting(script: str, overrides: list[str]):
     node = composed(script, overrides).dataset
     return OmegaConf.to_container(node, resolve=True)["intensity_scale"]

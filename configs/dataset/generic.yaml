@@ -1,4 +1,9 @@
 # A folder of .bin / .pcd / .ply scans (natural sort), optional LiDAR-frame poses (KITTI rows or TUM).
+# A user's own recording: the sensor is inferred from the scans (sensor=auto) unless
+# sensor=NAME says which it is (configs/sensor).
+defaults:
+  - override /sensor@_global_.sensor: auto
+
 _target_: dlc.io.GenericFolderSequence
 path: ???
 poses: null

@@ -1,5 +1,10 @@
 # A ROS 1 .bag or a ROS 2 bag folder (sqlite3 or MCAP): the sensor_msgs/PointCloud2 messages of
 # one topic, stamped from their headers; optional LiDAR-frame poses (KITTI rows or TUM).
+# A user's own recording: the sensor is inferred from the scans (sensor=auto) unless
+# sensor=NAME says which it is (configs/sensor).
+defaults:
+  - override /sensor@_global_.sensor: auto
+
 _target_: dlc.io.RosbagSequence
 path: ???
 topic: null             # null: the bag's only PointCloud2 topic
