@@ -12,6 +12,9 @@ poses_format: auto      # auto | kitti | tum
 # the scans' raw intensity scale, divided out to [0, 1] (dlc.io.intensity): the sensor group's
 # (auto without one) | auto | 1 | 255 | 65535 | raw (the file's values, no contract)
 intensity_scale: ${oc.select:sensor.intensity_scale,auto}
+# per-point time (.pcd / .ply): auto (t, time, timestamp, offset_time) | none | a field name;
+# ns or s, relative or absolute (from the scan's earliest point): dlc.io.point_time
+time_field: auto
 nonfinite: raise
 allow_empty: false
 skip_bad_frames: false

@@ -1,8 +1,17 @@
-"""A folder of scans (``.bin`` / ``.pcd`` / ``.ply``), sorted naturally, with optional poses."""
+"""A folder of scans (``.bin`` / ``.pcd`` / ``.ply``), sorted naturally, with optional poses.
+
+Per-point time: a ``.pcd`` / ``.ply`` scan's ``t``, ``time``, ``timestamp`` or ``offset_time``
+field (``time_field=auto``; a name, or ``none`` to ignore them) becomes ``Frame.timestamps``,
+float64 seconds relative to the frame time, by the rules of :mod:`dlc.io.point_time` for a
+file without a stamp: relative values as they are, absolute ones counted from the scan's
+earliest point. Decided once from the first readable scan, kept in ``meta["point_time"]``.
+``.bin`` scans have no per-point times.
+"""
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -12,31 +21,41 @@ from natsort import natsorted
 from dlc.errors import DataError
 from dlc.geometry.se3 import make_pose
 from dlc.io.frame import Frame, Sequence
-from dlc.io.intensity import IntensityScale, first_intensities
+from dlc.io.intensity import PROBE_SCANS, IntensityScale, first_intensities
 from dlc.io.kitti import read_bin_rows, read_pose_matrix_file, read_times
-from dlc.io.pcd import read_pcd_points
-from dlc.io.ply import read_ply_points
+from dlc.io.pcd import pcd_points, read_pcd_fields
+from dlc.io.ply import ply_points, read_ply_vertices
+from dlc.io.point_time import TIME_FIELDS, PointTimeRule, detect_point_time
 from dlc.io.validation import (
     POSES_FORMATS,
     check_choice,
     check_count,
     check_scan,
     check_scan_period,
+    finite_rows,
 )
 
 SCAN_SUFFIXES = (".bin", ".pcd", ".ply")
 
 
-def _read_points(path: Path) -> np.ndarray:
-    """The ``(N, 4)`` rows of a ``.bin`` / ``.pcd`` / ``.ply`` scan, unchecked."""
+def _read_scan(path: Path) -> tuple[np.ndarray, Mapping[str, np.ndarray]]:
+    """The ``(N, 4)`` rows of a ``.bin`` / ``.pcd`` / ``.ply`` scan, unchecked, and every
+    per-point field of the file by name (``.bin``: none)."""
     suffix = path.suffix.lower()
     if suffix == ".bin":
-        return read_bin_rows(path)
+        return read_bin_rows(path), {}
     if suffix == ".pcd":
-        return read_pcd_points(path)
+        fields = read_pcd_fields(path)
+        return pcd_points(fields), fields
     if suffix == ".ply":
-        return read_ply_points(path)
+        vertices = read_ply_vertices(path)
+        return ply_points(vertices), vertices
     raise DataError(path, f"unsupported scan type {suffix!r}; use one of {SCAN_SUFFIXES}")
+
+
+def _read_points(path: Path) -> np.ndarray:
+    """The ``(N, 4)`` rows of a ``.bin`` / ``.pcd`` / ``.ply`` scan, unchecked."""
+    return _read_scan(path)[0]
 
 
 def read_any_scan(path: str | Path, *, nonfinite: str = "raise", allow_empty: bool = False):
@@ -75,6 +94,8 @@ class GenericFolderSequence(Sequence):
         times: optional ``times.txt``; otherwise frames are ``scan_period_s`` apart.
         intensity_scale: the scans' raw intensity scale (1, 255, 65535), ``auto`` (inferred
             from the first readable scan) or ``raw`` (the file's values as they are).
+        time_field: per-point time field name, ``auto`` (the first of
+            :data:`~dlc.io.point_time.TIME_FIELDS` the first readable scan has) or ``none``.
         reading: how frames are read, the keywords of
             :meth:`dlc.io.frame.Sequence._take_reading` (``nonfinite=raise|drop``, ...).
     """
@@ -88,6 +109,7 @@ class GenericFolderSequence(Sequence):
         poses_format: str = "auto",
         scan_period_s: float = 0.1,
         intensity_scale: float | int | str = "auto",
+        time_field: str | None = "auto",
         **reading: Any,
     ):
         self._take_reading(**reading)
@@ -108,6 +130,8 @@ class GenericFolderSequence(Sequence):
             intensity_scale, lambda: first_intensities(self.scan_paths, _read_points), self.path
         )
         self.meta["intensity_scale"] = self.intensity.describe()
+        self.point_time = self._time_rule(time_field)
+        self.meta["point_time"] = None if self.point_time is None else self.point_time.describe()
         n = len(self.scan_paths)
         if times is not None:
             self.times = read_times(times)
@@ -133,8 +157,56 @@ class GenericFolderSequence(Sequence):
     def frame_path(self, index: int) -> Path:
         return self.scan_paths[index]
 
+    def _time_rule(self, setting: str | None) -> PointTimeRule | None:
+        """The per-point time rule of the first readable scan's time field (None: none)."""
+        if setting is None or setting == "none":
+            return None
+        for path in self.scan_paths[:PROBE_SCANS]:
+            try:
+                _, fields = _read_scan(path)
+            except (DataError, OSError):
+                continue
+            if setting == "auto":
+                field = next((n for n in TIME_FIELDS if n in fields), None)
+                if field is None:
+                    return None
+            elif setting not in fields:
+                raise DataError(
+                    path,
+                    f"no per-point field {setting!r} (fields: {sorted(fields)}); fix"
+                    " dataset.time_field (auto, none or a field name)",
+                )
+            else:
+                field = setting
+            return detect_point_time(fields[field], field, None, path, "first scan")
+        return None
+
+    def _point_times(self, path: Path, raw: np.ndarray, fields) -> np.ndarray | None:
+        """``float64 (N,)`` seconds relative to the frame time for the rows of ``raw``."""
+        if self.point_time is None:
+            return None
+        field = self.point_time.field
+        if field not in fields:
+            raise DataError(
+                path,
+                f"no per-point time field {field!r}, which the first scan has (fields:"
+                f" {sorted(fields)}); set dataset.time_field=none to ignore per-point times",
+            )
+        stamps = self.point_time.offsets(fields[field], None)
+        bad = ~np.isfinite(stamps) & finite_rows(raw)
+        if bad.any():
+            raise DataError(
+                path, f"{int(bad.sum())} points have a NaN/inf {field!r}; set"
+                " dataset.time_field=none to ignore per-point times",
+            )  # fmt: skip
+        return stamps
+
     def load_frame(self, index: int) -> Frame:
         path = self.scan_paths[index]
-        points = read_any_scan(path, nonfinite=self.nonfinite, allow_empty=self.allow_empty)
+        raw, fields = _read_scan(path)
+        stamps = self._point_times(path, raw, fields)
+        points = check_scan(raw, path, nonfinite=self.nonfinite, allow_empty=self.allow_empty)
+        if stamps is not None and len(points) < len(raw):
+            stamps = stamps[finite_rows(raw)]  # the rows check_scan dropped (nonfinite=drop)
         points = self.intensity(points, path)
-        return Frame(index=index, time=float(self.times[index]), points=points)
+        return Frame(index=index, time=float(self.times[index]), points=points, timestamps=stamps)

@@ -23,8 +23,28 @@ _TYPES = {
 }
 
 
+#: intensity fields, in the order they are looked for
+INTENSITY_FIELDS = ("intensity", "reflectance", "i")
+
+
 def read_pcd_points(path: str | Path) -> np.ndarray:
     """Read a ``.pcd`` as a ``float32 (N, 4)`` scan (x, y, z, intensity or 0)."""
+    return pcd_points(read_pcd_fields(path))
+
+
+def pcd_points(fields: dict[str, np.ndarray]) -> np.ndarray:
+    """``float32 (N, 4)`` x, y, z and the first of :data:`INTENSITY_FIELDS` (else 0) of
+    :func:`read_pcd_fields`' result."""
+    n = len(fields["x"])
+    intensity = next((fields[k] for k in INTENSITY_FIELDS if k in fields), np.zeros(n))
+    return np.stack(
+        [fields["x"], fields["y"], fields["z"], np.asarray(intensity).reshape(n)], axis=1
+    ).astype(np.float32)
+
+
+def read_pcd_fields(path: str | Path) -> dict[str, np.ndarray]:
+    """Every named field of a ``.pcd`` (ascii, binary or binary_compressed), ``(N,)`` arrays
+    of the file's types (``(N, COUNT)`` for multi-count fields; padding ``_`` dropped)."""
     path = Path(path)
     if not path.is_file():
         raise DataError(path, "PCD file does not exist")
@@ -83,10 +103,7 @@ def read_pcd_points(path: str | Path) -> np.ndarray:
             col += width
     else:
         raise DataError(path, f"unknown PCD DATA mode {mode!r}")
-    intensity = next(
-        (data[k] for k in ("intensity", "reflectance", "i") if k in data.dtype.names), np.zeros(n)
-    )
-    return np.stack([data["x"], data["y"], data["z"], intensity], axis=1).astype(np.float32)
+    return {name: data[name] for name in data.dtype.names if not name.startswith("_pad")}
 
 
 def _header_lines(path: Path) -> int:
@@ -97,16 +114,19 @@ def _header_lines(path: Path) -> int:
     return 0
 
 
-def _read_with_open3d(path: Path) -> np.ndarray:
+def _read_with_open3d(path: Path) -> dict[str, np.ndarray]:
+    """binary_compressed (LZF) through Open3D: positions as x, y, z and every other attribute
+    under its field name."""
     import open3d as o3d
 
     cloud = o3d.t.io.read_point_cloud(str(path))
     xyz = cloud.point.positions.numpy()
-    n = len(xyz)
-    intensity = (
-        cloud.point.intensity.numpy().reshape(-1) if "intensity" in cloud.point else np.zeros(n)
-    )
-    return np.column_stack([xyz, intensity]).astype(np.float32)
+    fields = {"x": xyz[:, 0], "y": xyz[:, 1], "z": xyz[:, 2]}
+    for key in cloud.point:
+        if key != "positions":
+            values = cloud.point[key].numpy()
+            fields[key] = values.reshape(len(xyz)) if values.size == len(xyz) else values
+    return fields
 
 
 def write_pcd(path: str | Path, points: np.ndarray) -> None:

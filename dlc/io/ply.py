@@ -323,9 +323,12 @@ def read_mesh(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return vertices, triangles, materials
 
 
-def read_ply_points(path: str | Path) -> np.ndarray:
-    """Read a PLY point cloud as a ``float32 (N, 4)`` scan (intensity from ``intensity`` /
-    ``reflectance`` / ``scalar_intensity`` when present, else 0)."""
+#: intensity properties, in the order they are looked for
+INTENSITY_FIELDS = ("intensity", "reflectance", "scalar_intensity")
+
+
+def read_ply_vertices(path: str | Path) -> dict[str, np.ndarray]:
+    """The ``vertex`` element of a PLY point cloud: every property by name (x, y, z checked)."""
     data = read_ply(path)
     if "vertex" not in data:
         raise DataError(path, "PLY has no 'vertex' element")
@@ -333,8 +336,19 @@ def read_ply_points(path: str | Path) -> np.ndarray:
     for axis in "xyz":
         if axis not in v:
             raise DataError(path, f"PLY vertex element has no '{axis}' property")
+    return v
+
+
+def ply_points(vertices: dict[str, np.ndarray]) -> np.ndarray:
+    """``float32 (N, 4)`` x, y, z and the first of :data:`INTENSITY_FIELDS` (else 0) of
+    :func:`read_ply_vertices`' result."""
+    v = vertices
     n = len(v["x"])
-    intensity = next(
-        (v[k] for k in ("intensity", "reflectance", "scalar_intensity") if k in v), np.zeros(n)
-    )
+    intensity = next((v[k] for k in INTENSITY_FIELDS if k in v), np.zeros(n))
     return np.stack([v["x"], v["y"], v["z"], intensity], axis=1).astype(np.float32)
+
+
+def read_ply_points(path: str | Path) -> np.ndarray:
+    """Read a PLY point cloud as a ``float32 (N, 4)`` scan (intensity from ``intensity`` /
+    ``reflectance`` / ``scalar_intensity`` when present, else 0)."""
+    return ply_points(read_ply_vertices(path))

@@ -15,18 +15,8 @@ organised clouds mark missing returns with NaN) or stop the run (``"raise"``).
 
 Per-point time: the first of ``t``, ``time``, ``timestamp``, ``offset_time`` in the cloud (or the
 field ``time_field`` names; ``none`` ignores them) becomes ``Frame.timestamps``, float64 seconds
-relative to the frame's header stamp. The convention is decided once from the first frame and
-kept in ``meta["point_time"]``:
-
-- unit: integer fields count nanoseconds, floating-point fields seconds, unless that puts a
-  point over :data:`MAX_POINT_OFFSET_S` from the header stamp and the other unit does not;
-- reference: absolute when the field's median lies nearer the header stamp than zero, else
-  relative to the header stamp.
-
-So ``t`` uint32 ns relative (Ouster), ``time`` float32 s relative (Velodyne), ``timestamp``
-float64 s absolute (Hesai), ``offset_time`` uint32 ns relative (Livox) and ``timestamp`` float64
-ns absolute (livox_ros_driver2) all come out right; a field that fits no rule stops with a
-:class:`DataError` (``time_field=none`` ignores it).
+relative to the frame's header stamp; its unit and reference are decided once from the first
+frame (:mod:`dlc.io.point_time`, against the header stamp) and kept in ``meta["point_time"]``.
 
 Ground truth (optional): ``poses``, a LiDAR-frame pose file (world_T_lidar): KITTI ``3x4`` rows,
 one per frame, or TUM ``t x y z qx qy qz qw`` (``poses_format=auto``: 12 or 8 columns). TUM rows
@@ -43,7 +33,6 @@ import os
 import struct
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -59,17 +48,13 @@ from dlc.io.frame import Frame, Sequence
 from dlc.io.generic import read_tum_poses
 from dlc.io.intensity import normalise_intensity, resolve_intensity_scale
 from dlc.io.kitti import read_pose_matrix_file
+from dlc.io.point_time import TIME_FIELDS, PointTimeRule, detect_point_time
 from dlc.io.validation import POSES_FORMATS, check_choice, check_count, check_scan, finite_rows
 
 POINTCLOUD2 = ("sensor_msgs/msg/PointCloud2", "sensor_msgs/PointCloud2")
-#: per-point time fields of common drivers, in the order ``time_field=auto`` tries them
-TIME_FIELDS = ("t", "time", "timestamp", "offset_time")
 INTENSITY_FIELDS = ("intensity", "reflectivity")
 #: sensor_msgs/PointField datatypes (INT8 .. FLOAT64) as numpy type codes
 DATATYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
-#: largest plausible distance (s) of a point's time from its header stamp (one sweep is ~0.1 s)
-MAX_POINT_OFFSET_S = 1.0
-UNIT_SECONDS = {"s": 1.0, "ns": 1e-9}
 #: what a truncated or corrupt bag raises inside rosbags and its storage back ends (a corrupt
 #: definition or size field surfaces as KeyError, AssertionError or MemoryError)
 ROSBAGS_ERRORS = (AnyReaderError, Ros1ReaderError, Ros2ReaderError, apsw.Error)
@@ -79,53 +64,6 @@ REPAIR_HINT = (
     "the bag is truncated or corrupt: re-index it (`rosbag reindex` for ROS 1,"
     " `ros2 bag reindex FOLDER` for ROS 2) or record it again"
 )
-
-
-@dataclass(frozen=True)
-class PointTimeRule:
-    """How a cloud's per-point time field maps to seconds relative to its header stamp."""
-
-    field: str
-    unit: str  # "s" or "ns"
-    absolute: bool
-
-    def offsets(self, values: np.ndarray, stamp_ns: int) -> np.ndarray:
-        """``float64 (N,)`` seconds relative to the header stamp ``stamp_ns`` (ns)."""
-        if not self.absolute:
-            return values.astype(np.float64) * UNIT_SECONDS[self.unit]
-        if self.unit == "s":  # whole seconds first: keeps float64 precision at epoch times
-            sec, nsec = divmod(stamp_ns, 10**9)
-            return (values.astype(np.float64) - sec) - nsec * 1e-9
-        if values.dtype.kind in "iu":
-            return (values.astype(np.int64) - stamp_ns) * 1e-9
-        return (values.astype(np.float64) - float(stamp_ns)) * 1e-9
-
-    def describe(self) -> dict:
-        reference = "absolute" if self.absolute else "relative"
-        return {"field": self.field, "unit": self.unit, "reference": reference}
-
-
-def detect_point_time(
-    values: np.ndarray, field: str, stamp_ns: int, path: Path, topic: str
-) -> PointTimeRule:
-    """The :class:`PointTimeRule` of ``values`` (one cloud's time field), by the module rules."""
-    finite = values[np.isfinite(values)] if values.dtype.kind == "f" else values
-    natural = "ns" if values.dtype.kind in "iu" else "s"
-    if len(finite) == 0:
-        return PointTimeRule(field, natural, absolute=False)
-    median = float(np.median(finite.astype(np.float64)))
-    for unit in (natural, "s" if natural == "ns" else "ns"):
-        seconds = median * UNIT_SECONDS[unit]
-        rule = PointTimeRule(field, unit, abs(seconds - stamp_ns * 1e-9) < abs(seconds))
-        if np.abs(rule.offsets(finite, stamp_ns)).max() <= MAX_POINT_OFFSET_S:
-            return rule
-    raise DataError(
-        path,
-        f"{topic}: per-point time field {field!r} ({values.dtype}, {finite.min()} .. "
-        f"{finite.max()}) is more than {MAX_POINT_OFFSET_S} s from the header stamp in"
-        " seconds and in nanoseconds, relative or absolute; set dataset.time_field=none to"
-        " ignore it",
-    )
 
 
 def header_stamp_ns(raw: bytes, ros2: bool) -> int:
