@@ -115,6 +115,29 @@ def test_own_recordings_default_to_the_sensor_inferred_from_them(script, dataset
         assert composed(script, ["dataset=kitti"]).sensor.name == "hdl64"
 
 
+def test_a_simulated_sequence_runs_with_the_sensor_it_records(kitti_layout):
+    """A simulator sequence's meta.yaml sensor sets the odometry as it sets the loop closer's
+    (Livox Avia: 60 m), whatever the sensor group says; a recording without one keeps it."""
+    import yaml
+
+    meta = {**SIMULATED, "sensor": "livox_avia",
+            "sensor_config": {"name": "livox_avia", "rows": 6, "fov_up_deg": 38.6,
+                              "fov_down_deg": -38.6, "columns": 4000}}  # fmt: skip
+    (kitti_layout / "sequences" / "00" / "meta.yaml").write_text(yaml.safe_dump(meta))
+    seq = KittiSequence(kitti_layout, "00")
+    cfg = composed("run_slam", [f"dataset.root={kitti_layout}"])  # sensor=hdl64 by default
+    assert cfg.odometry.max_range_m == 100.0
+    pipeline = build_pipeline(cfg, seq, "kitti")
+    assert pipeline.front_end.config.data.max_range == 60.0
+    assert pipeline.scan_correction == "none"
+    baseline = build_baseline(composed("run_baseline", [f"dataset.root={kitti_layout}"]), seq)
+    assert baseline.front_end.config.odometry.preprocessing.max_range == 60.0  # KISS-SLAM
+    (kitti_layout / "sequences" / "00" / "meta.yaml").unlink()
+    plain = build_pipeline(composed("run_slam", [f"dataset.root={kitti_layout}"]),
+                           KittiSequence(kitti_layout, "00"), "kitti")  # fmt: skip
+    assert plain.front_end.config.data.max_range == 100.0
+
+
 def intensity_setting(script: str, overrides: list[str]):
     node = composed(script, overrides).dataset
     return OmegaConf.to_container(node, resolve=True)["intensity_scale"]

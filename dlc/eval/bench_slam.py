@@ -33,7 +33,7 @@ from dlc.eval.run import run_and_score, score_run
 from dlc.io.frame import FirstFrames, Sequence
 from dlc.slam.baselines import BareKissICP, kiss_settings
 from dlc.slam.odometry import correct_scan, resolve_scan_correction
-from dlc.slam.pipeline import build_pipeline
+from dlc.slam.pipeline import build_pipeline, with_recorded_sensor
 from dlc.slam.run_loop import Pipeline
 
 
@@ -81,6 +81,7 @@ def bench_odometry(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
     cfg.odometry.max_num_threads = int(cfg.threads)
     sequence = FirstFrames(instantiate(cfg.dataset), cfg.frames)
     n = len(sequence)
+    cfg = with_recorded_sensor(cfg, sequence)
     settings = kiss_settings(OmegaConf.to_container(cfg.odometry, resolve=True), sequence)
     correction = resolve_scan_correction(
         cfg.scan_correction, dataset_choice, sequence, OmegaConf.select(cfg, "sensor.name")

@@ -8,13 +8,27 @@ under ``pipeline.stages`` (each a ``_target_``, built with ``hydra.utils.instant
 from __future__ import annotations
 
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from dlc.io.frame import Sequence
 from dlc.keyframes import KeyframeBuilder
+from dlc.loop.range_image import recorded_sensor_name, sequence_sensor
 from dlc.slam.baselines import kiss_settings
 from dlc.slam.odometry import resolve_deskew, resolve_scan_correction
 from dlc.slam.run_loop import Pipeline
+
+
+def with_recorded_sensor(cfg: DictConfig, sequence: Sequence | None) -> DictConfig:
+    """``cfg`` with its ``sensor`` replaced by the one a simulator sequence records in its
+    ``meta.yaml`` (with that sensor config's pipeline settings, e.g. Livox Avia's 60 m odometry
+    range), as the loop closer already uses it; ``cfg`` itself for recordings that name none."""
+    if sequence is None or not recorded_sensor_name(sequence):
+        return cfg
+    sensor = OmegaConf.to_container(cfg.sensor, resolve=True) if cfg.get("sensor") else {}
+    cfg = cfg.copy()
+    with open_dict(cfg):
+        cfg.sensor = sequence_sensor(sequence, sensor)
+    return cfg
 
 
 def build_pipeline(
@@ -22,7 +36,9 @@ def build_pipeline(
 ) -> Pipeline:
     """The harness :class:`Pipeline` of a ``run_slam`` config (groups odometry, pipeline):
     ``odometry.deskew: auto`` and ``scan_correction: auto`` resolved for ``sequence`` (and
-    the ``sensor`` group)."""
+    the ``sensor`` group, or the sensor a simulator sequence records:
+    :func:`with_recorded_sensor`)."""
+    cfg = with_recorded_sensor(cfg, sequence)
     odometry = instantiate(cfg.odometry, deskew=resolve_deskew(cfg.odometry.deskew, sequence))
     keyframes = KeyframeBuilder(**cfg.pipeline.keyframes)
     stages = [instantiate(stage) for stage in cfg.pipeline.stages]
@@ -37,7 +53,8 @@ def build_baseline(
 ) -> Pipeline:
     """The baseline :class:`Pipeline` of a ``run_baseline`` config: the ``method`` front end
     (a ``_partial_`` node called with the :func:`kiss_settings` of ``odometry``), no
-    keyframes, no stages."""
+    keyframes, no stages; the sensor as in :func:`build_pipeline`."""
+    cfg = with_recorded_sensor(cfg, sequence)
     settings = kiss_settings(OmegaConf.to_container(cfg.odometry, resolve=True), sequence)
     front_end = instantiate(cfg.method)(settings)
     correction = resolve_scan_correction(
