@@ -65,13 +65,27 @@ def test_suspicious_input_is_warned_about(tmp_path):
 
 def test_a_folder_of_scans_gets_the_sensor_inferred_from_them(tmp_path):
     """dataset=generic without sensor=: the beams and field of view come from the scans (the
-    simulated VLP-16's +-15 deg), not from the HDL-64 default that KITTI runs keep."""
+    simulated VLP-16's +-15 deg), not from the HDL-64 default that KITTI runs keep; without a
+    times file the scan rate is flagged as assumed."""
     seq = tiny_synthetic(tmp_path) / "sequences" / "00"
     with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
         cfg = compose("inspect_data", ["dataset=generic", f"dataset.path={seq / 'velodyne'}",
                                        "frames=8"])  # fmt: skip
-    facts = inspect(cfg, "generic")["facts"]
+    out = inspect(cfg, "generic")
+    facts = out["facts"]
     assert facts["sensor"] == "auto (inferred)"
+    # no times.txt: the rate is an assumption, and said to be one
+    assert facts["scan_rate_hz"] == "10.0 (assumed: dataset.scan_period_s)"
+    assert any("no scan times given" in w for w in out["warnings"])
     low, high = facts["fov_deg"]
     assert -18.0 < low < -14.0 and 14.0 < high < 17.0  # the VLP-16's +-15 deg (HDL-64: -24.8, 2)
     assert facts["loop_context"].endswith("360 deg (measured on the first scan)")
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        timed = compose("inspect_data", ["dataset=generic", f"dataset.path={seq / 'velodyne'}",
+                                         f"dataset.times={seq / 'times.txt'}",
+                                         "frames=8"])  # fmt: skip
+    out = inspect(timed, "generic")
+    assert out["facts"]["scan_rate_hz"] == round(
+        1.0 / np.median(np.diff(read_times(seq / "times.txt"))), 2
+    )
+    assert not any("no scan times given" in w for w in out["warnings"])

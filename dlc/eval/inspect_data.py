@@ -115,6 +115,14 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
     }
     order = unpadded_names(list(getattr(seq, "scan_paths", [])))
     found = [order] if order else []
+    times_from = (seq.meta or {}).get("times_from", "")
+    if times_from.startswith("assumed"):
+        facts["scan_rate_hz"] = f"{facts['scan_rate_hz']} ({times_from})"
+        found.append(
+            "no scan times given: frames are taken as dataset.scan_period_s apart, and the loop"
+            " gap (30 s) and the time-based checks depend on it; pass dataset.times=times.txt,"
+            " TUM poses, or the sensor's dataset.scan_period_s"
+        )
     found += checks.messages()
     report(facts, found, n)
     return {"facts": facts, "warnings": found}

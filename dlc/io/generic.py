@@ -91,7 +91,8 @@ class GenericFolderSequence(Sequence):
         path: folder holding ``.bin`` / ``.pcd`` / ``.ply`` scans (one type or mixed).
         poses: optional pose file in the LiDAR frame: KITTI ``3x4`` rows or TUM (``.tum``
             suffix or ``poses_format="tum"``). world_T_lidar, no calibration applied.
-        times: optional ``times.txt``; otherwise frames are ``scan_period_s`` apart.
+        times: optional ``times.txt``; otherwise the TUM pose file's stamps, else frames
+            ``scan_period_s`` apart (``meta["times_from"]`` says which).
         intensity_scale: the scans' raw intensity scale (1, 255, 65535), ``auto`` (inferred
             from the first readable scan) or ``raw`` (the file's values as they are).
         time_field: per-point time field name, ``auto`` (the first of
@@ -136,8 +137,10 @@ class GenericFolderSequence(Sequence):
         if times is not None:
             self.times = read_times(times)
             check_count(times, "times file", len(self.times), n, "scans")
+            self.meta["times_from"] = "times file"
         else:
             self.times = np.arange(n, dtype=np.float64) * scan_period_s
+            self.meta["times_from"] = "assumed: dataset.scan_period_s"
         self.poses = None
         if poses is not None:
             poses = Path(poses)
@@ -148,6 +151,7 @@ class GenericFolderSequence(Sequence):
                 stamps, self.poses = read_tum_poses(poses)
                 if times is None and len(stamps) == n:
                     self.times = stamps - stamps[0]
+                    self.meta["times_from"] = "TUM poses"
             else:
                 self.poses = read_pose_matrix_file(poses)
             check_count(poses, "pose file", len(self.poses), n, "scans")
