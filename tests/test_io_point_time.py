@@ -124,16 +124,24 @@ def test_a_ply_folder_with_absolute_times_counts_from_the_first_point(tmp_path):
 
 
 def test_dropped_rows_take_their_times_along(pcd_folder, tmp_path):
+    """Organised clouds mark missing returns with NaN: by default their rows are dropped with
+    their times, one warning for the whole folder; nonfinite=raise stops instead."""
     folder, _, frames = pcd_folder
-    points = frames[0].points.copy()
-    points[::7, 0] = np.nan  # an organised cloud's missing returns
-    write_pcd_with_time(folder / "000000.pcd", points, np.round(frames[0].timestamps * 1e9))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the counted NaN-row warning
-        frame = GenericFolderSequence(folder, intensity_scale=1, nonfinite="drop")[0]
-    keep = np.isfinite(points).all(axis=1)
-    np.testing.assert_array_equal(frame.points, points[keep])
-    np.testing.assert_allclose(frame.timestamps, frames[0].timestamps[keep], atol=1e-9)
+    for f in frames[:2]:
+        points = f.points.copy()
+        points[::7, 0] = np.nan
+        write_pcd_with_time(folder / f"{f.index:06d}.pcd", points, np.round(f.timestamps * 1e9))
+    seq = GenericFolderSequence(folder, intensity_scale=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        read = [seq[0], seq[1]]
+    assert len([w for w in caught if "NaN/inf" in str(w.message)]) == 1
+    for frame, original in zip(read, frames, strict=False):
+        keep = np.arange(len(original.points)) % 7 != 0
+        np.testing.assert_array_equal(frame.points, original.points[keep])
+        np.testing.assert_allclose(frame.timestamps, original.timestamps[keep], atol=1e-9)
+    with pytest.raises(DataError, match="nonfinite=drop"):
+        GenericFolderSequence(folder, intensity_scale=1, nonfinite="raise")[0]
 
 
 def test_a_missing_time_field_is_named(pcd_folder):

@@ -15,7 +15,7 @@ intensity_scale: ${oc.select:sensor.intensity_scale,auto}
 # per-point time (.pcd / .ply): auto (t, time, timestamp, offset_time) | none | a field name;
 # ns or s, relative or absolute (from the scan's earliest point): dlc.io.point_time
 time_field: auto
-nonfinite: raise
+nonfinite: drop         # drop (organised clouds mark missing returns with NaN; one warning) | raise
 allow_empty: false
 skip_bad_frames: false
 max_bad_frames: 0.05    # skipping: the run fails past this fraction of unreadable frames

@@ -97,8 +97,10 @@ class GenericFolderSequence(Sequence):
             from the first readable scan) or ``raw`` (the file's values as they are).
         time_field: per-point time field name, ``auto`` (the first of
             :data:`~dlc.io.point_time.TIME_FIELDS` the first readable scan has) or ``none``.
-        reading: how frames are read, the keywords of
-            :meth:`dlc.io.frame.Sequence._take_reading` (``nonfinite=raise|drop``, ...).
+        nonfinite: ``"drop"`` rows with NaN/inf (with their times; one warning per sequence:
+            organised clouds mark missing returns with NaN, the default) or ``"raise"``.
+        reading: how frames are read, the other keywords of
+            :meth:`dlc.io.frame.Sequence._take_reading` (``allow_empty``, ...).
     """
 
     def __init__(
@@ -111,9 +113,11 @@ class GenericFolderSequence(Sequence):
         scan_period_s: float = 0.1,
         intensity_scale: float | int | str = "auto",
         time_field: str | None = "auto",
+        nonfinite: str = "drop",
         **reading: Any,
     ):
-        self._take_reading(**reading)
+        self._take_reading(nonfinite=nonfinite, **reading)
+        self._dropped_nonfinite = False
         check_choice("dataset.poses_format", poses_format, POSES_FORMATS)
         check_scan_period(scan_period_s)
         self.path = Path(path).expanduser()
@@ -196,21 +200,27 @@ class GenericFolderSequence(Sequence):
                 f"no per-point time field {field!r}, which the first scan has (fields:"
                 f" {sorted(fields)}); set dataset.time_field=none to ignore per-point times",
             )
-        stamps = self.point_time.offsets(fields[field], None)
-        bad = ~np.isfinite(stamps) & finite_rows(raw)
-        if bad.any():
-            raise DataError(
-                path, f"{int(bad.sum())} points have a NaN/inf {field!r}; set"
-                " dataset.time_field=none to ignore per-point times",
-            )  # fmt: skip
-        return stamps
+        return self.point_time.offsets(fields[field], None)
 
     def load_frame(self, index: int) -> Frame:
         path = self.scan_paths[index]
         raw, fields = _read_scan(path)
         stamps = self._point_times(path, raw, fields)
+        keep = finite_rows(raw) if stamps is None else finite_rows(raw) & np.isfinite(stamps)
+        if self.nonfinite == "drop" and not keep.all():
+            if not self._dropped_nonfinite:  # organised clouds: NaN in every scan, warn once
+                warnings.warn(
+                    f"{path}: dropped {int((~keep).sum())} rows with NaN/inf values (missing"
+                    " returns of an organised cloud?); later scans drop theirs silently",
+                    stacklevel=2,
+                )
+                self._dropped_nonfinite = True
+            raw, stamps = raw[keep], None if stamps is None else stamps[keep]
+        elif stamps is not None and not keep[finite_rows(raw)].all():
+            raise DataError(
+                path, f"{int((~keep & finite_rows(raw)).sum())} points have a NaN/inf"
+                f" {self.point_time.field!r}; set dataset.time_field=none to ignore them",
+            )  # fmt: skip
         points = check_scan(raw, path, nonfinite=self.nonfinite, allow_empty=self.allow_empty)
-        if stamps is not None and len(points) < len(raw):
-            stamps = stamps[finite_rows(raw)]  # the rows check_scan dropped (nonfinite=drop)
         points = self.intensity(points, path)
         return Frame(index=index, time=float(self.times[index]), points=points, timestamps=stamps)
