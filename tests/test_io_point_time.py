@@ -22,9 +22,8 @@ SWEEP = np.linspace(0.0, 0.1, 1001)  # one 0.1 s sweep, seconds from its first p
 @pytest.mark.parametrize(
     "values, unit, absolute",
     [
-        ((SWEEP * 1e9).astype(np.uint32), "ns", False),  # Ouster t
+        ((SWEEP * 1e9).astype(np.uint32), "ns", False),  # Ouster t, Livox offset_time
         ((SWEEP - 0.1).astype(np.float32), "s", False),  # Velodyne time, before the stamp
-        ((SWEEP * 1e9).astype(np.uint32), "ns", False),  # Livox offset_time
         (EPOCH_S + SWEEP, "s", True),  # Hesai timestamp (float64 s, absolute)
         (EPOCH_S * 1e9 + SWEEP * 1e9, "ns", True),  # livox_ros_driver2 timestamp (float64 ns)
         ((EPOCH_S * 1e9 + SWEEP * 1e9).astype(np.int64), "ns", True),  # int64 ns, absolute

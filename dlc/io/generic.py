@@ -206,7 +206,8 @@ class GenericFolderSequence(Sequence):
         path = self.scan_paths[index]
         raw, fields = _read_scan(path)
         stamps = self._point_times(path, raw, fields)
-        keep = finite_rows(raw) if stamps is None else finite_rows(raw) & np.isfinite(stamps)
+        finite = finite_rows(raw)
+        keep = finite if stamps is None else finite & np.isfinite(stamps)
         if self.nonfinite == "drop" and not keep.all():
             if not self._dropped_nonfinite:  # organised clouds: NaN in every scan, warn once
                 warnings.warn(
@@ -216,9 +217,9 @@ class GenericFolderSequence(Sequence):
                 )
                 self._dropped_nonfinite = True
             raw, stamps = raw[keep], None if stamps is None else stamps[keep]
-        elif stamps is not None and not keep[finite_rows(raw)].all():
+        elif stamps is not None and not keep[finite].all():
             raise DataError(
-                path, f"{int((~keep & finite_rows(raw)).sum())} points have a NaN/inf"
+                path, f"{int((finite & ~keep).sum())} points have a NaN/inf"
                 f" {self.point_time.field!r}; set dataset.time_field=none to ignore them",
             )  # fmt: skip
         points = check_scan(raw, path, nonfinite=self.nonfinite, allow_empty=self.allow_empty)
