@@ -20,7 +20,7 @@ wads:
   label_map: wads          # configs/label_map: 110 falling snow = noise, all else real
   intensity: [auto, raw]   # auto: as a user reads them (0-255 -> /255); raw: the file's 0-255
   voxels_m: [0, 0.2]       # 0: the scan as recorded; 0.2: the pipeline's local-map voxel
-targets:                   # issue 15, item 3
+targets:                   # the real-data checks: D-Net on real KITTI maps and the WADS snow scan
   kitti_max_removed: 0.05
   wads_min_f1: 0.70
   wads_min_real_kept: 0.95

@@ -1,5 +1,5 @@
 # python scripts/bench_sensors.py [lcnet_checkpoint=PATH] [slam=false]
-# The per-sensor loop-closure checks of issue 15, item 7 (dlc.eval.sensor_checks) on the test
+# The per-sensor loop-closure checks (dlc.eval.sensor_checks) on the test
 # sequences of configs/suite/sensors_test.yaml (never trained or calibrated on): thresholds
 # come from each sensor's validation sequence (eval_loop_closure's sensor_val_sequences).
 root: datasets/synthetic_sensors_test

@@ -1,4 +1,4 @@
-"""Neighbour-search benchmark: our octree against kd-trees and brute force (issue 7).
+"""Neighbour-search benchmark: our octree against kd-trees and brute force.
 
     python scripts/bench_neighbors.py                       # 20 k / 100 k / 500 k + KITTI
     python scripts/bench_neighbors.py sizes=[20000] kitti=false dnet_e2e=false
@@ -387,7 +387,7 @@ def bench_map(cfg: DictConfig, name: str, pts: np.ndarray, bar: Progress, job) -
 
 def preamble(cfg: DictConfig, load: tuple[float, float, float]) -> str:
     return (
-        "# Neighbour search benchmark (issue 7)\n\n"
+        "# Neighbour search benchmark\n\n"
         f"Threads: {cfg.threads}. Radii (a): {cfg.dnet.r_small} / {cfg.dnet.r_large} m, "
         f"k {cfg.dnet.k_small} / {cfg.dnet.k_large}, {cfg.dnet.max_candidates} nearest "
         f"candidates; (b) k={cfg.knn_k}; (c) r={cfg.radius} m. Best of {cfg.repeats} "

@@ -1,5 +1,5 @@
-"""D-Net's intensity convention (issue 15, item 1): exports record ``intensity: unit``, older
-checkpoints are taken as unit, another convention is refused, and data of another convention
+"""D-Net's intensity convention (the intensity contract): exports record ``intensity: unit``,
+older checkpoints are taken as unit, another convention is refused, and data of another convention
 (values outside [0, 1]) warns once, naming the setting to fix."""
 
 from __future__ import annotations

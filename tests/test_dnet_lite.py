@@ -1,4 +1,4 @@
-"""The real-time D-Net (issue 14): distillation targets and loss, device / precision choice,
+"""The real-time D-Net: distillation targets and loss, device / precision choice,
 the lite variant against its reference, and bench_denoise end to end on tiny data."""
 
 import json

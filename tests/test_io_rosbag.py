@@ -456,7 +456,7 @@ def test_real_kitti_scans_as_a_ros2_bag_give_the_same_odometry(shared_data, tmp_
     layout, and the same KISS-ICP poses (one thread, no deskew: KITTI scans are compensated)."""
     try:
         from dlc.slam.odometry import KissOdometry
-    except ImportError as err:  # dlc.slam is being reorganised (issue 11)
+    except ImportError as err:  # dlc.slam may be mid-reorganisation
         pytest.skip(f"dlc.slam.odometry.KissOdometry not importable: {err}")
     root = shared_data / "kitti00_first16"
     velodyne = sorted((root / "sequences" / "00" / "velodyne").glob("*.bin"))

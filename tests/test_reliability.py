@@ -1,4 +1,4 @@
-"""Run integrity (issue 12): every reproduction as a row, run as a user would run it.
+"""Run integrity: every reproduction as a row, run as a user would run it.
 
 Each row of :data:`CASES` runs ``scripts/run_slam.py`` on a tiny generated sequence (24 frames,
 ``pipeline=odometry``) and asserts the exit code, the one ``error:`` line and what is left in

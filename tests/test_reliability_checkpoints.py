@@ -1,4 +1,4 @@
-"""Issue 12, "checkpoints you can trust": each reproduction on a tiny model, asserting the
+"""Checkpoints you can trust: each reproduction on a tiny model, asserting the
 exception (or train.py's exit status), the one-line message and what is left on disk."""
 
 import json

@@ -1,4 +1,4 @@
-"""One error style (issue 12): a user-caused error from any script or ``train.py`` is one line
+"""One error style: a user-caused error from any script or ``train.py`` is one line
 ``error: <what>: <problem and the fix>`` on stderr with exit status 2, no traceback (unless
 ``DLC_DEBUG=1``); and ``make demo`` is whole or fails, naming the step."""
 

@@ -1,4 +1,4 @@
-"""Sensor-aware defaults (issue 15, item 5): the KITTI HDL-64E scan correction only for KITTI's
+"""Sensor-aware defaults: the KITTI HDL-64E scan correction only for KITTI's
 HDL-64E, odometry range / voxel from the sensor config where KISS-ICP's are wrong, and the
 intensity scale of the sensor group handed to the readers."""
 

@@ -1,6 +1,6 @@
-"""Loop acceptance per sensor (issue 15, item 7): the verifier's distance gate and per-sensor
-thresholds, per-sensor settings completed from configs/sensor, the threshold calibration with
-sensor=, and LC-Net's pooled sources projected per sequence sensor."""
+"""Loop acceptance per sensor (the checks of scripts/bench_sensors.py): the verifier's distance
+gate and per-sensor thresholds, per-sensor settings completed from configs/sensor, the threshold
+calibration with sensor=, and LC-Net's pooled sources projected per sequence sensor."""
 
 from __future__ import annotations
 

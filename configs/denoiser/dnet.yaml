@@ -1,4 +1,4 @@
-# Denoise-Net, real-time variant (model=dnet_lite distilled from the paper-size D-Net; issue 14):
+# Denoise-Net, real-time variant (model=dnet_lite distilled from the paper-size D-Net, fast enough for every keyframe):
 # remove points with outlier logit > threshold, move the rest by the displacement.
 # The paper-size network: denoiser=dnet_full.
 _target_: dlc.denoise.dnet.DNetDenoiser

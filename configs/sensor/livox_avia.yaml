@@ -24,7 +24,7 @@ intensity_scale: auto
 #   32: 4.64 / 0.82 / 0.32 / 0.46 m      33: 0.60 / 0.73 / 0.23 / 0.24 m
 #   34: 3.10 / 4.40 / 7.19 / 11.63 m     39: 6.21 / 0.95 / 0.81 / 0.23 m
 #   mean drift 3.2 / 1.9 / 3.0 / 6.5 %: 60 m is the only range that never fails badly (80-100 m
-#   lose the corridor, 40 m the streets). On a real Livox Avia recording (issue 15) the ATE was
+#   lose the corridor, 40 m the streets). On a real Livox Avia recording (KITTI layout, outside this repo) the ATE was
 #   1.54 m at 100 m and 0.15 m at 60 m; the KITTI HDL-64E scan correction is never applied to
 #   it (3.39 m).
 odometry:

@@ -1,4 +1,4 @@
-# Training-side synthetic sequences from five sensors (issue 15, item 2): the data on which
+# Training-side synthetic sequences from five sensors: the data on which
 # D-Net and LC-Net learn to be sensor-agnostic, and per-sensor validation sequences on which
 # loop thresholds are calibrated (never on test sequences).
 #   python scripts/make_synthetic.py suite=sensors      (only=[20,21]: a subset)

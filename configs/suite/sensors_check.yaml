@@ -1,4 +1,4 @@
-# A second test set for the per-sensor loop-closure checks (issue 15, item 7), on another block
+# A second test set for the per-sensor loop-closure checks of scripts/bench_sensors.py, on another block
 # layout and route than suite=sensors_test: 3 x 2 blocks, the loop driven along x first. Made
 # after the checks passed on 50-52, to see whether they hold on a layout nothing was chosen on;
 # nothing is trained or calibrated on it. Seeds 9100 + k, used by no other suite; ids 53-55

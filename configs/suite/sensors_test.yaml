@@ -1,4 +1,4 @@
-# Test-side sequences of the sensors the simulator's HDL-64 is not (issue 15, item 7): the
+# Test-side sequences of the sensors the simulator's HDL-64 is not: the
 # per-sensor loop-closure checks of scripts/bench_sensors.py run here, and nothing is ever
 # trained or calibrated on them (thresholds come from the validation sequences 35-39 of
 # suite=sensors). Seeds 5000 + id, used by no other suite; ids 50-52 collide with no other.

@@ -1,4 +1,4 @@
-# Training-side sequences for a denoiser that transfers to real recordings (issue 15, items 1-3):
+# Training-side sequences for a denoiser that transfers to real recordings (the real-data checks of scripts/bench_real.py):
 # five sensors at 10 Hz with motion distortion (a real spinning LiDAR's conditions), falling
 # snow and rain of several rates, particle ranges and reflectances (the ``weather`` noise model,
 # dlc/sim/noise.py), and clear sequences whose glass / mixed-pixel / outlier rates are a

@@ -199,8 +199,9 @@ def bench_slam(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
 
 
 def realtime_checks(full: dict, wall_ratio: float, targets) -> dict[str, dict]:
-    """The keyframe stage keeps up (issue 14): wall time against odometry's, the fraction of
-    keyframes denoised and the median keyframe latency, each ``{value, target, ok}``."""
+    """The keyframe stage keeps up with the sensor (the real-time D-Net's targets): wall time
+    against odometry's, the fraction of keyframes denoised and the median keyframe latency, each
+    ``{value, target, ok}``."""
     latency = full["keyframe_latency_ms_median"]
     denoised = full["denoised_fraction"]
     return {

@@ -1,7 +1,7 @@
-"""The per-sensor loop-closure checks (issue 15, item 7): on simulated test sequences of sensors
-other than the HDL-64 (``configs/suite/sensors_test.yaml``; nothing is trained or calibrated
-on them), LC-Net against Scan Context at the per-sensor operating thresholds, and the full
-pipeline's accepted loops.
+"""The per-sensor loop-closure checks of scripts/bench_sensors.py: on simulated test sequences
+of sensors other than the HDL-64 (``configs/suite/sensors_test.yaml``; nothing is trained or
+calibrated on them), LC-Net against Scan Context at the per-sensor operating thresholds, and the
+full pipeline's accepted loops.
 
 Per test sequence:
 

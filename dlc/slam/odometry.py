@@ -306,7 +306,7 @@ def resolve_scan_correction(
     ``meta.yaml`` says ``generator: dlc.sim``; simulated HDL-64 scans do not have the
     calibration defect the correction undoes). Another sensor's recording in KITTI layout gets
     ``none``: the fix tilts every ray by 0.205 deg (a real Livox Avia recording: ATE 3.39 m with
-    it, 1.54 m without, issue 15).
+    it, 1.54 m without).
     """
     if setting != "auto":
         if setting not in SCAN_CORRECTIONS:

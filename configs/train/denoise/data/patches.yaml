@@ -15,7 +15,7 @@ patch:
   views: 2                 # two augmented copies of each patch
   augment: {yaw: true, tilt_deg: 5.0, scale: [0.9, 1.1], jitter_m: 0.005}
   # Intensity augmentation per view (dlc.data.augment.IntensityAugmentConfig), so that D-Net
-  # cannot lean on one sensor's intensity semantics (issue 15): off by default (the patches are
+  # cannot lean on one sensor's intensity semantics (reflectivity or raw return strength): off by default (the patches are
   # then the same, bit for bit, as without it); on: data.patch.intensity_augment.enabled=true.
   # The geometry of the views does not change with it (drawn from a child generator).
   intensity_augment:

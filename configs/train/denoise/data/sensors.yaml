@@ -1,4 +1,4 @@
-# Sensor-agnostic D-Net data (issue 15): the HDL-64 loop sequences of synthetic.yaml pooled with
+# Sensor-agnostic D-Net data (for recordings of other sensors): the HDL-64 loop sequences of synthetic.yaml pooled with
 # the multi-sensor suite (configs/suite/sensors.yaml: vlp16, vlp32c, hdl64, ouster64,
 # livox_avia in urban / garden / corridor; `python scripts/make_synthetic.py suite=sensors`).
 # Caps keep the pool near the default profile's ~250 maps (about 45 s per epoch on 2 cores).

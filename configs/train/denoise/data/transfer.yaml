@@ -1,4 +1,4 @@
-# D-Net data for real recordings (issue 15, items 1-3): every training-side suite pooled, so that
+# D-Net data for real recordings (the real-data checks of scripts/bench_real.py): every training-side suite pooled, so that
 # the network sees five sensors, 5 and 10 Hz, with and without motion distortion, clear and
 # falling snow / rain, default and low ghost rates, and (augmented per view) intensities of
 # any gain and response curve:

@@ -1,4 +1,4 @@
-# Sensor-agnostic LC-Net data (issue 15): the HDL-64 loop sequences of synthetic.yaml pooled
+# Sensor-agnostic LC-Net data (for recordings of other sensors): the HDL-64 loop sequences of synthetic.yaml pooled
 # with the multi-sensor suite (configs/suite/sensors.yaml: vlp16, vlp32c, hdl64, ouster64,
 # livox_avia in urban / garden / corridor, each with same- and opposite-direction revisits;
 # `python scripts/make_synthetic.py suite=sensors`). Each sequence is projected with its own
