@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml CMakeLists.txt $(wildcard native/*/*.cpp native/*/*.hpp
 	@$(MAKE) --no-print-directory syslibs
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip >/dev/null
-	$(PY) -m pip install -e ".[dev]"
+	$(PY) -m pip install -e ".[dev,bench]"
 	@touch $(STAMP)
 
 # open3d needs a few shared libraries; install the missing ones when we are root.

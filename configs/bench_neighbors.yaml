@@ -20,7 +20,7 @@ repeats: 3                       # best of N per measurement (N=1 above 200 k po
 brute_queries: 4000              # brute force runs on this many queries, scaled to all
 knn_k: 16
 radius: ${dnet.r_small}          # (c) radius search
-methods: [octree, ckdtree, o3d_flann, o3d_nns, brute]
+methods: [octree, ckdtree, pykdtree, nanoflann, o3d_flann, o3d_nns, brute]   # pykdtree, nanoflann: pip install -e .[bench]
 o3d_flann_max_points: 100000     # the per-query Python loop of KDTreeFlann on a subset above
 radius_max_queries: 100000       # (c) on this many queries (lists of all neighbours), scaled
 seed: 0

@@ -22,16 +22,36 @@ PRECISIONS = ("auto", "fp32", "bf16")
 BF16_CPU_FLAGS = ("avx512_bf16", "amx_bf16")
 
 
+#: flag prefixes of the vector instruction sets a benchmark reports (x86 and Arm)
+VECTOR_ISA_PREFIXES = ("sse4", "avx", "fma", "amx", "asimd", "sve")
+
+
+def _cpuinfo_field(keys: tuple[str, ...]) -> str | None:
+    """The value of the first ``/proc/cpuinfo`` line starting with one of ``keys``."""
+    info = Path("/proc/cpuinfo")
+    if not info.is_file():
+        return None
+    for line in info.read_text(errors="replace").splitlines():
+        if line.startswith(keys):
+            return line.split(":", 1)[1].strip()
+    return None
+
+
 @functools.cache
 def cpu_flags() -> frozenset[str]:
     """The instruction-set flags of this CPU (``/proc/cpuinfo``; empty where it is absent)."""
-    info = Path("/proc/cpuinfo")
-    if not info.is_file():
-        return frozenset()
-    for line in info.read_text(errors="replace").splitlines():
-        if line.startswith(("flags", "Features")):
-            return frozenset(line.split(":", 1)[1].split())
-    return frozenset()
+    return frozenset((_cpuinfo_field(("flags", "Features")) or "").split())
+
+
+def cpu_model() -> str:
+    """This CPU's model name (``/proc/cpuinfo``; empty where it is absent)."""
+    return _cpuinfo_field(("model name",)) or ""
+
+
+def vector_isa() -> list[str]:
+    """The vector instruction sets among this CPU's flags (SSE4, AVX*, FMA, AMX, NEON, SVE),
+    sorted: what a benchmark's speed depends on, detected at run time."""
+    return sorted(f for f in cpu_flags() if f.startswith(VECTOR_ISA_PREFIXES))
 
 
 def native_bf16(device: torch.device) -> bool:

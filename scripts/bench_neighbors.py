@@ -12,18 +12,25 @@ Tasks, every point of the map is a query: (a) Denoise-Net's two-scale sampling (
 within r_small and k_large within r_large, max_candidates nearest candidates: the values of
 configs/train/denoise/model/dnet.yaml), (b) kNN with k=knn_k, (c) radius search with r=radius
 (all neighbour lists; on at most radius_max_queries queries, scaled to all).
-Methods: ours (native octree), scipy cKDTree (workers=threads), Open3D KDTreeFlann (a
-per-query Python loop: run on a subset and scaled), open3d.core.nns, brute force (torch.cdist
-in chunks, threads fixed; a subset of queries, scaled). For the kd-trees, (a) is their bounded
-kNN + the shared numpy sampling step of dlc.geometry.neighbors; the "search only" column is
-the kNN part alone, the conservative comparison. OMP_NUM_THREADS and friends are set to
-``threads`` before torch and Open3D load (they are imported inside ``main``).
+Methods: ours (native octree), scipy cKDTree (workers=threads), pykdtree (OpenMP threads),
+nanoflann (through ``napf``, std::thread workers=threads), Open3D KDTreeFlann (a per-query
+Python loop: run on a subset and scaled), open3d.core.nns, brute force (torch.cdist in chunks,
+threads fixed; a subset of queries, scaled). pykdtree and napf are the ``bench`` extra of
+pyproject.toml (``pip install -e .[bench]``, which ``make setup`` runs); a listed method whose
+package is missing stops the run with that command instead of leaving its row out. For the
+kd-trees, (a) is their bounded kNN + the shared numpy sampling step of dlc.geometry.neighbors
+(the ``NeighborIndex`` interface); the "search only" column is the bounded kNN alone, the
+conservative comparison. pykdtree has no radius search, so its (c) is n/a. OMP_NUM_THREADS and
+friends are set to ``threads`` before torch, Open3D and pykdtree load (inside ``main``).
 
-Writes ``results.json`` and ``results.md`` (tables + ratios to ours) into the run dir.
+Writes ``results.json`` and ``results.md`` (tables, ratios to ours, the fastest kd-tree per
+task, the CPU's vector instruction sets read at run time) into the run dir.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib
 import json
 import os
 import platform
@@ -39,13 +46,21 @@ from rich.progress import Progress
 
 from dlc.cli import script_main
 from dlc.errors import ConfigError
-from dlc.geometry.neighbors import KDTreeIndex, build, sample_from_candidates
+from dlc.geometry.neighbors import (
+    KDTreeIndex,
+    NeighborIndex,
+    build,
+    register_backend,
+    sample_from_candidates,
+)
 from dlc.markdown import markdown_table
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "kitti00_first16"
 TASKS = ("build", "a", "a_search", "b", "c")
 TASK_NAMES = {"build": "build", "a": "(a) two-scale sampling", "a_search": "(a) search part only",
               "b": "(b) kNN", "c": "(c) radius"}  # fmt: skip
+#: methods whose package is the ``bench`` extra of pyproject.toml: name -> module
+PEER_MODULES = {"pykdtree": "pykdtree.kdtree", "nanoflann": "napf"}
 SPEEDUPS = {
     "a_vs_fastest": "(a) vs fastest",
     "a_vs_fastest_search_only": "(a) vs fastest search-only",
@@ -163,6 +178,70 @@ def ckdtree_tasks(b: Bench, idx) -> Tasks:
     }
 
 
+class PyKDTreeIndex(NeighborIndex):
+    """pykdtree behind the neighbour interface (its OpenMP pool: ``OMP_NUM_THREADS``)."""
+
+    def __init__(self, points: np.ndarray, leafsize: int = 16):
+        from pykdtree.kdtree import KDTree
+
+        self.points = np.ascontiguousarray(points[:, :3], dtype=np.float64)
+        self.tree = KDTree(self.points, leafsize=leafsize)
+
+    def _query(self, queries: np.ndarray, k: int, bound: float | None):
+        q = np.ascontiguousarray(queries[:, :3], dtype=np.float64)
+        d, i = self.tree.query(q, k=k, distance_upper_bound=bound)
+        return np.asarray(d).reshape(len(q), k), np.asarray(i, np.int64).reshape(len(q), k)
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        return self._query(queries, self._knn_count(k), None)
+
+    def _bounded_knn(self, queries: np.ndarray, k: int, r: float) -> tuple[np.ndarray, np.ndarray]:
+        return self._query(queries, k, r)  # missing: inf and len(points), as the interface's
+
+
+class NanoflannIndex(NeighborIndex):
+    """nanoflann (the ``napf`` binding) behind the neighbour interface, ``workers`` threads.
+    napf takes and returns squared distances; missing neighbours become inf / len(points)."""
+
+    def __init__(self, points: np.ndarray, workers: int = 1, leaf_size: int = 10):
+        import napf
+
+        self.points = np.ascontiguousarray(points[:, :3], dtype=np.float64)
+        self.workers, self.leaf_size = int(workers), int(leaf_size)
+        self.tree = napf.KDT(self.points, metric=2, leaf_size=leaf_size, nthread=self.workers)
+
+    def _make_subindex(self, points: np.ndarray) -> NeighborIndex:
+        return NanoflannIndex(points, self.workers, self.leaf_size)
+
+    def knn(self, queries: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        d2, i = self.tree.knn_search(queries[:, :3], self._knn_count(k), self.workers)
+        return np.sqrt(d2), np.asarray(i, np.int64)
+
+    def _bounded_knn(self, queries: np.ndarray, k: int, r: float) -> tuple[np.ndarray, np.ndarray]:
+        i, d2 = self.tree.rknn_search(queries[:, :3], r * r, k, self.workers)
+        i, d2 = np.asarray(i, np.int64), np.asarray(d2)
+        miss = (i >= len(self)) | (d2 < 0) | (d2 > r * r)  # napf fills the missing with -max
+        return np.sqrt(np.where(miss, np.inf, d2)), np.where(miss, len(self), i)
+
+    def radius(self, queries: np.ndarray, r: float) -> list[np.ndarray]:
+        ids, _ = self.tree.radius_search(queries[:, :3], r * r, True, self.workers)
+        return [np.asarray(x, dtype=np.int64) for x in ids]
+
+
+def peer_tasks(b: Bench, idx: NeighborIndex) -> Tasks:
+    """A kd-tree peer through the interface: (a) as the kdtree backend runs it, its bounded
+    kNN alone as the search part, (b) kNN, (c) radius lists where the library has them."""
+    cap, rl = b.cap, max(b.radii)
+    tasks: Tasks = {
+        "a": (lambda q: idx.sample_two_radii(q, b.radii, b.ks, 0, cap), None),
+        "a_search": (lambda q: idx._bounded_knn(q, cap, rl), None),
+        "b": (lambda q: idx.knn(q, b.cfg.knn_k), None),
+    }
+    if type(idx).radius is not NeighborIndex.radius:
+        tasks["c"] = (lambda q: idx.radius(q, b.cfg.radius), b.cfg.radius_max_queries)
+    return tasks
+
+
 def o3d_flann_index(b: Bench):
     import open3d as o3d
 
@@ -268,6 +347,8 @@ def brute_tasks(b: Bench, pts) -> Tasks:
 METHODS: dict[str, tuple[Callable[[Bench], object], Callable[[Bench, object], Tasks]]] = {
     "octree": (lambda b: build(b.pts, "octree", workers=b.threads), octree_tasks),
     "ckdtree": (lambda b: KDTreeIndex(b.pts, workers=b.threads), ckdtree_tasks),
+    "pykdtree": (lambda b: PyKDTreeIndex(b.pts), peer_tasks),
+    "nanoflann": (lambda b: NanoflannIndex(b.pts, workers=b.threads), peer_tasks),
     "o3d_flann": (o3d_flann_index, o3d_flann_tasks),
     "o3d_nns": (o3d_nns, o3d_nns_tasks),
     "brute": (brute_index, brute_tasks),
@@ -299,40 +380,60 @@ def map_markdown(name: str, n: int, res: dict[str, dict], scaled: dict[str, set]
     return f"### {name} ({n:,} points, every point a query)\n\n{markdown_table(header, rows)}"
 
 
+def fastest_peers(res: dict[str, dict]) -> dict[str, str]:
+    """The fastest method other than ours and brute force, per task (where one has it)."""
+    out = {}
+    for t in ("a", "a_search", "b", "c"):
+        alts = {m: r[t] for m, r in res.items() if m not in ("octree", "brute") and r.get(t)}
+        if alts:
+            out[t] = min(alts, key=alts.get)
+    return out
+
+
 def speedups(res: dict[str, dict]) -> dict[str, float]:
-    ours = res["octree"]
+    """Ours against the fastest peer (:func:`fastest_peers`) and brute force, as time ratios."""
+    ours, peer = res["octree"], fastest_peers(res)
     out = {}
     for t in ("a", "b", "c"):
-        alts = [r[t] for m, r in res.items() if m not in ("octree", "brute") and r.get(t)]
-        if alts and ours.get(t):
-            out[f"{t}_vs_fastest"] = min(alts) / ours[t]
+        if t in peer and ours.get(t):
+            out[f"{t}_vs_fastest"] = res[peer[t]][t] / ours[t]
         if res.get("brute", {}).get(t) and ours.get(t):
             out[f"{t}_vs_brute"] = res["brute"][t] / ours[t]
-    alts = [r.get("a_search") for m, r in res.items() if m not in ("octree", "brute")]
-    alts = [a for a in alts if a]
-    if alts and ours.get("a"):
-        out["a_vs_fastest_search_only"] = min(alts) / ours["a"]
+    if "a_search" in peer and ours.get("a"):
+        out["a_vs_fastest_search_only"] = res[peer["a_search"]]["a_search"] / ours["a"]
     return out
 
 
 def speedup_markdown(maps: dict[str, dict]) -> str:
-    rows = [
-        [name, *(f"{r['speedups'][k]:.1f}x" if k in r["speedups"] else "n/a" for k in SPEEDUPS)]
-        for name, r in maps.items()
-    ]
-    return "## Speed-ups of ours\n\n" + markdown_table(["map", *SPEEDUPS.values()], rows)
+    def cell(r: dict, key: str) -> str:
+        if key not in r["speedups"]:
+            return "n/a"
+        task = key.split("_vs_")[0] + ("_search" if key.endswith("search_only") else "")
+        peer = r["fastest"].get(task) if "fastest" in key else None
+        return f"{r['speedups'][key]:.1f}x" + (f" ({peer})" if peer else "")
+
+    rows = [[name, *(cell(r, k) for k in SPEEDUPS)] for name, r in maps.items()]
+    return (
+        "## Speed-ups of ours\n\nTime of the fastest peer (named) or of brute force over ours.\n\n"
+        + markdown_table(["map", *SPEEDUPS.values()], rows)
+    )
 
 
 def dnet_end_to_end(cfg: DictConfig, pts: np.ndarray) -> dict[str, dict[str, float]]:
-    """Denoise-Net ``predict`` on a map, with each backend (untrained weights: timing only)."""
+    """Denoise-Net ``predict`` on a map, with each backend (untrained weights: timing only):
+    the kdtree and octree backends, and each kd-tree peer in ``methods``, registered as a
+    backend for this run. One untimed pass first, so that no backend pays torch's warm-up."""
     import torch
 
     from dlc.models import DenoiseNet, DenoiseNetConfig
 
+    register_backend("pykdtree", PyKDTreeIndex)
+    register_backend("nanoflann", functools.partial(NanoflannIndex, workers=int(cfg.threads)))
     xyz = pts.astype(np.float32)
     cloud = np.c_[xyz, np.zeros(len(xyz), np.float32)]
     out = {}
-    for backend in ("kdtree", "octree"):
+    backends = ("kdtree", "octree", *(m for m in cfg.methods if m in PEER_MODULES))
+    for backend in (backends[0], *backends):
         model_cfg = DenoiseNetConfig.from_any(
             {**OmegaConf.to_container(cfg.dnet, resolve=True), "backend": backend}
         )
@@ -348,19 +449,47 @@ def dnet_end_to_end(cfg: DictConfig, pts: np.ndarray) -> dict[str, dict[str, flo
     return out
 
 
+def e2e_vs_fastest(e2e: dict[str, dict[str, float]]) -> dict[str, float | str]:
+    """Ours end to end against the other backend with the fastest neighbour sampling (the
+    network's part is the same for all): that backend and the time ratios."""
+    peer = min((b for b in e2e if b != "octree"), key=lambda b: e2e[b]["neighbours_s"])
+    ours = e2e["octree"]
+    return {"peer": peer, "neighbours": e2e[peer]["neighbours_s"] / ours["neighbours_s"],
+            "total": e2e[peer]["total_s"] / ours["total_s"]}  # fmt: skip
+
+
 def e2e_markdown(n: int, e2e: dict[str, dict[str, float]]) -> str:
     rows = [
         [b, *(fmt(r[k]) for k in ("neighbours_s", "network_s", "total_s"))] for b, r in e2e.items()
     ]
     table = markdown_table(["backend", "neighbours", "network", "total"], rows)
-    return f"### Denoise-Net predict() end to end ({n:,} points, synthetic map)\n\n{table}"
+    vs = e2e_vs_fastest(e2e)
+    return (
+        f"### Denoise-Net predict() end to end ({n:,} points, synthetic map)\n\n{table}\n"
+        f"Ours against the fastest other neighbour sampling ({vs['peer']}): neighbours "
+        f"{vs['neighbours']:.1f}x, total {vs['total']:.1f}x.\n"
+    )
+
+
+def require_peers(methods) -> None:
+    """Stop, naming the install command, when a listed kd-tree peer's package is missing."""
+    for m in methods:
+        if m in PEER_MODULES:
+            try:
+                importlib.import_module(PEER_MODULES[m])
+            except ImportError as err:
+                raise ConfigError(
+                    f"method {m} needs {PEER_MODULES[m].split('.')[0]}, which is not installed "
+                    f"({err}): pip install -e .[bench] (make setup installs it), or leave it "
+                    "out of methods="
+                ) from err
 
 
 # ----------------------------------------------------------------------------------- main
 def map_sources(cfg: DictConfig) -> list[tuple[str, Callable[[], np.ndarray]]]:
     """``(title, loader)`` of every map to benchmark: the synthetic sizes, then KITTI."""
     unknown = sorted(set(cfg.methods) - set(METHODS))
-    if unknown:  # pykdtree was dropped: it is not a dependency
+    if unknown:
         raise ConfigError(f"unknown methods {unknown}; available: {sorted(METHODS)}")
     maps = [
         (f"synthetic HDL-64 local map {n // 1000} k", lambda n=n: synthetic_map(cfg, int(n)))
@@ -374,7 +503,8 @@ def map_sources(cfg: DictConfig) -> list[tuple[str, Callable[[], np.ndarray]]]:
 
 
 def bench_map(cfg: DictConfig, name: str, pts: np.ndarray, bar: Progress, job) -> dict:
-    """Every method on one map: seconds per task, the scaled tasks and the speed-ups."""
+    """Every method on one map: seconds per task, the scaled tasks, the fastest peer per task
+    and the speed-ups."""
     res, scaled = {}, {}
     for m in cfg.methods:
         bar.update(job, description=f"{name}: {m}")
@@ -382,12 +512,16 @@ def bench_map(cfg: DictConfig, name: str, pts: np.ndarray, bar: Progress, job) -
         res[m] = b.run()
         scaled[m] = b.scaled
         bar.advance(job)
-    return {"points": len(pts), "seconds": res, "scaled": scaled, "speedups": speedups(res)}
+    return {"points": len(pts), "seconds": res, "scaled": scaled,
+            "fastest": fastest_peers(res), "speedups": speedups(res)}  # fmt: skip
 
 
-def preamble(cfg: DictConfig, load: tuple[float, float, float]) -> str:
+def preamble(cfg: DictConfig, report: dict) -> str:
+    load = report["load_before"]
     return (
         "# Neighbour search benchmark\n\n"
+        f"CPU: {report['machine']}; vector instruction sets (read at run time): "
+        f"{', '.join(report['cpu_vector_isa']) or 'none reported'}.\n\n"
         f"Threads: {cfg.threads}. Radii (a): {cfg.dnet.r_small} / {cfg.dnet.r_large} m, "
         f"k {cfg.dnet.k_small} / {cfg.dnet.k_large}, {cfg.dnet.max_candidates} nearest "
         f"candidates; (b) k={cfg.knn_k}; (c) r={cfg.radius} m. Best of {cfg.repeats} "
@@ -402,21 +536,25 @@ def main(cfg: DictConfig) -> None:
     """Run every method on every map source; write ``results.json`` / ``results.md``."""
     maps = map_sources(cfg)
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[var] = str(cfg.threads)  # torch and Open3D load below, with these pools
+        os.environ[var] = str(cfg.threads)  # torch, Open3D, pykdtree load below, with these pools
+    require_peers(cfg.methods)
     import torch
+
+    from dlc.device import cpu_model, vector_isa
 
     torch.set_num_threads(int(cfg.threads))
     out_dir = Path(HydraConfig.get().runtime.output_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     console = Console(soft_wrap=True)
     report = {
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "machine": f"{cpu_model() or platform.machine()}, {os.cpu_count()} cores",
+        "cpu_vector_isa": vector_isa(),
         "load_before": os.getloadavg(),
         "threads": int(cfg.threads),
         "dnet": OmegaConf.to_container(cfg.dnet, resolve=True),
         "maps": {},
     }
-    md = [preamble(cfg, report["load_before"])]
+    md = [preamble(cfg, report)]
     with Progress(console=console, transient=True) as bar:
         job = bar.add_task("benchmark", total=len(maps) * len(cfg.methods))
         for name, make in maps:
@@ -429,7 +567,7 @@ def main(cfg: DictConfig) -> None:
     if cfg.dnet_e2e:
         pts = synthetic_map(cfg, int(cfg.dnet_e2e_points))
         e2e = dnet_end_to_end(cfg, pts)
-        report["dnet_end_to_end"] = {"points": len(pts), **e2e}
+        report["dnet_end_to_end"] = {"points": len(pts), **e2e, "vs_fastest": e2e_vs_fastest(e2e)}
         md.append(e2e_markdown(len(pts), e2e))
     report["load_after"] = os.getloadavg()
     md.append(speedup_markdown(report["maps"]))
