@@ -17,6 +17,10 @@ between are not used) and random negatives (far apart in the same sequence, or a
 The query is rotated by a random yaw (a column roll of the range image, or a rotation of the
 points) with the yaw label updated accordingly.
 Training must only see training sequences (synthetic 10-18); 19 is the validation sequence.
+
+A user's own recording (any :class:`dlc.io.frame.Sequence` with poses: a folder of scans, a
+bag) gives one bank, split by time into a training part and a held-back part
+(:func:`split_recording`).
 """
 
 from __future__ import annotations
@@ -33,8 +37,10 @@ from torch.utils.data import Dataset
 from tqdm import tqdm
 
 from dlc.cache import cache_key
+from dlc.errors import DataError
 from dlc.geometry.se3 import inverse
 from dlc.io import KittiSequence
+from dlc.io.frame import Sequence as ScanSequence
 from dlc.keyframes import select_keyframes
 from dlc.loop.base import travelled_m
 from dlc.loop.context import resolve_context_m, with_context
@@ -63,25 +69,46 @@ class KeyframeBank:
     def __len__(self) -> int:
         return len(self.frame_ids)
 
+    def subset(self, keep: np.ndarray, name: str) -> KeyframeBank:
+        """The keyframes where ``keep`` (``bool (K,)``) is set and the pairs between two of
+        them, re-indexed; the inputs are the full bank's (descriptions with trailing context
+        from every earlier keyframe, as a detector builds them)."""
+        keep = np.asarray(keep, dtype=bool)
+        new_index = np.cumsum(keep) - 1
+        both = keep[self.pairs[:, 0]] & keep[self.pairs[:, 1]] if len(self.pairs) else keep[:0]
+        return KeyframeBank(name, self.frame_ids[keep], self.poses[keep], self.times[keep],
+                            self.inputs[keep], new_index[self.pairs[both]].reshape(-1, 2),
+                            self.overlaps[both], self.yaws[both])  # fmt: skip
 
-def build_bank(root: str | Path, sequence: str, pre: Preprocessor, gt_projection: RangeProjection,
-               min_distance: float = 2.0, search_radius: float = 15.0, pairs_per_query: int = 10,
-               near_radius: float = 6.0, far_per_query: int = 4, revisit_gap_s: float = 30.0,
+
+def open_sequence(root: str | Path | ScanSequence, sequence: str) -> tuple[ScanSequence, str]:
+    """``(sequence, path for the cache key)``: ``root`` itself when it is a sequence (a
+    user's recording, any :mod:`dlc.io` reader), else ``root/sequences/<sequence>``."""
+    if isinstance(root, ScanSequence):
+        return root, str(Path(root.path).resolve())
+    return KittiSequence(root, sequence), str(Path(root).resolve())
+
+
+def build_bank(root: str | Path | ScanSequence, sequence: str, pre: Preprocessor,
+               gt_projection: RangeProjection, min_distance: float = 2.0,
+               search_radius: float = 15.0, pairs_per_query: int = 10, near_radius: float = 6.0,
+               far_per_query: int = 4, revisit_gap_s: float = 30.0,
                max_keyframes: int | None = None, cache_dir: str | Path | None = None,
                seed: int = 0, progress: bool = True,
                context_m: float = 0.0) -> KeyframeBank:  # fmt: skip
-    """Build (or load from ``cache_dir``) the bank of ``root/sequences/<sequence>``: keyframes
-    every ``min_distance`` metres, per query ``pairs_per_query`` candidates within
-    ``search_radius`` metres (``far_per_query`` of them beyond ``near_radius``; revisits are
-    more than ``revisit_gap_s`` seconds apart), each described with ``context_m`` metres of
-    trailing context."""
-    seq = KittiSequence(root, sequence)
+    """Build (or load from ``cache_dir``) the bank of ``root/sequences/<sequence>`` (or of
+    ``root`` itself, a sequence with poses, named ``sequence``): keyframes every
+    ``min_distance`` metres, per query ``pairs_per_query`` candidates within ``search_radius``
+    metres (``far_per_query`` of them beyond ``near_radius``; revisits are more than
+    ``revisit_gap_s`` seconds apart), each described with ``context_m`` metres of trailing
+    context."""
+    seq, source = open_sequence(root, sequence)
     if seq.poses is None:
-        from dlc.errors import DataError
-
         raise DataError(seq.path, "loop-closure training needs ground-truth poses")
-    common = dict(root=str(Path(root).resolve()), seq=sequence, n=len(seq), md=min_distance,
+    common = dict(root=source, seq=sequence, n=len(seq), md=min_distance,
                   mk=max_keyframes)  # fmt: skip
+    if isinstance(root, ScanSequence):  # a recording's poses may be replaced (another SLAM run)
+        common["poses"] = cache_key(np.round(seq.poses, 6).tolist())
     if context_m > 0:
         common["context_m"] = float(context_m)
     pair_key = cache_key(
@@ -196,8 +223,6 @@ class LoopPairDataset(Dataset):
                 np.flatnonzero(~pos & ((d >= neg_min_distance) | (b.overlaps < neg_threshold)))
             )
         if sum(len(p) for p in self.pos) == 0:
-            from dlc.errors import DataError
-
             raise DataError(
                 ",".join(b.name for b in self.banks), "no positive pairs (overlap) were mined"
             )
@@ -260,6 +285,49 @@ class LoopPairDataset(Dataset):
         }
 
 
+def sequence_bank(
+    root: str | Path | ScanSequence,
+    name: str,
+    model_cfg: LCNetConfig,
+    sensor: Mapping[str, Any],
+    gt_size: tuple[int | None, int | None],
+    cfg: Mapping[str, Any],
+    cache_dir: str | Path | None,
+) -> tuple[KeyframeBank, RangeProjection]:
+    """The bank of one sequence (``root/sequences/<name>``, or ``root`` itself when it is a
+    sequence) with mining settings from ``cfg`` (``configs/train/loopnet/data``), and the
+    network's projection it was built with. Its inputs and overlap ground truth use its own
+    sensor (simulator ``meta.yaml``, else ``sensor``; ``sensor=auto``: inferred from the first
+    scan, as :class:`~dlc.loop.lcnet.LCNetDetector` does on its first keyframe): the network's
+    grid over that sensor's vertical field of view, as the detector projects with
+    ``projection=sensor``; its trailing context is ``cfg["context_m"]`` resolved for that
+    sensor (``auto``: by its horizontal field of view,
+    :func:`dlc.loop.context.resolve_context_m`)."""
+    seq, _ = open_sequence(root, name)
+    seq_sensor = sequence_sensor(seq, sensor)
+    first = seq[0].points
+    context_m = resolve_context_m(cfg.get("context_m", 0.0), seq_sensor)
+    if context_m is None:  # auto without the sensor's fov_h_deg: look at a scan
+        context_m = resolve_context_m("auto", seq_sensor, first)
+    projection = network_projection(seq_sensor, model_cfg, sample_points=first)
+    bank = build_bank(
+        seq if isinstance(root, ScanSequence) else root,
+        str(name),
+        Preprocessor(model_cfg, projection),
+        gt_projection_for(seq, sensor, *gt_size, sample_points=first),
+        min_distance=float(cfg.get("min_distance", 2.0)),
+        search_radius=float(cfg.get("search_radius", 15.0)),
+        pairs_per_query=int(cfg.get("pairs_per_query", 10)),
+        near_radius=float(cfg.get("near_radius", 6.0)),
+        far_per_query=int(cfg.get("far_per_query", 4)),
+        revisit_gap_s=float(cfg.get("revisit_gap_s", 30.0)),
+        max_keyframes=cfg.get("max_keyframes"),
+        cache_dir=cache_dir,
+        context_m=context_m,
+    )  # fmt: skip
+    return bank, projection
+
+
 def banks_from_config(
     root: str | Path,
     sequences: Sequence[str],
@@ -269,33 +337,107 @@ def banks_from_config(
     cfg: Mapping[str, Any],
     cache_dir: str | Path | None,
 ) -> list[KeyframeBank]:
-    """One bank per sequence, mining settings from ``cfg`` (``configs/train/loopnet/data``).
-    Each sequence's inputs and overlap ground truth use its own sensor (simulator
-    ``meta.yaml``, else ``sensor``): the network's grid over that sensor's vertical field of
-    view, as :class:`~dlc.loop.lcnet.LCNetDetector` projects with ``projection=sensor``, and
-    its trailing context is ``cfg["context_m"]`` resolved for that sensor (``auto``: by its
-    horizontal field of view, :func:`dlc.loop.context.resolve_context_m`)."""
-    banks = []
-    for s in sequences:
-        seq = KittiSequence(root, str(s))
-        seq_sensor = sequence_sensor(seq, sensor)
-        context_m = resolve_context_m(cfg.get("context_m", 0.0), seq_sensor)
-        if context_m is None:  # auto without the sensor's fov_h_deg: look at a scan
-            context_m = resolve_context_m("auto", seq_sensor, seq[0].points)
-        pre = Preprocessor(model_cfg, network_projection(seq_sensor, model_cfg))
-        banks.append(build_bank(
-            root,
-            str(s),
-            pre,
-            gt_projection_for(seq, sensor, *gt_size),
-            min_distance=float(cfg.get("min_distance", 2.0)),
-            search_radius=float(cfg.get("search_radius", 15.0)),
-            pairs_per_query=int(cfg.get("pairs_per_query", 10)),
-            near_radius=float(cfg.get("near_radius", 6.0)),
-            far_per_query=int(cfg.get("far_per_query", 4)),
-            revisit_gap_s=float(cfg.get("revisit_gap_s", 30.0)),
-            max_keyframes=cfg.get("max_keyframes"),
-            cache_dir=cache_dir,
-            context_m=context_m,
+    """One bank per sequence of ``root`` (:func:`sequence_bank`)."""
+    return [
+        sequence_bank(root, str(s), model_cfg, sensor, gt_size, cfg, cache_dir)[0]
+        for s in sequences
+    ]
+
+
+# -- a user's recording: one bank, split into training and a held-back part -------------------
+@dataclass
+class RecordingSplit:
+    """A recording's keyframes split for fine-tuning (masks ``bool (K,)`` over the bank).
+
+    ``held_back``: the last ``val_fraction`` of the keyframes (in time), the queries that
+    validate. ``excluded``: earlier keyframes within ``holdout_m`` of a held-back one (the
+    held-back queries' revisit partners and the stretch just before the split), left out of
+    training so that no held-back place is learnt. ``train``: the rest. The validation bank is
+    ``held_back | excluded``. ``*_revisits``: queries with a revisit (an older keyframe within
+    the loop radius, more than the revisit gap earlier and more than ``min_travelled_m`` back
+    along the trajectory) among the training keyframes, and held-back queries with one among
+    every earlier keyframe."""
+
+    train: np.ndarray
+    held_back: np.ndarray
+    excluded: np.ndarray
+    train_revisits: int
+    held_back_revisits: int
+
+    @property
+    def validation(self) -> np.ndarray:
+        return self.held_back | self.excluded
+
+
+def revisit_queries(poses: np.ndarray, times: np.ndarray, among: np.ndarray, radius_m: float,
+                    gap_s: float, min_travelled_m: float) -> np.ndarray:  # fmt: skip
+    """``bool (K,)``: keyframes with an older keyframe of ``among`` (mask) within ``radius_m``
+    (positions of world_T_lidar ``poses``), more than ``gap_s`` seconds and
+    ``min_travelled_m`` metres of travel before it (the loop definition of the evaluation's
+    ground truth, :func:`dlc.eval.loop_ground_truth.distance_ground_truth`)."""
+    pos = poses[:, :3, 3]
+    travelled = travelled_m(poses)
+    tree = cKDTree(pos)
+    out = np.zeros(len(poses), dtype=bool)
+    for q in range(len(poses)):
+        near = np.asarray(tree.query_ball_point(pos[q], radius_m), dtype=np.int64)
+        near = near[among[near]]
+        out[q] = bool(np.any((times[near] < times[q] - gap_s)
+                             & (travelled[near] < travelled[q] - min_travelled_m)))  # fmt: skip
+    return out
+
+
+def split_recording(poses: np.ndarray, times: np.ndarray, val_fraction: float,
+                    holdout_m: float, radius_m: float, gap_s: float,
+                    min_travelled_m: float) -> RecordingSplit:  # fmt: skip
+    """The split of :class:`RecordingSplit` for keyframes with ``poses`` ``(K, 4, 4)``
+    (world_T_lidar, metres) and ``times`` ``(K,)`` (s) in trajectory order."""
+    k = len(poses)
+    held_back = np.zeros(k, dtype=bool)
+    n_held = int(round(k * float(val_fraction)))
+    if n_held > 0:
+        held_back[k - n_held :] = True
+    pos = poses[:, :3, 3]
+    excluded = np.zeros(k, dtype=bool)
+    if held_back.any():
+        d, _ = cKDTree(pos[held_back]).query(pos, distance_upper_bound=holdout_m)
+        excluded = np.isfinite(d) & ~held_back
+    train = ~held_back & ~excluded
+    everything = np.ones(k, dtype=bool)
+    return RecordingSplit(
+        train=train,
+        held_back=held_back,
+        excluded=excluded,
+        train_revisits=int((revisit_queries(poses, times, train, radius_m, gap_s,
+                                            min_travelled_m) & train).sum()),
+        held_back_revisits=int((revisit_queries(poses, times, everything, radius_m, gap_s,
+                                                min_travelled_m) & held_back).sum()),
+    )  # fmt: skip
+
+
+def check_split(split: RecordingSplit, path: str | Path, min_keyframes: int,
+                min_revisits: int, gap_s: float) -> None:  # fmt: skip
+    """Refuse a split with too few training keyframes or revisits on either side: one
+    :class:`~dlc.errors.DataError` naming the recording and what to change."""
+    n = len(split.train)
+    n_train, n_held = int(split.train.sum()), int(split.held_back.sum())
+    counts = (
+        f"{n} keyframes: {n_train} train, {n_held} held back, {int(split.excluded.sum())} "
+        f"left out near the held-back ones; revisits: {split.train_revisits} in training, "
+        f"{split.held_back_revisits} held back"
+    )
+    if n_train < min_keyframes or n_held < 2:
+        raise DataError(path, (
+            f"too short to fine-tune on ({counts}; at least data.min_keyframes={min_keyframes} "
+            "training keyframes are needed): record a longer trajectory, or set "
+            "data.min_distance lower for more keyframes"
         ))  # fmt: skip
-    return banks
+    if split.held_back_revisits < min_revisits or split.train_revisits < min_revisits:
+        side = "held-back part" if split.held_back_revisits < min_revisits else "training part"
+        raise DataError(path, (
+            f"too few revisits in the {side} to learn and validate loops from ({counts}; "
+            f"data.min_revisits={min_revisits} each): the recording must come back to places "
+            f"it saw more than data.revisit_gap_s={gap_s:g} s earlier, both before and after the "
+            "split; record a path that "
+            "returns to earlier places more than once, or move the split with data.val_fraction"
+        ))  # fmt: skip

@@ -36,7 +36,9 @@ def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
     ``_partial_`` optimizer and scheduler nodes. The run goes to ``out_dir`` (default: the Hydra
     run directory), which is checked against ``resume`` / ``overwrite`` before the task and its
     data are built (:func:`dlc.train.run_dir.prepare_out_dir`). ``cfg.init_from`` (optional)
-    starts the network from a checkpoint's weights. Returns the trainer's summary.
+    starts the network from a checkpoint's weights (``auto``: the one the task's data
+    suggests, :attr:`dlc.train.task.TaskSetup.init_from`). Returns the trainer's summary,
+    with ``init_from``: the checkpoint it started from (None: from scratch).
     """
     from hydra.utils import instantiate
 
@@ -47,8 +49,11 @@ def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
     tcfg = TrainerConfig.from_any(cfg.trainer)
     prepare_out_dir(out_dir, tcfg.resume, tcfg.overwrite, is_main=dist_env().rank == 0)
     setup = instantiate(cfg.task, _convert_="all")
-    if cfg.get("init_from"):
-        init_weights(setup.task, cfg.init_from)
+    init_from = cfg.get("init_from")
+    if init_from == "auto":  # the data's choice (e.g. the recording's field of view)
+        init_from = setup.init_from
+    if init_from:
+        init_weights(setup.task, init_from)
     trainer = Trainer(
         tcfg,
         setup.task,
@@ -58,7 +63,7 @@ def train(cfg: DictConfig, out_dir: str | Path | None = None) -> dict:
         collate_fn=setup.collate_fn,
         config=OmegaConf.to_container(cfg, resolve=True),
     )
-    summary = trainer.fit()
+    summary = {**trainer.fit(), "init_from": str(init_from) if init_from else None}
     if trainer.is_main:
         report = {"task": setup.task.model_name, "out_dir": str(out_dir), **summary}
         print(json.dumps(report, indent=2))

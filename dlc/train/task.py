@@ -54,3 +54,6 @@ class TaskSetup:
     train_set: Dataset
     val_set: Dataset | None = None
     collate_fn: Callable | None = None
+    #: the checkpoint ``init_from=auto`` starts the network from (chosen by the data, e.g. the
+    #: shipped LC-Net for the recording's field of view); None: auto starts from scratch
+    init_from: str | None = None
