@@ -62,9 +62,11 @@ def keyframes_from_ground_truth(
 
 
 def run_detector(
-    detector: LoopDetector, keyframes: Sequence, progress: bool = True, desc: str = ""
-) -> Detections:
-    """Query then add every keyframe in order; the top-1 candidate per query.
+    detector: LoopDetector, keyframes: Sequence, progress: bool = True, desc: str = "",
+    k: int = 1,
+) -> Detections:  # fmt: skip
+    """Query then add every keyframe in order; the top-1 candidate per query (with ``k`` > 1
+    also the best ``k``, :attr:`Detections.ranked`).
 
     Candidate ids are keyframe ids, which equal the keyframes' positions here.
     """
@@ -73,11 +75,14 @@ def run_detector(
     score = np.full(n, -np.inf)
     yaw = np.zeros(n)
     ms = np.zeros(n)
+    ranked = [] if k > 1 else None
     for i, kf in enumerate(tqdm(keyframes, desc=desc, disable=not progress)):
         t0 = time.perf_counter()
-        found = detector.query(kf, k=1)
+        found = detector.query(kf, k=k)
         ms[i] = 1e3 * (time.perf_counter() - t0)
         if found:
             cand[i], score[i], yaw[i] = found[0].candidate_id, found[0].score, found[0].yaw
+        if ranked is not None:
+            ranked.append([(c.candidate_id, c.score, c.yaw) for c in found])
         detector.add(kf)
-    return Detections(cand=cand, score=score, yaw=yaw, time_ms=ms)
+    return Detections(cand=cand, score=score, yaw=yaw, time_ms=ms, ranked=ranked)

@@ -31,6 +31,9 @@ class Detections:
     score: np.ndarray
     yaw: np.ndarray
     time_ms: np.ndarray
+    #: per query its best candidates ``[(candidate index, score, yaw), ...]``, best first,
+    #: where more than the top one was asked for (:func:`dlc.eval.loop_detection.run_detector`)
+    ranked: list[list[tuple[int, float, float]]] | None = None
 
 
 def judge(det: Detections, gt: LoopGroundTruth) -> tuple[np.ndarray, np.ndarray]:

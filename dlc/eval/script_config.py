@@ -36,11 +36,14 @@ def compose_option(group: str, name: str, overrides: Mapping | None = None) -> D
     Raises:
         ConfigError: the group has no such option (the message lists the options).
     """
-    with _hydra() as gh:
+    # the option as a group of an empty primary config, the shared configs on the search path:
+    # a job whose primary configs are another folder (train.py's configs/train/<task>) finds it
+    overrides_ = [f"hydra.searchpath=[file://{config_dir()}]", f"+{group}={name}"]
+    with _hydra():
         try:
-            node = compose(config_name=f"{group}/{name}")[group]
-        except MissingConfigException:
-            options = sorted(gh.config_loader().get_group_options(group))
+            node = compose(overrides=overrides_)[group]
+        except MissingConfigException as err:
+            options = sorted(err.options or [])
             raise ConfigError(f"{group}={name}: no such option; options: {options}") from None
     OmegaConf.set_struct(node, False)
     return OmegaConf.merge(node, overrides or {})
