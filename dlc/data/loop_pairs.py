@@ -350,7 +350,7 @@ class RecordingSplit:
     """A recording's keyframes split for fine-tuning (masks ``bool (K,)`` over the bank).
 
     ``held_back``: the last ``val_fraction`` of the keyframes (in time), the queries that
-    validate. ``excluded``: earlier keyframes within ``holdout_m`` of a held-back one (the
+    validate. ``excluded``: earlier keyframes closer than ``holdout_m`` to a held-back one (the
     held-back queries' revisit partners and the stretch just before the split), left out of
     training so that no held-back place is learnt. ``train``: the rest. The validation bank is
     ``held_back | excluded``. ``*_revisits``: queries with a revisit (an older keyframe within
