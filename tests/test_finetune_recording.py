@@ -102,7 +102,9 @@ def test_the_split_holds_back_the_tail_and_its_places_and_keeps_revisits_on_both
     for q in np.flatnonzero(split.held_back):  # no held-back place is a training keyframe
         assert np.linalg.norm(pos[split.train] - pos[q], axis=1).min() >= 8.0
     assert split.train_revisits > 0 and split.held_back_revisits == 20
-    check_split(split, "rec", min_keyframes=20, min_revisits=3, gap_s=30.0)
+    check_split(
+        split, "rec", min_keyframes=20, min_train_revisits=3, min_held_back_revisits=3, gap_s=30.0
+    )
     assert split.validation.sum() == split.held_back.sum() + split.excluded.sum()
 
 
@@ -111,19 +113,20 @@ def test_a_recording_that_returns_once_at_its_end_is_refused_naming_the_training
     split = split_recording(poses, times, 0.3, 8.0, 4.0, 30.0, 8.0)
     assert split.held_back_revisits > 0 and split.train_revisits == 0
     with pytest.raises(DataError, match="too few revisits in the training part") as err:
-        check_split(split, "rec", 10, 3, 30.0)
-    assert str(err.value).startswith("rec:") and "data.val_fraction" in str(err.value)
+        check_split(split, "rec", 10, 3, 3, 30.0)
+    assert str(err.value).startswith("rec:") and "data.min_train_revisits=0" in str(err.value)
+    check_split(split, "rec", 10, 0, 3, 30.0)  # same-pass pairs alone, when asked for
     # the same with its revisits moved out of reach of the gap: nothing to validate either
     split = split_recording(poses, times, 0.3, 8.0, 4.0, 1e6, 8.0)
     with pytest.raises(DataError, match="held-back part"):
-        check_split(split, "rec", 10, 3, 1e6)
+        check_split(split, "rec", 10, 3, 3, 1e6)
 
 
 def test_a_short_recording_is_refused_as_too_short():
     poses, times = square_laps(0.5)
     split = split_recording(poses, times, 0.3, 8.0, 4.0, 30.0, 8.0)
     with pytest.raises(DataError, match="too short to fine-tune on .*data.min_distance"):
-        check_split(split, "rec", 20, 3, 30.0)
+        check_split(split, "rec", 20, 3, 3, 30.0)
 
 
 def test_the_fine_tuning_config_composes_for_folders_and_bags(tmp_path):

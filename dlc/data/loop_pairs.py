@@ -416,7 +416,8 @@ def split_recording(poses: np.ndarray, times: np.ndarray, val_fraction: float,
 
 
 def check_split(split: RecordingSplit, path: str | Path, min_keyframes: int,
-                min_revisits: int, gap_s: float) -> None:  # fmt: skip
+                min_train_revisits: int, min_held_back_revisits: int,
+                gap_s: float) -> None:  # fmt: skip
     """Refuse a split with too few training keyframes or revisits on either side: one
     :class:`~dlc.errors.DataError` naming the recording and what to change."""
     n = len(split.train)
@@ -432,12 +433,19 @@ def check_split(split: RecordingSplit, path: str | Path, min_keyframes: int,
             "training keyframes are needed): record a longer trajectory, or set "
             "data.min_distance lower for more keyframes"
         ))  # fmt: skip
-    if split.held_back_revisits < min_revisits or split.train_revisits < min_revisits:
-        side = "held-back part" if split.held_back_revisits < min_revisits else "training part"
+    revisit = f"places it saw more than data.revisit_gap_s={gap_s:g} s earlier"
+    if split.held_back_revisits < min_held_back_revisits:
         raise DataError(path, (
-            f"too few revisits in the {side} to learn and validate loops from ({counts}; "
-            f"data.min_revisits={min_revisits} each): the recording must come back to places "
-            f"it saw more than data.revisit_gap_s={gap_s:g} s earlier, both before and after the "
-            "split; record a path that "
-            "returns to earlier places more than once, or move the split with data.val_fraction"
+            f"too few revisits in the held-back part to validate loops on ({counts}; "
+            f"data.min_held_back_revisits={min_held_back_revisits}): the end of the recording "
+            f"must come back to {revisit}; record a path that does, or hold back more with "
+            "data.val_fraction"
+        ))  # fmt: skip
+    if split.train_revisits < min_train_revisits:
+        raise DataError(path, (
+            f"too few revisits in the training part to learn loops from ({counts}; "
+            f"data.min_train_revisits={min_train_revisits}): the recording must also come back "
+            f"to {revisit} before the held-back part; record a path that returns to earlier "
+            "places more than once, hold back less with data.val_fraction, or set "
+            "data.min_train_revisits=0 to learn from same-pass pairs alone"
         ))  # fmt: skip

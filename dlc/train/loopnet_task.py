@@ -27,6 +27,7 @@ from dlc.data.loop_pairs import (
 )
 from dlc.errors import ConfigError, DataError
 from dlc.io.frame import Sequence as ScanSequence
+from dlc.keyframes import select_keyframes
 from dlc.loop.context import is_narrow_fov
 from dlc.loop.preprocess import network_projection
 from dlc.loop.range_image import RangeProjection, sequence_sensor
@@ -207,17 +208,19 @@ class LoopData(PairMining):
 class RecordingLoopData(PairMining):
     """Pairs mined from a user's own recording with poses (``data=recording``,
     ``configs/train/loopnet/data/recording.yaml``): ``dataset`` is the sequence of a
-    ``configs/dataset`` node, any :mod:`dlc.io` reader (``generic``: a folder of scans, ``rosbag``) whose
-    ``poses`` (world_T_lidar, e.g. another SLAM system's output) give the pairs' overlaps.
+    ``configs/dataset`` node, any :mod:`dlc.io` reader (``generic``: a folder of scans,
+    ``rosbag``) whose ``poses`` (world_T_lidar, e.g. another SLAM system's output) give the
+    pairs' overlaps.
 
     One bank of the whole recording, split by :func:`dlc.data.loop_pairs.split_recording`:
     the last ``val_fraction`` of the keyframes are held back (the validation queries), the
     earlier keyframes within ``holdout_m`` of a held-back one are left out of training (so
     the held-back places, their revisit partners included, are never learnt), the rest
     train. Refused (:func:`~dlc.data.loop_pairs.check_split`) with fewer than
-    ``min_keyframes`` training keyframes or fewer than ``min_revisits`` revisits (within
-    ``pos_max_distance`` m, more than ``revisit_gap_s`` s and ``min_travelled_m`` m earlier)
-    on either side. ``init_checkpoints``: ``{wide, narrow}``, the shipped LC-Net that
+    ``min_keyframes`` training keyframes, or fewer revisits (within ``pos_max_distance`` m,
+    more than ``revisit_gap_s`` s and ``min_travelled_m`` m earlier) than
+    ``min_train_revisits`` among the training keyframes or ``min_held_back_revisits`` among
+    the held-back queries. ``init_checkpoints``: ``{wide, narrow}``, the shipped LC-Net that
     ``init_from=auto`` starts from for the recording's horizontal field of view
     (:func:`dlc.loop.context.is_narrow_fov`: below 180 deg, narrow).
     """
@@ -227,7 +230,8 @@ class RecordingLoopData(PairMining):
     holdout_m: float = 8.0
     min_travelled_m: float = 8.0
     min_keyframes: int = 20
-    min_revisits: int = 3
+    min_train_revisits: int = 3
+    min_held_back_revisits: int = 3
     init_checkpoints: dict = field(default_factory=dict)
 
     def open(self) -> ScanSequence:
@@ -257,11 +261,15 @@ class RecordingLoopData(PairMining):
         """The training and held-back banks of the recording."""
         seq = self.open()
         name = seq.name or "recording"
+        # refused on the poses alone, before any scan is read
+        kf = select_keyframes(seq.poses, min_distance=float(self.min_distance))
+        kf = kf[: self.max_keyframes] if self.max_keyframes else kf
+        check_split(self.split(seq.poses[kf], seq.times[kf]), seq.path, int(self.min_keyframes),
+                    int(self.min_train_revisits), int(self.min_held_back_revisits),
+                    float(self.revisit_gap_s))  # fmt: skip
         bank, projection = sequence_bank(seq, name, model, sensor, (self.gt_rows, self.gt_cols),
                                          vars(self), self.cache_dir)  # fmt: skip
-        split = self.split(bank.poses, bank.times)
-        check_split(split, seq.path, int(self.min_keyframes), int(self.min_revisits),
-                    float(self.revisit_gap_s))  # fmt: skip
+        split = self.split(bank.poses, bank.times)  # the same keyframes (build_bank's rule)
         narrow = bool(is_narrow_fov(sequence_sensor(seq, sensor), seq[0].points))
         init = self.init_checkpoints.get("narrow" if narrow else "wide")
         print(

@@ -4,7 +4,7 @@
 # split by time: the last val_fraction of the keyframes are held back (they validate), earlier
 # keyframes within holdout_m of a held-back one are left out of training (the held-back revisits'
 # partners: no held-back place is learnt), the rest train. Refused with fewer than min_keyframes
-# training keyframes or min_revisits revisits on either side of the split.
+# training keyframes, or fewer revisits on a side of the split than its min_*_revisits.
 # Used by experiment=finetune_recording (scripts/finetune_recording.py).
 _target_: dlc.train.loopnet_task.RecordingLoopData
 dataset: ${dataset}
@@ -12,7 +12,9 @@ val_fraction: 0.3                 # the held-back tail, a fraction of the keyfra
 holdout_m: 8.0                    # earlier keyframes this close to a held-back one: not trained on
                                   # (= neg_min_distance: farther pairs are negatives anyway)
 min_keyframes: 20                 # training keyframes needed
-min_revisits: 3                   # revisit queries needed in training and in the held-back part
+min_train_revisits: 3             # revisit queries needed among the training keyframes (0: learn
+                                  # from same-pass pairs alone, e.g. a path that returns only once)
+min_held_back_revisits: 3         # and among the held-back queries (what the evaluation scores)
 min_travelled_m: 8.0              # a revisit is this far back along the trajectory (the detectors')
 init_checkpoints:                 # init_from=auto: the shipped LC-Net for the recording's field of
   wide: checkpoints/lc_net.pt     # view (horizontal >= 180 deg)
