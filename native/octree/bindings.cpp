@@ -35,6 +35,18 @@ void check_finite(const Points& q) {
   }
 }
 
+// Points within r of every query (within radii[i] of query i when radii is given), int64 (Q,).
+nb::ndarray<nb::numpy, int64_t> counts(const Octree& t, const Points& q, double r,
+                                       const double* radii, bool self_queries, int threads) {
+  std::vector<int64_t> out(q.shape(0));
+  {
+    nb::gil_scoped_release nogil;
+    t.count(q.data(), q.shape(0), r, self_queries, threads, out.data(), radii);
+  }
+  const std::size_t n = out.size();
+  return to_numpy(std::move(out), {n});
+}
+
 }  // namespace
 
 NB_MODULE(_octree, m) {
@@ -80,13 +92,7 @@ NB_MODULE(_octree, m) {
           [](const Octree& t, Points q, double r, bool self_queries, int threads) {
             check_finite(q);
             if (!(r >= 0.0)) throw nb::value_error("radius must be >= 0");
-            std::vector<int64_t> out(q.shape(0));
-            {
-              nb::gil_scoped_release nogil;
-              t.count(q.data(), q.shape(0), r, self_queries, threads, out.data());
-            }
-            const std::size_t n = out.size();
-            return to_numpy(std::move(out), {n});
+            return counts(t, q, r, nullptr, self_queries, threads);
           },
           nb::arg("queries"), nb::arg("r"), nb::arg("self_queries") = false,
           nb::arg("threads") = 0, "Number of points within r of every query, int64 (Q,).")
@@ -100,13 +106,7 @@ NB_MODULE(_octree, m) {
             for (std::size_t i = 0; i < r.shape(0); ++i) {
               if (!(r.data()[i] >= 0.0)) throw nb::value_error("radii must be >= 0");
             }
-            std::vector<int64_t> out(q.shape(0));
-            {
-              nb::gil_scoped_release nogil;
-              t.count(q.data(), q.shape(0), 0.0, self_queries, threads, out.data(), r.data());
-            }
-            const std::size_t n = out.size();
-            return to_numpy(std::move(out), {n});
+            return counts(t, q, 0.0, r.data(), self_queries, threads);
           },
           nb::arg("queries"), nb::arg("radii"), nb::arg("self_queries") = false,
           nb::arg("threads") = 0, "Number of points within radii[i] of query i, int64 (Q,).")

@@ -23,27 +23,28 @@ inline double dist2(const double* a, const double* b) {
   return dx * dx + dy * dy + dz * dz;
 }
 
-// Squared distance from q to the nearest / farthest point of a box, with the same operation
-// order as dist2, so that for every point p in the box min_d2 <= dist2(q, p) <= max_d2 holds
-// exactly in floating point (rounding is monotonic).
-inline double box_min_d2(const Node& nd, const double* q) {
+// Squared distance from the query box [qlo, qhi] (a point q when qlo == qhi == q) to the
+// nearest / farthest point of a node's box, with the same operation order as dist2, so that for
+// every point p in the node's box min_d2 <= dist2(q, p) <= max_d2 holds exactly in floating
+// point (rounding is monotonic).
+inline double box_min_d2(const Node& nd, const double* qlo, const double* qhi) {
   double s = 0.0;
   for (int a = 0; a < 3; ++a) {
     double d = 0.0;
-    if (q[a] < nd.lo[a]) {
-      d = nd.lo[a] - q[a];
-    } else if (q[a] > nd.hi[a]) {
-      d = q[a] - nd.hi[a];
+    if (qhi[a] < nd.lo[a]) {
+      d = nd.lo[a] - qhi[a];
+    } else if (qlo[a] > nd.hi[a]) {
+      d = qlo[a] - nd.hi[a];
     }
     s = (a == 0) ? d * d : s + d * d;
   }
   return s;
 }
 
-inline double box_max_d2(const Node& nd, const double* q) {
+inline double box_max_d2(const Node& nd, const double* qlo, const double* qhi) {
   double s = 0.0;
   for (int a = 0; a < 3; ++a) {
-    const double d = std::max(std::fabs(q[a] - nd.lo[a]), std::fabs(nd.hi[a] - q[a]));
+    const double d = std::max(std::fabs(qhi[a] - nd.lo[a]), std::fabs(nd.hi[a] - qlo[a]));
     s = (a == 0) ? d * d : s + d * d;
   }
   return s;
@@ -228,8 +229,8 @@ bool Octree::radius_rec(int32_t node, const double* q, double r, double thr,
     const int32_t c = nd.child[first ^ t];  // the octant holding q first
     if (c < 0) continue;
     const Node& ch = nodes_[c];
-    if (box_min_d2(ch, q) > thr) continue;  // shortcut 1: the ball misses the octant
-    if (box_max_d2(ch, q) <= thr) {         // shortcut 3: the ball holds the whole octant
+    if (box_min_d2(ch, q, q) > thr) continue;  // shortcut 1: the ball misses the octant
+    if (box_max_d2(ch, q, q) <= thr) {         // shortcut 3: the ball holds the whole octant
       push_range(out, ch.start, ch.end - ch.start);
       continue;
     }
@@ -268,18 +269,7 @@ void Octree::multi_rec(int32_t node, const double* qlo, const double* qhi, const
     if (c < 0) continue;
     const Node& ch = nodes_[c];
     // box-to-box distances with the rounding order of dist2 (exact bounds, see box_min_d2)
-    double mn = 0.0, mx = 0.0;
-    for (int a = 0; a < 3; ++a) {
-      double g = 0.0;
-      if (qhi[a] < ch.lo[a]) {
-        g = ch.lo[a] - qhi[a];
-      } else if (qlo[a] > ch.hi[a]) {
-        g = qlo[a] - ch.hi[a];
-      }
-      const double f = std::max(std::fabs(ch.hi[a] - qlo[a]), std::fabs(qhi[a] - ch.lo[a]));
-      mn = (a == 0) ? g * g : mn + g * g;
-      mx = (a == 0) ? f * f : mx + f * f;
-    }
+    const double mn = box_min_d2(ch, qlo, qhi), mx = box_max_d2(ch, qlo, qhi);
     int a = lo;
     while (a < hi && mn > thr[a]) ++a;  // shortcut 1 for radii [lo, a)
     if (a == hi) continue;
@@ -317,7 +307,7 @@ bool Octree::knn_rec(int32_t node, const double* q, std::size_t k, double bound,
     int m = 0;
     for (int c = 0; c < 8; ++c) {
       if (nd.child[c] < 0) continue;
-      const double d = box_min_d2(nodes_[nd.child[c]], q);
+      const double d = box_min_d2(nodes_[nd.child[c]], q, q);
       int j = m++;
       while (j > 0 && order[j - 1].first > d) {
         order[j] = order[j - 1];
