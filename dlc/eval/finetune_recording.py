@@ -16,11 +16,11 @@ One job for a user's recording with poses (``dataset=generic`` / ``dataset=rosba
    held-back query (the runners-up give the false candidates a recording of revisits alone
    lacks) are registered as the loop closer does (query cloud against the candidate's
    neighbourhood map, seeded with the detector's yaw) and the verification thresholds are
-   chosen on them
-   (:func:`dlc.eval.slam_loops.choose_thresholds`: most true candidates with at most
-   ``finetune.max_false`` false, never below the configured thresholds), without a denoiser and with D-Net at each of its checkpoint's
-   operating points; D-Net's operating point is the one whose cleaned clouds let the most true
-   candidates through at that bound (ties: the checkpoint's own threshold);
+   chosen on them (:func:`dlc.eval.slam_loops.choose_thresholds`: most true candidates with
+   at most ``finetune.max_false`` false, never below the configured thresholds), without a
+   denoiser and with D-Net at each of its checkpoint's operating points; D-Net's operating
+   point is the one whose cleaned clouds let the most true candidates through at that bound
+   (ties: the checkpoint's own threshold);
 4. ``OUT/results.md`` / ``results.json`` hold the figures side by side, and the run_slam
    overrides that use them are printed.
 
@@ -328,7 +328,8 @@ def results_markdown(r: dict) -> str:
         f"# Fine-tuned LC-Net on {r['recording']}",
         "",
         f"Sensor `{r['sensor']}`; started from `{r['init_from']}`; "
-        f"{r['training']['epochs']} epochs, best validation AP {_fmt(r['training']['best'])}; "
+        f"epochs: {r['training']['epochs']}, best validation AP {_fmt(r['training']['best'])} "
+        "(held-back pairs); "
         f"written to `{r['fine_tuned']}`.",
         "",
         f"Split: {s['keyframes']} keyframes, {s['train']} train ({s['train_revisits']} "
