@@ -1,8 +1,9 @@
 """Every command of README.md (its shell blocks, and inline code that starts with ``python``,
-``make`` or ``torchrun``) is exercised: a script's or train.py's command
-line composes with its arguments exactly as the script would check it before running
-(:func:`dlc.cli.check_command_line`: every override, every ``-m`` value, the output folder), and
-``make`` targets are the Makefile's (``make demo`` runs the demo, ``make test`` this suite)."""
+``make`` or ``torchrun``) and of the docs pages' shell blocks is exercised: a script's or
+train.py's command line composes with its arguments exactly as the script would check it before
+running (:func:`dlc.cli.check_command_line`: every override, every ``-m`` value, the output
+folder), and ``make`` targets are the Makefile's (``make demo`` runs the demo, ``make test``
+this suite)."""
 
 from __future__ import annotations
 
@@ -21,21 +22,33 @@ SCRIPT_MAIN = re.compile(r"script_main\(\s*\"(\w+)\"")
 INLINE = re.compile(r"(?<!`)`((?:python|make|torchrun)\s[^`]+)`(?!`)")
 
 
-def commands(markdown: str) -> list[str]:
-    """The command lines of the shell blocks (continuations joined, comments dropped), then
-    the inline ones of the prose (a span may wrap over lines)."""
+def block_commands(markdown: str) -> list[str]:
+    """The command lines of the shell blocks: continuations joined, comments dropped."""
     out = []
     for block in BLOCK.findall(markdown):
         for line in block.replace("\\\n", " ").splitlines():
             words = shlex.split(line, comments=True)
             if words:
                 out.append(shlex.join(words))
+    return out
+
+
+def commands(markdown: str) -> list[str]:
+    """The command lines of the shell blocks, then the inline ones of the prose (a span may
+    wrap over lines)."""
+    out = block_commands(markdown)
     for span in INLINE.findall(BLOCK.sub("", markdown)):
         out.append(shlex.join(shlex.split(span.replace("\n", " "))))
     return list(dict.fromkeys(out))
 
 
 README_COMMANDS = commands((REPO / "README.md").read_text())
+#: the shell blocks of docs/*.md (their inline code includes templates such as ``dataset=...``)
+DOCS_COMMANDS = [
+    f"{page.name}: {command}"
+    for page in sorted((REPO / "docs").glob("*.md"))
+    for command in block_commands(page.read_text())
+]
 
 
 def make_targets() -> set[str]:
@@ -74,6 +87,15 @@ def test_every_readme_command_composes(command, tmp_path, monkeypatch):
     if words[0] == "make":
         assert words[1:] and set(words[1:]) <= make_targets(), command
         return
+    check(words)
+
+
+@pytest.mark.parametrize("entry", DOCS_COMMANDS)
+def test_every_docs_shell_command_composes(entry, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    words = shlex.split(entry.split(": ", 1)[1])
+    if "hydra/launcher=submitit_slurm" in words:
+        pytest.importorskip("hydra_plugins.hydra_submitit_launcher")  # the [slurm] extra
     check(words)
 
 
