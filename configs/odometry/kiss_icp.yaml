@@ -1,7 +1,8 @@
 # KISS-ICP scan-to-map odometry (dlc.slam.odometry.KissOdometry). Defaults = KISS-ICP's own,
 # unless the sensor group sets its own under sensor.odometry (configs/sensor/livox_avia.yaml).
 _target_: dlc.slam.odometry.KissOdometry
-max_range_m: ${oc.select:sensor.odometry.max_range_m,100.0}   # KISS-ICP's 100 m
+max_range_m: ${oc.select:sensor.odometry.max_range_m,100.0}   # KISS-ICP's 100 m | auto: from
+                            # the scans' ranges (sensor=auto's default, dlc.slam.odometry_range)
 min_range_m: 0.0
 voxel_size_m: null          # null: max_range_m / 100 (KISS-ICP's rule)
 max_points_per_voxel: 20

@@ -15,6 +15,10 @@ rate_hz: 10.0
 # infers it from the first readable scan (max <= 1: 1, <= 255: 255, else 65535) and logs it; a
 # number fixes it: most Velodyne, Hesai and Livox drivers publish 0-255, Ouster 16-bit (65535).
 intensity_scale: auto
+# Odometry: KISS-ICP's range from the recording's own ranges, as for sensor=auto
+# (dlc.slam.odometry_range); a number fixes it.
+odometry:
+  max_range_m: auto
 # simulator only
 azimuth_jitter: true
 range_sigma_m: 0.03

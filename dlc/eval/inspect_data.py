@@ -4,9 +4,12 @@ Reads the first ``frames`` scans of ``cfg.dataset`` and reports the sensor (beam
 field of view, from the sensor config or inferred from the scans' elevations with
 ``sensor=auto``), the intensity range and the raw scale the reader divides by, the scan rate,
 points per scan, per-point times, the deskew and scan-correction decisions, the keyframe
-spacing, the loop-verification thresholds this sensor gets and whether LC-Net (``loop=lcnet``)
-describes its keyframes with trailing context (narrow fields of view); it warns on scan names
-that sort differently as text and as numbers, identical consecutive scans and all-zero scans.
+spacing, the range distribution of the returns and the odometry range it implies
+(:mod:`dlc.slam.odometry_range`), the loop-verification thresholds this sensor gets and whether
+LC-Net (``loop=lcnet``) describes its keyframes with trailing context (narrow fields of view);
+it warns on scan names that sort differently as text and as numbers, identical consecutive
+scans, all-zero scans, and clouds that look like another SLAM system's keyframe exports rather
+than raw sweeps (:func:`keyframe_export_signs`).
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from dlc.keyframes import KeyframeRule
 from dlc.loop.context import context_decision
 from dlc.loop.range_image import RangeProjection, sequence_sensor
 from dlc.slam.odometry import resolve_deskew, resolve_scan_correction
+from dlc.slam.odometry_range import range_profile, resolve_max_range
+from dlc.slam.pipeline import with_recorded_sensor
 from dlc.slam.scan_checks import ScanChecks
 
 
@@ -60,6 +65,48 @@ def keyframe_spacing(poses: np.ndarray | None, keyframes: DictConfig) -> str:
         return rule
     keys = KeyframeRule(keyframes.distance_m, keyframes.rotation_deg).select(poses)
     return f"{rule}: {len(keys)} keyframes over {len(poses)} frames (ground truth)"
+
+
+#: scan intervals whose coefficient of variation exceeds this are not a sensor's fixed rate
+IRREGULAR_INTERVAL_CV = 0.5
+
+
+def odometry_range(cfg: DictConfig, seq) -> tuple[str, str]:
+    """``(ranges, odometry range)`` in words: the returns' range percentiles and the KISS-ICP
+    range the run will use (the sensor's, a given number, or ``auto``: from those ranges)."""
+    profile = range_profile(seq)
+    setting = with_recorded_sensor(cfg, seq).odometry.max_range_m
+    used = resolve_max_range(setting, seq)
+    if setting == "auto":
+        how = (f"auto: {used:g} m, 2.5 x the 90th percentile; map voxels {used / 100:g} m "
+               "(odometry.max_range_m=N fixes it)")  # fmt: skip
+    else:
+        implied = profile.odometry_max_range_m
+        how = (f"{used:g} m (set: odometry.max_range_m or the sensor config); the ranges imply "
+               f"{implied:g} m (odometry.max_range_m=auto)")  # fmt: skip
+    return profile.describe(), how
+
+
+def keyframe_export_signs(times: np.ndarray, stamped: int, times_given: bool) -> str | None:
+    """Why the scans look like keyframe clouds exported by another SLAM system (deskewed,
+    thinned, saved every few sweeps) rather than raw sweeps, or None: their times are
+    irregular (coefficient of variation above :data:`IRREGULAR_INTERVAL_CV`, a sensor sweeps
+    at a fixed rate), and they carry no per-point times."""
+    dt = np.diff(np.asarray(times, float))
+    if not times_given or len(dt) < 3 or stamped or not np.all(dt > 0):
+        return None
+    cv = float(dt.std() / dt.mean())
+    if cv <= IRREGULAR_INTERVAL_CV:
+        return None
+    lo, med, hi = np.percentile(dt, [5, 50, 95])
+    return (
+        f"the scans look like keyframe clouds exported by another SLAM system, not raw sweeps:"
+        f" they come {lo:.2f}-{hi:.2f} s apart (median {med:.2f} s, coefficient of variation "
+        f"{cv:.1f}) where a sensor sweeps at a fixed rate, and carry no per-point times. Such"
+        " clouds are already deskewed and thinned; the run works on them (the odometry range"
+        " comes from their ranges), but the raw sweeps (a bag of the sensor's topic) give the"
+        " odometry and the loop detector the input they were made for"
+    )
 
 
 def deskew_decision(deskew: bool, stamped: int, inspected: int) -> str:
@@ -110,6 +157,7 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
             cfg.scan_correction, dataset_choice, seq, OmegaConf.select(cfg, "sensor.name")
         ),
         "keyframes": keyframe_spacing(seq.poses, cfg.keyframes),
+        **dict(zip(("ranges", "odometry_range"), odometry_range(cfg, seq), strict=True)),
         "loop_verification": loop_verification(seq_sensor),
         "loop_context": context_decision(seq_sensor, first if first is not None else empty),
     }
@@ -123,6 +171,8 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
             " gap (30 s) and the time-based checks depend on it; pass dataset.times=times.txt,"
             " TUM poses, or the sensor's dataset.scan_period_s"
         )
+    export = keyframe_export_signs(times, stamped, not times_from.startswith("assumed"))
+    found += [export] if export else []
     found += checks.messages()
     report(facts, found, n)
     return {"facts": facts, "warnings": found}

@@ -24,6 +24,7 @@ import numpy as np
 from dlc.io.frame import Frame, Sequence
 from dlc.slam.frontend import FinalTrajectory, OdometryResult
 from dlc.slam.odometry import kiss_config, normalised_stamps, resolve_deskew, sweep_to_frame_time
+from dlc.slam.odometry_range import resolve_max_range
 
 KISS_SETTINGS = (
     "max_range_m",
@@ -42,9 +43,12 @@ KISS_SETTINGS = (
 
 def kiss_settings(odometry_cfg: Mapping[str, Any], sequence: Sequence | None = None) -> dict:
     """The KISS-ICP fields of an ``odometry`` config (drops ``_target_``, imu, ...), with
-    ``deskew: auto`` resolved for ``sequence`` (:func:`dlc.slam.odometry.resolve_deskew`)."""
+    ``deskew: auto`` resolved for ``sequence`` (:func:`dlc.slam.odometry.resolve_deskew`) and
+    ``max_range_m: auto`` from its ranges (:func:`dlc.slam.odometry_range.resolve_max_range`)."""
     settings = {k: odometry_cfg[k] for k in KISS_SETTINGS if k in odometry_cfg}
     settings["deskew"] = resolve_deskew(settings.get("deskew", "auto"), sequence)
+    if "max_range_m" in settings:
+        settings["max_range_m"] = resolve_max_range(settings["max_range_m"], sequence)
     return settings
 
 

@@ -15,6 +15,7 @@ from dlc.keyframes import KeyframeBuilder
 from dlc.loop.range_image import recorded_sensor_name, sequence_sensor
 from dlc.slam.baselines import kiss_settings
 from dlc.slam.odometry import resolve_deskew, resolve_scan_correction
+from dlc.slam.odometry_range import resolve_max_range
 from dlc.slam.run_loop import Pipeline
 
 
@@ -35,11 +36,16 @@ def build_pipeline(
     cfg: DictConfig, sequence: Sequence, dataset_choice: str | None = None
 ) -> Pipeline:
     """The harness :class:`Pipeline` of a ``run_slam`` config (groups odometry, pipeline):
-    ``odometry.deskew: auto`` and ``scan_correction: auto`` resolved for ``sequence`` (and
+    ``odometry.deskew: auto``, ``odometry.max_range_m: auto`` (:mod:`dlc.slam.odometry_range`)
+    and ``scan_correction: auto`` resolved for ``sequence`` (and
     the ``sensor`` group, or the sensor a simulator sequence records:
     :func:`with_recorded_sensor`)."""
     cfg = with_recorded_sensor(cfg, sequence)
-    odometry = instantiate(cfg.odometry, deskew=resolve_deskew(cfg.odometry.deskew, sequence))
+    odometry = instantiate(
+        cfg.odometry,
+        deskew=resolve_deskew(cfg.odometry.deskew, sequence),
+        max_range_m=resolve_max_range(cfg.odometry.max_range_m, sequence),
+    )
     keyframes = KeyframeBuilder(**cfg.pipeline.keyframes)
     stages = [instantiate(stage) for stage in cfg.pipeline.stages]
     correction = resolve_scan_correction(
