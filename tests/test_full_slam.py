@@ -158,8 +158,8 @@ class FalseLoopDetector:
     def __init__(self, inner):
         self.inner = inner
 
-    def query(self, kf):
-        found = list(self.inner.query(kf))
+    def query(self, kf, within=None):
+        found = list(self.inner.query(kf, within=within))
         if kf.id >= 45:
             found.append(LoopCandidate(kf.id - 40, 1.0, 0.0))
         return found

@@ -163,6 +163,17 @@ def test_detector_retrieval_exclusion_and_errors(tmp_path):
     # 5 (20 s back) and 99 are too recent; 5 m of travel alone would allow 5
     assert all(c.candidate_id in (0, 1, 2, 3, 4) for c in out)
     assert 1 in [c.candidate_id for c in out]  # the same cloud: descriptor distance 0
+    # told which keyframes it may match (the SLAM loop's drift gate): only those, all ranked
+    plain = LCNetDetector(model=LCNet(cfg), train_projection=proj, min_time_gap_s=25.0,
+                          min_travelled_m=5.0, num_candidates=1, refine=False,
+                          heading_tolerance_deg=None)  # fmt: skip
+    for i, c in enumerate(clouds):
+        plain.add(at(i, c))
+    plain.add(at(6, clouds[0][:10], kid=99))
+    gated = plain.query(at(7, clouds[1], kid=100), k=5, within=[3, 4, 5, 99, 1234])
+    # beyond the one-candidate shortlist; 5 too recent, 99 empty, 1234 unknown
+    assert sorted(c.candidate_id for c in gated) == [3, 4]
+    assert plain.query(at(7, clouds[1], kid=100), within=[5]) == []
     # A checkpoint for another range-image size is refused clearly.
     from dlc.checkpoint import atomic_save
 
@@ -212,7 +223,9 @@ def test_narrow_field_of_view_gets_its_own_checkpoint(tmp_path):
         assert det.model is None
         det.add(Keyframe.of_cloud(1, np.eye(4), points, time=1.0))
         assert det.checkpoint.name == expected and det.context_m == context
-        assert len(det._index.vectors()) == 2  # the empty keyframe kept its database place
+        assert len(det._db.index.vectors()) == 2  # the empty keyframe kept its database place
+        if context:  # both are start keyframes (within the first 40 m), so described alone too
+            assert len(det._start_db.index.vectors()) == 2
 
 
 def test_pair_dataset_labels_and_yaw_augmentation():

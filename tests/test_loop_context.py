@@ -8,6 +8,7 @@ import pytest
 from dlc.errors import ConfigError
 from dlc.geometry.se3 import make_pose, rotz
 from dlc.keyframes import Keyframe
+from dlc.loop.base import LoopCandidate, LoopDetector
 from dlc.loop.context import (
     NARROW_FOV_CONTEXT_M,
     TrailingContext,
@@ -137,3 +138,87 @@ def test_a_new_keyframe_object_is_described_anew_even_with_the_same_id():
     assert det.described_cloud(kf) is det.described_cloud(kf)
     turned = Keyframe.of_cloud(1, _along_x(2.0), _wedge(70.0, seed=2), time=1.0)
     assert not np.array_equal(det.described_cloud(turned), det.described_cloud(kf))
+
+
+class _Recorder(LoopDetector):
+    """Answers each query with the searchable entry whose cloud has the most points within
+    0.5 m of the query's; records what each description path was given."""
+
+    name = "recorder"
+    searches_within = True
+
+    def __init__(self, **kw):
+        super().__init__(min_time_gap_s=0.0, min_travelled_m=8.0, **kw)
+        self.clouds, self.start_clouds, self.calls = [], [], []
+
+    def _add(self, kf_id, points):
+        self.clouds.append(points)
+
+    def _add_empty(self, kf_id):
+        self.clouds.append(None)
+
+    def _add_start(self, kf_id, points):
+        self.start_clouds.append(points)
+
+    def _answer(self, store, points, n, within, path):
+        from scipy.spatial import cKDTree
+
+        positions = range(n) if within is None else [int(p) for p in within if p < n]
+        self.calls.append((path, len(points), n, None if within is None else positions))
+        tree = cKDTree(points[:, :3])
+        score = {}
+        for p in positions:
+            if store[p] is not None:
+                near, _ = tree.query(store[p][:, :3], distance_upper_bound=0.5)
+                score[p] = float(np.mean(np.isfinite(near)))
+        return [LoopCandidate(self.ids[p], s, 0.0) for p, s in score.items()]
+
+    def _query(self, kf_id, points, k, n_searchable, within=None):
+        return self._answer(self.clouds, points, n_searchable, within, "described")
+
+    def _query_start(self, kf_id, points, k, n_start, within=None):
+        return self._answer(self.start_clouds, points, n_start, within, "alone")
+
+
+def _street(x: float) -> np.ndarray:
+    """A keyframe's own cloud: a wall segment unique to its position along x."""
+    rng = np.random.default_rng(int(x * 10))
+    pts = np.column_stack([rng.uniform(-1, 1, 300), np.full(300, 3.0 + x / 2),
+                           rng.uniform(0, 2, 300), np.full(300, 0.5)])  # fmt: skip
+    return pts.astype(np.float32)
+
+
+def test_start_keyframes_are_described_alone_and_matched_alone():
+    """start_alone: keyframes of the first context_m metres get an alone description; a
+    query is matched by its described cloud against every entry and alone against those,
+    and the better answer per keyframe is kept."""
+    det = _Recorder(context_m=10.0, start_alone=True)
+    xs = [0.0, 4.0, 8.0, 12.0, 16.0, 20.0]
+    for i, x in enumerate(xs):
+        det.add(Keyframe.of_cloud(i, _along_x(x), _street(x), i, float(i)))
+    # entries at 0, 4 and 8 m travelled: less than 10 m of trail; 12 m and on: not
+    assert len(det.start_clouds) == 3 and len(det.clouds) == 6
+    np.testing.assert_array_equal(det.start_clouds[1], _street(4.0))  # its own cloud only
+    assert (det.clouds[1][:, 0] < -2.0).any()  # described with the keyframe 4 m behind it
+    back = Keyframe.of_cloud(6, _along_x(4.0), _street(4.0), 6, 6.0)  # back at the start
+    found = det.query(back, k=1)
+    paths = [c[0] for c in det.calls]
+    assert paths == ["described", "alone"]
+    assert det.calls[1][1] == len(_street(4.0))  # the query alone
+    assert found[0].candidate_id == 1 and found[0].score == pytest.approx(1.0)
+    # the caller's gate: only entries 0 and 5 may match, on both paths
+    det.calls.clear()
+    found = det.query(back, k=1, within=[0, 5])
+    assert [c[3] for c in det.calls] == [[0, 5], [0]]
+    assert {c.candidate_id for c in found} <= {0, 5}
+    off = _Recorder(context_m=10.0, start_alone=False)
+    for i, x in enumerate(xs):
+        off.add(Keyframe.of_cloud(i, _along_x(x), _street(x), i, float(i)))
+    off.query(back, k=1)
+    assert off.start_clouds == [] and [c[0] for c in off.calls] == ["described"]
+
+
+def test_start_alone_needs_a_detector_that_supports_it():
+    det = ScanContextDetector(context_m=10.0, start_alone=True)
+    with pytest.raises(ConfigError, match="start_alone"):
+        det.add(Keyframe.of_cloud(0, np.eye(4), _wedge(360.0), 0, 0.0))

@@ -39,8 +39,10 @@ def keyframe(k: int, x: float, n_points: int = 10) -> Keyframe:
 class FakeDetector:
     def __init__(self, candidates, sensor=None):
         self.candidates, self.sensor, self.added = candidates, sensor, []
+        self.within = "not given"
 
-    def query(self, kf):
+    def query(self, kf, within=None):
+        self.within = within
         return self.candidates
 
     def add(self, kf):
@@ -48,15 +50,19 @@ class FakeDetector:
 
 
 class FakeVerifier:
-    """Accepts every pair; the measured candidate_T_query is a 1 m shift along y."""
+    """Accepts every pair; the measured candidate_T_query is a shift by ``measured_m``
+    (default 1 m along y), joined to the nearest of the ``anchors`` as the real one does."""
 
-    def __init__(self):
+    def __init__(self, measured_m=(0.0, 1.0, 0.0)):
         self.calls = []
+        self.measured_m = measured_m
 
-    def verify(self, query_points, candidate_map, initial_guess=None):
+    def verify(self, query_points, candidate_map, initial_guess=None, anchors=None):
         self.calls.append((len(query_points), len(candidate_map), initial_guess))
-        measured = make_pose(np.eye(3), [0.0, 1.0, 0.0])
-        return VerificationResult(True, 0.9, 0.1, measured, "", 0.95)
+        measured = make_pose(np.eye(3), list(self.measured_m))
+        anchors = np.zeros((1, 3)) if anchors is None else anchors
+        anchor = int(np.argmin(np.linalg.norm(anchors - measured[:3, 3], axis=1)))
+        return VerificationResult(True, 0.9, 0.1, measured, "", 0.95, anchor)
 
     def for_sensor(self, sensor):
         return self
@@ -103,6 +109,42 @@ def test_loop_closer_gates_verifies_and_records():
     assert (constraint.query, constraint.candidate) == (5, 0)
     closer.add(query)
     assert closer.detector.added == [5]
+
+
+def test_loop_closer_searches_within_the_gate_and_joins_the_nearest_keyframe():
+    """The detector is told which keyframes the drift gate lets through; verification starts
+    from the detector's yaw and from the estimated relative pose; the loop joins the
+    neighbourhood keyframe the query registers nearest to."""
+    history = straight_history()  # keyframes 0..5 at x = 0, 2, ..., 10 m
+    query = history.keyframes[5]
+    verifier = FakeVerifier(measured_m=(2.2, 0.5, 0.0))  # nearest to keyframe 1 (x = 2 m)
+    closer = LoopCloser(lambda sensor: FakeDetector([LoopCandidate(0, 0.8, 0.0)]), verifier)
+    closer.start(None)
+    assert closer.detect(query) == [LoopCandidate(0, 0.8, 0.0)]
+    assert closer.detector.within is None  # no estimate: nothing to gate by
+    odometry = history.odometry_pose.get
+    closer.detect(query, history, odometry)
+    # keyframe k is 10 - 2k m away, the gate 5 + 0.1 x (10 - 2k) m: only 3 and 4 pass
+    assert closer.detector.within == [3, 4]
+    estimate = {**history.odometry_pose, 5: at_x(0.5)}.__getitem__
+    closer.detect(query, history, estimate)  # keyframe 5 estimated at x = 0.5 m
+    assert closer.detector.within == [0, 1, 2]  # 3: 5.5 m apart, gate 5.4 m
+    (record,) = closer.verify(query, [LoopCandidate(0, 0.8, 0.0)], history, estimate)
+    (_, _, from_yaw), (_, _, from_odometry) = verifier.calls
+    np.testing.assert_allclose(from_yaw, np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(from_odometry, at_x(0.5), atol=1e-12)
+    assert record.accepted and (record.query, record.candidate) == (5, 1)
+    assert record.candidate_frame == 3
+    # query_T_1 = (0_T_query)^-1 @ 0_T_1: the query 0.2 m past keyframe 1 and 0.5 m aside
+    np.testing.assert_allclose(record.query_T_candidate[:3, 3], [-0.2, -0.5, 0.0], atol=1e-9)
+    alone = LoopCloser(lambda sensor: FakeDetector([LoopCandidate(0, 0.8, 0.0)]),
+                       FakeVerifier(measured_m=(2.2, 0.5, 0.0)), join_nearest=False,
+                       search_within_gate=False, odometry_guess=False)  # fmt: skip
+    alone.start(None)
+    alone.detect(query, history, estimate)
+    assert alone.detector.within is None
+    (record,) = alone.verify(query, [LoopCandidate(0, 0.8, 0.0)], history, estimate)
+    assert record.candidate == 0 and len(alone.verifier.calls) == 1
 
 
 def test_loop_closer_drift_gate_off_and_ground_truth():

@@ -15,6 +15,8 @@ heading_tolerance_deg: 45.0  # drop candidates whose yaw disagrees with the pose
 min_points: 100
 top_k: 1
 context_m: auto           # auto: as the checkpoint was trained (dlc.loop.context); metres override
+start_alone: true         # with context: the first context_m metres' keyframes (short of context)
+                          # are also described alone, and each query alone is matched to them
 refine: true              # the top candidate moves to the keyframe nearest where registration
                           # puts the query, its score weighted by the alignment's
                           # distinctiveness (dlc.loop.refine) | auto: with context only | false

@@ -21,6 +21,9 @@ stages:
       candidate_neighbors: 2   # keyframes on each side merged into the candidate's map
       drift_floor_m: 5.0       # reject candidates farther (current estimate) than floor + ratio x path
       drift_ratio: 0.1         # between them: odometry cannot have drifted that much (null: off)
+      search_within_gate: true # LC-Net ranks only the keyframes the drift gate lets through
+      odometry_guess: true     # verification also starts from the estimated relative pose
+      join_nearest: true       # the loop joins the neighbourhood keyframe the query registers nearest
     odometry_sigma_per_m: [0.001, 0.01]    # rad, m added per metre of the step to backend.odometry_sigmas
     gps: false               # GPS factors from the sequence's gps.txt (t x y z, world frame)
     gps_max_dt_s: 0.05       # a GPS sample is tied to the frame nearest in time, within this

@@ -47,10 +47,12 @@ from dlc.eval.loop_ground_truth import LoopGroundTruth, distance_ground_truth
 from dlc.eval.loop_metrics import Detections, sequence_metrics
 from dlc.eval.script_config import compose_option
 from dlc.eval.slam_loops import choose_thresholds
-from dlc.geometry.se3 import make_pose, rotz
+from dlc.geometry.se3 import inverse
 from dlc.keyframes import Keyframe
+from dlc.loop.base import LoopCandidate
 from dlc.markdown import markdown_table
 from dlc.slam.keyframe_history import KeyframeHistory
+from dlc.slam.loop_closer import register_candidate
 from dlc.slam.verification import LoopVerifier
 
 #: the folder of the shipped checkpoints, never an output folder here
@@ -124,23 +126,22 @@ def verified_candidates(
 ) -> np.ndarray:
     """``(n, 5)`` ground-truth distance (m), fitness, structure fitness, rmse (m) and
     registered distance (m) of candidate ``pairs`` ``(query, candidate, yaw)`` (keyframe
-    indices, radians), registered as :class:`dlc.slam.loop_closer.LoopCloser` does: the
-    query's cloud against the candidate's and ``neighbors`` keyframes' on either side
-    (``clouds``: keyframe index -> LiDAR-frame points), seeded with the detector's yaw; poses
-    are the recording's."""
+    indices, radians), registered as :class:`dlc.slam.loop_closer.LoopCloser` does
+    (:func:`dlc.slam.loop_closer.register_candidate`: the query's cloud against the
+    candidate's and ``neighbors`` keyframes' on either side, ``clouds``: keyframe index ->
+    LiDAR-frame points, seeded with the detector's yaw and the poses' relative pose, joined to
+    the keyframe it registers nearest to); poses are the recording's."""
     history = KeyframeHistory()
     for k in sorted(clouds):
         history.add(Keyframe.of_cloud(k, kfs[k].pose, clouds[k], kfs[k].frame_index,
                                       kfs[k].time))  # fmt: skip
     rows = []
     for q, c, yaw in tqdm(pairs, desc=desc, disable=not progress, leave=False):
-        cand_map = history.neighbourhood_map(c, neighbors)
-        # LoopCandidate.yaw: query_T_candidate ~ rotz(yaw), so candidate_T_query ~ rotz(-yaw)
-        res = verifier.verify(clouds[q], cand_map,
-                              initial_guess=make_pose(rotz(-yaw), np.zeros(3)))  # fmt: skip
-        distance = float(np.linalg.norm(kfs[q].pose[:3, 3] - kfs[c].pose[:3, 3]))
-        apart = float(np.linalg.norm(res.candidate_T_query[:3, 3]))
-        rows.append((distance, res.fitness, res.structure_fitness, res.rmse_m, apart))
+        guess = inverse(kfs[c].pose) @ kfs[q].pose
+        res, joined, _ = register_candidate(verifier, clouds[q], LoopCandidate(c, 0.0, yaw),
+                                            history, neighbors, guess)  # fmt: skip
+        distance = float(np.linalg.norm(kfs[q].pose[:3, 3] - kfs[joined].pose[:3, 3]))
+        rows.append((distance, res.fitness, res.structure_fitness, res.rmse_m, res.apart_m))
     return np.asarray(rows, dtype=float).reshape(-1, 5)
 
 

@@ -23,6 +23,9 @@ keyframe's LiDAR frame).
 Described cloud: with ``context_m`` > 0 (default 0; ``auto``: 40 m for a narrow horizontal
 field of view, none for sensors that see all around; :mod:`dlc.loop.context`), a keyframe is
 described by its cloud merged with the keyframes of the last ``context_m`` metres of travel.
+The keyframes of a recording's first ``context_m`` metres have less of it; with ``start_alone``
+(LC-Net's default) they are also described alone, and every query is also matched alone
+against them, so a return to the start is found (:meth:`LoopDetector.query`).
 
 Heading consistency: a candidate's yaw (in the query frame) must agree with the heading change
 between the query's and the candidate's poses to within ``heading_tolerance_deg``; the others
@@ -43,7 +46,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from bisect import bisect_right
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -137,9 +140,17 @@ class LoopDetector(ABC):
             by more than this (degrees, 0-180) are dropped; None: no heading check. The
             poses' heading drift between a loop's two keyframes must stay below it. LC-Net's
             default is :data:`HEADING_TOLERANCE_DEG`; the baselines run as published (None).
+        start_alone: with trailing context, keyframes of the first ``context_m`` metres of
+            travel (less context than the rest: a return to the start of a recording finds
+            its trailing keyframes nowhere in theirs) are also described alone, and each
+            query described alone is matched against them (:meth:`query`). Implementations
+            that support it define :meth:`_add_start` and :meth:`_query_start`.
     """
 
     name = "base"
+    #: whether :meth:`query` ranks only the ``within`` keyframes it is given (the subclass's
+    #: ``_query`` and ``_query_start`` take ``within``: database positions)
+    searches_within = False
 
     def __init__(
         self,
@@ -151,12 +162,14 @@ class LoopDetector(ABC):
         context_m: float | str = 0.0,
         refine: bool | str | Mapping[str, Any] | None = False,
         heading_tolerance_deg: float | None = None,
+        start_alone: bool = False,
     ):
         if isinstance(refine, str) and refine != "auto":
             raise ConfigError(f"loop.refine must be auto, true, false or a mapping, got {refine!r}")
         self.heading_tolerance_deg = _heading_tolerance(heading_tolerance_deg)
         self.refine_setting = refine
         self._refiner: CandidateRefiner | None = None
+        self._start_refiner: CandidateRefiner | None = None  # start_alone: clouds alone
         self._refine_decided = False
         self.sensor = sensor
         self.context_setting = context_m
@@ -174,6 +187,9 @@ class LoopDetector(ABC):
         self._poses: list[np.ndarray] = []  # per entry: world_T_lidar at insertion
         self._position_of: dict[int, int] = {}  # keyframe id -> database position
         self._skipped: set[int] = set()
+        #: ``start_alone``: the first database entries (a prefix) also described alone
+        self._start_open = bool(start_alone)
+        self._n_start = 0
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -236,10 +252,12 @@ class LoopDetector(ABC):
             if setting == "auto":
                 setting = self.context_m > 0
             self._refiner = make_refiner(setting)
+            self._start_refiner = make_refiner(setting) if self._start_open else None
             self._refine_decided = True
-            if self._refiner is not None:
-                for _ in self.ids:  # entries added before: keyframes without a description
-                    self._refiner.add(None)
+            earlier = ((self._refiner, len(self.ids)), (self._start_refiner, self._n_start))
+            for refiner, n in earlier:
+                for _ in range(n if refiner is not None else 0):
+                    refiner.add(None)  # entries added before: keyframes without a description
         return self._refiner
 
     def add(self, keyframe: Keyframe) -> None:
@@ -256,31 +274,76 @@ class LoopDetector(ABC):
             self._refiner.add(described)
         if self._context is not None:
             self._context.push(own, keyframe.pose, self.travelled_to(keyframe.pose))
+        if self._starts_alone(keyframe):
+            alone = own if self._usable(own) else None
+            self._add_start(int(keyframe.id), alone)
+            if self._start_refiner is not None:
+                self._start_refiner.add(alone)
+            self._n_start += 1
         self._described = None
         self._record(keyframe)
 
-    def query(self, keyframe: Keyframe, k: int | None = None) -> list[LoopCandidate]:
+    def _starts_alone(self, keyframe: Keyframe) -> bool:
+        """Whether ``keyframe`` (being added) is described alone too: ``start_alone`` is on and
+        it lies within the first ``context_m`` metres of travel, so with less trailing context
+        than the keyframes after it (entries while the context is undecided count too)."""
+        if not self._start_open:
+            return False
+        if self.context_m is not None and not (
+            self.context_m > 0 and self.travelled_to(keyframe.pose) < self.context_m
+        ):
+            self._start_open = False  # travel only grows: no later keyframe is a start one
+        return self._start_open
+
+    def query(
+        self, keyframe: Keyframe, k: int | None = None, within: Collection[int] | None = None
+    ) -> list[LoopCandidate]:
         """Best candidates for ``keyframe`` (not added), best first; ``[]`` when no database
-        entry is searchable or the keyframe has too few points of its own."""
+        entry is searchable or the keyframe has too few points of its own. With ``start_alone``
+        the best ``k`` of the keyframe described alone against the start of the recording
+        come with the best ``k`` of its described cloud against every searchable entry.
+
+        ``within``: keyframe ids the caller can still accept (the SLAM loop's drift gate);
+        a detector that :attr:`searches_within` ranks only those, the others ignore it."""
         k = self.top_k if k is None else int(k)
         n_searchable = self.n_searchable(keyframe)
-        if n_searchable == 0 or not self._usable(keyframe.cloud()):
+        own = keyframe.cloud()
+        if n_searchable == 0 or not self._usable(own):
             return []
+        extra = {}
+        if within is not None and self.searches_within:
+            positions = [self._position_of[i] for i in within if i in self._position_of]
+            extra["within"] = np.array(sorted(p for p in positions if p < n_searchable), int)
+            if len(extra["within"]) == 0:
+                return []
         described = self.described_cloud(keyframe)
-        found = self._query(int(keyframe.id), described, k, n_searchable)
-        out = sorted(self._heading_consistent(keyframe.pose, found), key=lambda c: -c.score)[:k]
-        refiner = self.refiner()
+        found = self._query(int(keyframe.id), described, k, n_searchable, **extra)
+        paths = [(described, found, self.refiner(), n_searchable)]
+        n_start = min(self._n_start, n_searchable)
+        if n_start and self.context_m:
+            found = self._query_start(int(keyframe.id), own, k, n_start, **extra)
+            paths.append((own, found, self._start_refiner, n_start))
+        best: dict[int, LoopCandidate] = {}
+        for cloud, found, refiner, n in paths:
+            for c in self._best(keyframe.pose, cloud, found, k, refiner, n):
+                earlier = best.get(c.candidate_id)  # two answers for one keyframe
+                if earlier is None or c.score > earlier.score:
+                    best[c.candidate_id] = c
+        return sorted(best.values(), key=lambda c: -c.score)
+
+    def _best(self, query_pose: np.ndarray, cloud: np.ndarray, found: list[LoopCandidate],
+              k: int, refiner: CandidateRefiner | None, n: int) -> list[LoopCandidate]:  # fmt: skip
+        """The best ``k`` heading-consistent of ``found``, refined with the query's ``cloud``
+        by ``refiner`` (None: as found) among the first ``n`` database entries."""
+        out = sorted(self._heading_consistent(query_pose, found), key=lambda c: -c.score)[:k]
         if refiner is None or not out:
             return out
-        poses = np.stack(self._poses[:n_searchable])
-        refined: dict[int, LoopCandidate] = {}
+        poses = np.stack(self._poses[:n])
+        refined = []
         for c in out:
-            r = refiner.refine(described, self._position_of[c.candidate_id], c.yaw, poses)
-            better = LoopCandidate(self.ids[r.index], c.score * r.weight, r.yaw)
-            earlier = refined.get(better.candidate_id)  # two candidates refined to one keyframe
-            if earlier is None or better.score > earlier.score:
-                refined[better.candidate_id] = better
-        return sorted(refined.values(), key=lambda c: -c.score)
+            r = refiner.refine(cloud, self._position_of[c.candidate_id], c.yaw, poses)
+            refined.append(LoopCandidate(self.ids[r.index], c.score * r.weight, r.yaw))
+        return refined
 
     def _heading_consistent(
         self, query_pose: np.ndarray, candidates: list[LoopCandidate]
@@ -307,6 +370,17 @@ class LoopDetector(ABC):
     def _add_empty(self, kf_id: int) -> None:
         """Called for a keyframe without a descriptor; keep database positions aligned."""
         raise NotImplementedError
+
+    def _add_start(self, kf_id: int, points: np.ndarray | None) -> None:
+        """``start_alone``: describe a start keyframe alone (``points`` None: too few points)."""
+        raise ConfigError(f"loop={self.name} does not support start_alone")
+
+    def _query_start(
+        self, kf_id: int, points: np.ndarray, k: int, n_start: int
+    ) -> list[LoopCandidate]:
+        """``start_alone``: up to ``k`` candidates among the first ``n_start`` entries for the
+        query described alone (``points``)."""
+        raise ConfigError(f"loop={self.name} does not support start_alone")
 
     @abstractmethod
     def _query(

@@ -48,6 +48,10 @@ from dlc.loop.preprocess import Preprocessor, network_projection
 from dlc.loop.range_image import RangeProjection
 from dlc.models.lc_net import LCNet, LCNetConfig
 
+#: a query given the keyframes it may match (``within``: the SLAM loop's drift gate) re-ranks
+#: at most this many of them with the pair head, the nearest descriptors first
+WITHIN_CANDIDATES = 50
+
 
 def load_lcnet(path: str | Path) -> tuple[LCNet, RangeProjection, dict]:
     """Model (eval mode), its training projection and the checkpoint dict.
@@ -83,6 +87,7 @@ class LCNetDetector(LoopDetector):
     """See the module docstring."""
 
     name = "lcnet"
+    searches_within = True
 
     def __init__(
         self,
@@ -105,6 +110,7 @@ class LCNetDetector(LoopDetector):
         narrow_fov_checkpoint: str | Path | None = None,
         refine: bool | str | Mapping[str, Any] = True,
         heading_tolerance_deg: float | None = HEADING_TOLERANCE_DEG,
+        start_alone: bool = True,
     ):
         """``narrow_fov_checkpoint``: the weights for a narrow horizontal field of view
         (:func:`dlc.loop.context.is_narrow_fov`: the sensor's ``fov_h_deg``, else the first
@@ -121,7 +127,8 @@ class LCNetDetector(LoopDetector):
         self._projection_mode = projection
         self._pre: Preprocessor | None = None
         self.num_candidates = int(num_candidates)
-        self._feats: list[torch.Tensor | None] = []
+        self._db = _Descriptors()  # every entry, described with its context
+        self._start_db = _Descriptors()  # start_alone: the first entries, described alone
         self.model: LCNet | None = None
         self.checkpoint: Path | None = None
         narrow = is_narrow_fov(sensor)
@@ -139,7 +146,8 @@ class LCNetDetector(LoopDetector):
         super().__init__(min_time_gap_s=min_time_gap_s, min_travelled_m=min_travelled_m,
                          min_points=min_points, top_k=top_k, sensor=sensor,
                          context_m=setting, refine=refine,
-                         heading_tolerance_deg=heading_tolerance_deg)  # fmt: skip
+                         heading_tolerance_deg=heading_tolerance_deg,
+                         start_alone=start_alone)  # fmt: skip
         if self.model is None:
             self.context_m = None
 
@@ -162,9 +170,8 @@ class LCNetDetector(LoopDetector):
                 f"checkpoint was trained for a {self.cfg.rows}x{self.cfg.cols} range image, "
                 f"the config asks for {rows or self.cfg.rows}x{cols or self.cfg.cols}",
             )
-        self._index = GrowingIndex(self.cfg.descriptor_dim)
-        for _ in self._feats:  # keyframes without a descriptor, added before the model
-            self._index.add(np.full(self.cfg.descriptor_dim, 1e3, dtype=np.float32))
+        self._db.open(self.cfg.descriptor_dim)
+        self._start_db.open(self.cfg.descriptor_dim)
 
     def _ensure_model(self, points: np.ndarray) -> None:
         """Take the checkpoint for this field of view, decided on ``points``."""
@@ -196,26 +203,50 @@ class LCNetDetector(LoopDetector):
         return f[0], g[0].cpu().numpy()
 
     def _add(self, kf_id: int, points: np.ndarray) -> None:
-        f, g = self.encode(points)
-        self._feats.append(f.half())
-        self._index.add(g)
+        self._db.add(*self.encode(points))
 
     def _add_empty(self, kf_id: int) -> None:
-        self._feats.append(None)
-        if self.model is not None:  # else _use adds its placeholder
-            self._index.add(np.full(self.cfg.descriptor_dim, 1e3, dtype=np.float32))
+        self._db.add_empty()
+
+    def _add_start(self, kf_id: int, points: np.ndarray | None) -> None:
+        if points is None:
+            self._start_db.add_empty()
+        else:
+            self._start_db.add(*self.encode(points))
+
+    def _query(
+        self, kf_id: int, points: np.ndarray, k: int, n_searchable: int,
+        within: np.ndarray | None = None,
+    ) -> list[LoopCandidate]:  # fmt: skip
+        return self._match(self._db, points, k, n_searchable, within)
+
+    def _query_start(
+        self, kf_id: int, points: np.ndarray, k: int, n_start: int,
+        within: np.ndarray | None = None,
+    ) -> list[LoopCandidate]:  # fmt: skip
+        return self._match(self._start_db, points, k, n_start, within)
 
     @torch.no_grad()
-    def _query(
-        self, kf_id: int, points: np.ndarray, k: int, n_searchable: int
-    ) -> list[LoopCandidate]:
+    def _match(
+        self, db: _Descriptors, points: np.ndarray, k: int, n_searchable: int,
+        within: np.ndarray | None = None,
+    ) -> list[LoopCandidate]:  # fmt: skip
+        """The descriptor shortlist of ``points`` among the first ``n_searchable`` entries of
+        ``db`` (``within``: among those positions, every one re-ranked up to
+        :data:`WITHIN_CANDIDATES`), re-ranked by the pair head."""
         f, g = self.encode(points)
-        idx, _ = self._index.search(g, max(self.num_candidates, k), n_searchable)
-        idx = [int(i) for i in idx if self._feats[i] is not None]
+        if within is None:
+            idx, _ = db.index.search(g, max(self.num_candidates, k), n_searchable)
+        else:
+            idx = within[within < n_searchable]
+            if len(idx) > WITHIN_CANDIDATES:  # the nearest descriptors among them
+                dist = np.linalg.norm(db.index.vectors()[idx] - g[None], axis=1)
+                idx = idx[np.argsort(dist)[:WITHIN_CANDIDATES]]
+        idx = [int(i) for i in idx if db.feats[i] is not None]
         if not idx:
             return []
-        fc = torch.stack([self._feats[i].float() for i in idx])
-        gc = torch.from_numpy(self._index.vectors()[idx].copy()).to(self.device)
+        fc = torch.stack([db.feats[i].float() for i in idx])
+        gc = torch.from_numpy(db.index.vectors()[idx].copy()).to(self.device)
         n = len(idx)
         gq = torch.from_numpy(g).to(self.device)[None].expand(n, -1)
         out = self.model.pair(f[None].expand(n, -1, -1), gq, fc, gc)
@@ -225,3 +256,32 @@ class LCNetDetector(LoopDetector):
             LoopCandidate(self.ids[i], float(s), float(y))
             for i, s, y in zip(idx, score, yaw, strict=True)
         ]
+
+
+class _Descriptors:
+    """Database entries in order: column features (None: no descriptor) and a kNN index of
+    the descriptors, opened once the model (and so the descriptor size) is known."""
+
+    def __init__(self):
+        self.feats: list[torch.Tensor | None] = []
+        self.index: GrowingIndex | None = None
+        self._dim = 0
+
+    def open(self, dim: int) -> None:
+        """The index, with a far-away placeholder for entries added before the model."""
+        self._dim = int(dim)
+        self.index = GrowingIndex(self._dim)
+        for _ in self.feats:
+            self.index.add(self._placeholder())
+
+    def _placeholder(self) -> np.ndarray:
+        return np.full(self._dim, 1e3, dtype=np.float32)
+
+    def add(self, feats: torch.Tensor, descriptor: np.ndarray) -> None:
+        self.feats.append(feats.half())
+        self.index.add(descriptor)
+
+    def add_empty(self) -> None:
+        self.feats.append(None)
+        if self.index is not None:  # else open() adds its placeholder
+            self.index.add(self._placeholder())

@@ -43,6 +43,16 @@ class KeyframeHistory:
         self.path_m[kf.id] = self.path_m[previous] + float(np.linalg.norm(rel[:3, 3]))
         return rel
 
+    def neighbourhood(self, centre: int, neighbours: int) -> dict[int, np.ndarray]:
+        """``{id: centre_T_id}`` (chained with odometry) of the keyframes ``centre +-
+        neighbours`` held here, ``centre`` first."""
+        base = inverse(self.odometry_pose[centre])
+        ids = [centre] + [
+            k for k in range(centre - neighbours, centre + neighbours + 1)
+            if k != centre and k in self.keyframes
+        ]  # fmt: skip
+        return {k: base @ self.odometry_pose[k] for k in ids}
+
     def neighbourhood_map(self, centre: int, neighbours: int) -> np.ndarray:
         """Local maps of keyframes ``centre +- neighbours`` in ``centre``'s frame (chained
         with odometry), ``float32 (N, 4)``."""

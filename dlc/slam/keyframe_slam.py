@@ -175,7 +175,7 @@ class KeyframeSlam(Stage):
         ms["backend"] += (t2 - t1) * 1e3
         records: list[LoopRecord] = []
         if self.loop_closer is not None:
-            candidates = self.loop_closer.detect(kf)
+            candidates = self.loop_closer.detect(kf, self.history, self.backend.pose)
             t3 = time.perf_counter()
             ms["detect"] += (t3 - t2) * 1e3
             records = self.loop_closer.verify(kf, candidates, self.history, self.backend.pose)

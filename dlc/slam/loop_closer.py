@@ -24,10 +24,45 @@ from dlc.loop.base import LoopCandidate, LoopDetector
 from dlc.loop.range_image import sequence_sensor
 from dlc.slam.keyframe_history import KeyframeHistory
 from dlc.slam.loop_record import LoopRecord
-from dlc.slam.verification import LoopVerifier
+from dlc.slam.verification import LoopVerifier, VerificationResult
 
 #: current world_T_lidar estimate of a keyframe id (the back end's)
 PoseEstimate = Callable[[int], np.ndarray]
+
+
+def register_candidate(
+    verifier: LoopVerifier,
+    query_cloud: np.ndarray,
+    cand: LoopCandidate,
+    history: KeyframeHistory,
+    neighbors: int,
+    odometry_guess: np.ndarray | None = None,
+    join_nearest: bool = True,
+) -> tuple[VerificationResult, int, np.ndarray]:
+    """Register a query keyframe's cloud to candidate ``cand``'s neighbourhood map (its local
+    map and ``neighbors`` keyframes' on either side, in its frame, chained with odometry),
+    seeded with the detector's yaw and, when given, with ``odometry_guess``
+    (candidate_T_query); the better registration stands (accepted first, then fitness).
+
+    Returns ``(result, joined, query_T_joined)``: the loop joins the query to ``joined``, the
+    neighbourhood keyframe it registers nearest to (``join_nearest``; else the candidate)."""
+    cand_map = history.neighbourhood_map(cand.candidate_id, neighbors)
+    near = history.neighbourhood(cand.candidate_id, neighbors)
+    if not join_nearest:
+        near = {cand.candidate_id: near[cand.candidate_id]}
+    anchors = np.array([T[:3, 3] for T in near.values()])
+    # LoopCandidate.yaw: query_T_candidate ~ rotz(yaw), so candidate_T_query ~ rotz(-yaw).
+    guesses = [make_pose(rotz(-cand.yaw), np.zeros(3))]
+    if odometry_guess is not None:
+        guesses.append(np.asarray(odometry_guess, dtype=np.float64))
+    results = [
+        verifier.verify(query_cloud, cand_map, initial_guess=g, anchors=anchors)
+        for g in guesses
+    ]  # fmt: skip
+    result = max(results, key=lambda r: (bool(r.accepted), r.fitness))
+    joined, cand_T_joined = list(near.items())[result.anchor]
+    # query_T_joined = query_T_cand @ cand_T_joined
+    return result, joined, inverse(result.candidate_T_query) @ cand_T_joined
 
 
 class LoopCloser:
@@ -49,6 +84,17 @@ class LoopCloser:
             exceeds ``drift_floor_m + drift_ratio x`` (path length between them) are rejected
             before registration: odometry cannot have drifted that far, so the place only
             looks alike (long straight streets, corridors). ``drift_ratio=None`` disables it.
+        search_within_gate: a detector that can (LC-Net) ranks only the keyframes that pass
+            the drift gate, so its best answer is one the gate lets through: on a real
+            narrow-field recording every top answer to its revisits was a look-alike place
+            10-16 m away that the gate then refused. The baselines rank as published.
+        odometry_guess: verification also starts from the current estimate of the two
+            poses (candidate_T_query), not only from the detector's yaw: a detector's yaw on
+            a sparse cloud can be far off while the odometry, inside the drift gate, is not.
+        join_nearest: the loop joins the query to the keyframe of the candidate's
+            neighbourhood map it registers nearest to, and ``max_translation_m`` is measured
+            to that one (false: to the candidate): a detector answer one keyframe along the
+            path from the nearest is still the same place.
     """
 
     def __init__(
@@ -61,6 +107,9 @@ class LoopCloser:
         candidate_neighbors: int = 2,
         drift_floor_m: float = 5.0,
         drift_ratio: float | None = 0.1,
+        search_within_gate: bool = True,
+        odometry_guess: bool = True,
+        join_nearest: bool = True,
     ):
         self.factory = detector
         self.detector: LoopDetector | None = None
@@ -73,6 +122,9 @@ class LoopCloser:
         self.candidate_neighbors = int(candidate_neighbors)
         self.drift_floor_m = float(drift_floor_m)
         self.drift_ratio = None if drift_ratio is None else float(drift_ratio)
+        self.search_within_gate = bool(search_within_gate) and self.drift_ratio is not None
+        self.odometry_guess = bool(odometry_guess)
+        self.join_nearest = bool(join_nearest)
         self.gt_poses: np.ndarray | None = None  # evaluation only: LoopRecord.gt_distance_m
 
     def start(self, sequence: Sequence | None) -> None:
@@ -84,9 +136,29 @@ class LoopCloser:
         self.verifier = self.base_verifier.for_sensor(sensor)
         self.gt_poses = None if sequence is None else sequence.poses
 
-    def detect(self, kf: Keyframe) -> list[LoopCandidate]:
-        """The detector's candidates for ``kf`` (not yet in its database)."""
-        return self.detector.query(kf)
+    def detect(self, kf: Keyframe, history: KeyframeHistory | None = None,
+               estimate: PoseEstimate | None = None) -> list[LoopCandidate]:  # fmt: skip
+        """The detector's candidates for ``kf`` (not yet in its database). With ``history``
+        and ``estimate`` (``kf`` already in both) and ``search_within_gate``, a detector that
+        can (:attr:`~dlc.loop.base.LoopDetector.searches_within`) ranks only the keyframes
+        the drift gate lets through."""
+        within = None
+        if self.search_within_gate and history is not None and estimate is not None:
+            within = self.within_gate(kf.id, history, estimate)
+        return self.detector.query(kf, within=within)
+
+    def within_gate(self, query: int, history: KeyframeHistory,
+                    estimate: PoseEstimate) -> list[int]:  # fmt: skip
+        """The keyframes of ``history`` (but ``query``) that pass :meth:`drift_gate`."""
+        ids = [c for c in history.keyframes if c != query]
+        if not ids:
+            return []
+        here = estimate(query)[:3, 3]
+        where = np.array([estimate(c)[:3, 3] for c in ids])
+        path = history.path_m[query] - np.array([history.path_m[c] for c in ids])
+        allowed = self.drift_floor_m + self.drift_ratio * path
+        near = np.linalg.norm(where - here, axis=1) <= allowed
+        return [c for c, ok in zip(ids, near, strict=True) if ok]
 
     def add(self, kf: Keyframe) -> None:
         """Insert ``kf`` into the detector database (after :meth:`detect`)."""
@@ -103,7 +175,7 @@ class LoopCloser:
                 continue
             gate = self.drift_gate(kf.id, cand.candidate_id, history, estimate)
             if gate is None:
-                records.append(self._register(kf, cand, history))
+                records.append(self._register(kf, cand, history, estimate))
             else:
                 nan = float("nan")
                 rejected = dict(fitness=nan, structure_fitness=nan, rmse_m=nan, reason=gate)
@@ -122,17 +194,21 @@ class LoopCloser:
             return None
         return f"estimated {distance:.1f} m apart, drift gate {allowed:.1f} m"
 
-    def _register(self, kf: Keyframe, cand: LoopCandidate, history: KeyframeHistory):
-        """Register ``kf``'s local map against the candidate's neighbourhood map."""
-        cand_map = history.neighbourhood_map(cand.candidate_id, self.candidate_neighbors)
-        # LoopCandidate.yaw: query_T_candidate ~ rotz(yaw), so candidate_T_query ~ rotz(-yaw).
-        result = self.verifier.verify(
-            kf.cloud(), cand_map, initial_guess=make_pose(rotz(-cand.yaw), np.zeros(3))
-        )
+    def _register(self, kf: Keyframe, cand: LoopCandidate, history: KeyframeHistory,
+                  estimate: PoseEstimate):  # fmt: skip
+        """Register ``kf`` to the candidate (:func:`register_candidate`), from the current
+        estimate too with ``odometry_guess``."""
+        guess = None
+        if self.odometry_guess:
+            guess = inverse(estimate(cand.candidate_id)) @ estimate(kf.id)
+        result, joined, query_T_joined = register_candidate(
+            self.verifier, kf.cloud(), cand, history, self.candidate_neighbors, guess,
+            self.join_nearest,
+        )  # fmt: skip
         return self._record(
-            kf, cand, history, accepted=bool(result.accepted), fitness=float(result.fitness),
-            structure_fitness=float(result.structure_fitness), rmse_m=float(result.rmse_m),
-            reason=result.reason, query_T_candidate=inverse(result.candidate_T_query),
+            kf, cand._replace(candidate_id=joined), history, accepted=bool(result.accepted),
+            fitness=float(result.fitness), structure_fitness=float(result.structure_fitness),
+            rmse_m=float(result.rmse_m), reason=result.reason, query_T_candidate=query_T_joined,
         )  # fmt: skip
 
     def _record(self, kf: Keyframe, cand: LoopCandidate, history: KeyframeHistory, **result):

@@ -42,6 +42,10 @@ class VerificationResult:
     candidate_T_query: np.ndarray
     reason: str = ""
     structure_fitness: float = 0.0
+    #: which of the ``anchors`` the query registered nearest to (0: the candidate itself)
+    anchor: int = 0
+    #: metres from the query to that anchor, as registered
+    apart_m: float = float("nan")
 
 
 #: the thresholds a sensor config may set per verification method
@@ -117,10 +121,15 @@ class LoopVerifier:
         candidate_map: np.ndarray,
         initial_yaw_rad: float = 0.0,
         initial_guess: np.ndarray | None = None,
+        anchors: np.ndarray | None = None,
     ) -> VerificationResult:
         """Register ``query_points`` (query frame) to ``candidate_map`` (candidate frame).
 
         ``initial_guess`` (candidate_T_query) overrides the yaw-only initialisation.
+        ``anchors`` ``(K, 3)``: positions (candidate frame, metres) of the keyframes whose
+        clouds make up ``candidate_map``, the candidate's first; ``max_translation_m`` is
+        measured to the one the query registers nearest to (:attr:`VerificationResult.anchor`).
+        None: the candidate alone.
         """
         guess = (
             make_pose(rotz(initial_yaw_rad), np.zeros(3))
@@ -137,7 +146,10 @@ class LoopVerifier:
             pose = self._icp_kiss(query, target, guess)
         # Score against the full-resolution map: voxel-thinned targets inflate distances.
         fitness, rmse, structure = self.score(query, np.asarray(candidate_map)[:, :3], pose)
-        apart_m = float(np.linalg.norm(pose[:3, 3]))
+        anchors = np.zeros((1, 3)) if anchors is None else np.asarray(anchors, float)
+        gaps = np.linalg.norm(anchors - pose[:3, 3], axis=1)
+        anchor = int(np.argmin(gaps))
+        apart_m = float(gaps[anchor])
         near = self.max_translation_m is None or apart_m <= self.max_translation_m
         accepted = (
             near
@@ -152,7 +164,7 @@ class LoopVerifier:
             reason = f"registered {apart_m:.1f} m apart, more than {self.max_translation_m} m"
         else:
             reason = f"fitness {fitness:.2f}, structure fitness {structure:.2f}, rmse {rmse:.2f} m"
-        return VerificationResult(accepted, fitness, rmse, pose, reason, structure)
+        return VerificationResult(accepted, fitness, rmse, pose, reason, structure, anchor, apart_m)
 
     def score(self, query: np.ndarray, target: np.ndarray, pose: np.ndarray):
         """Inlier fraction, inlier RMSE (metres) and structure-point inlier fraction (None
