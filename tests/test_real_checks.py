@@ -12,6 +12,8 @@ from dlc.eval.real_checks import (
     checkpoint_labels,
     checks,
     kitti_clouds,
+    narrow_field_checks,
+    narrow_field_row,
     run,
     score_clouds,
     wads_clouds,
@@ -161,11 +163,48 @@ def test_absent_data_is_skipped(tmp_path, capsys):
     cfg = OmegaConf.load(compose_path("bench_real.yaml"))
     cfg.shared, cfg.out_dir, cfg.checkpoints = str(tmp_path / "nothing"), str(tmp_path), []
     res = run(cfg)
-    assert res["rows"] == [] and len(res["skipped"]) == 2
-    assert "KITTI check skipped" in capsys.readouterr().out
+    assert res["rows"] == [] and len(res["skipped"]) == 3
+    out = capsys.readouterr().out
+    assert "KITTI check skipped" in out and "narrow-field check skipped" in out
 
 
 def compose_path(name: str):
     from dlc.config_path import config_dir
 
     return config_dir() / name
+
+
+def test_narrow_field_run_as_a_user_runs_it(tmp_path):
+    """The narrow-field check runs run_slam on a folder of scans with its poses and times and
+    only the given overrides: the odometry range comes from the scans (sensor=auto), the
+    revisits and loops from its run folder."""
+    from slam_fixtures import tiny_synthetic
+
+    from dlc.io import GenericFolderSequence, KittiSequence
+    from dlc.slam.odometry_range import range_profile
+
+    seq_dir = tiny_synthetic(tmp_path) / "sequences" / "00"
+    poses = KittiSequence(seq_dir.parent.parent, "00").poses  # LiDAR frame
+    np.savetxt(tmp_path / "poses.txt", poses[:, :3, :].reshape(len(poses), 12))
+    node = OmegaConf.create({"scans": str(seq_dir / "velodyne"), "poses": "poses.txt",
+                             "times": str(seq_dir / "times.txt"), "progress": False,
+                             "overrides": ["pipeline=full", "denoiser=sor",
+                                           "loop=scancontext"]})  # fmt: skip
+    row = narrow_field_row(tmp_path, node, tmp_path / "out")
+    expected = range_profile(GenericFolderSequence(seq_dir / "velodyne")).odometry_max_range_m
+    assert row["odometry_max_range_m"] == expected
+    assert np.isfinite(row["ate_rmse_m"]) and row["ate_rmse_m"] < 0.5
+    assert 0 <= row["linked"] <= row["revisits"] and row["false_loops"] == 0
+    assert row["denoiser"] == "sor" and 0.0 < row["denoiser_removed"] < 0.2
+    assert (tmp_path / "out" / "narrow_field" / "loops.csv").exists()
+    assert "denoiser=sor" in row["command"]
+
+
+def test_narrow_field_pass_and_fail():
+    targets = OmegaConf.create({"narrow_max_ate_m": 0.2, "narrow_min_linked": 0.5})
+    row = {"ate_rmse_m": 0.13, "revisits": 4, "linked": 2, "false_loops": 0}
+    assert [c["passed"] for c in narrow_field_checks(row, targets)] == [True, True, True]
+    row = {"ate_rmse_m": 0.25, "revisits": 4, "linked": 1, "false_loops": 1}
+    assert [c["passed"] for c in narrow_field_checks(row, targets)] == [False, False, False]
+    no_revisit = {"ate_rmse_m": 0.1, "revisits": 0, "linked": 0, "false_loops": 0}
+    assert not narrow_field_checks(no_revisit, targets)[1]["passed"]

@@ -11,6 +11,15 @@
   contract of :mod:`dlc.io.intensity`, ``auto``: 0-255 -> divided by 255) and raw (the file's
   0-255 values), on the scan as recorded and voxel-thinned.
 
+- **Narrow field of view** (``real_livox_hku2``: a real Livox-type recording as a folder of
+  keyframe clouds with another SLAM system's poses and times, returning to its start): run as a
+  user runs it, ``run_slam`` with ``dataset=generic`` and only ``narrow.overrides``
+  (``pipeline=full denoiser=dnet loop=lcnet``), every other setting the default. Its odometry
+  ATE, its revisits linked by an accepted loop (Table II's count: keyframes within 4 m of one
+  at least 30 s older, :func:`dlc.eval.slam_loops.loop_closure_counts`) and its false loops
+  (accepted between keyframes more than 4 m apart), and the fraction of points D-Net removes
+  from its keyframe maps (a clean scene: no noise labels).
+
 Every D-Net checkpoint of ``checkpoints`` gets its rows and its pass / fail line per target
 (``targets``), beside SOR, ROR and DROR with their shipped defaults. Results go to
 ``out_dir``: ``results.json`` and ``results.md``.
@@ -24,6 +33,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from dlc.denoise.base import Denoiser
@@ -80,6 +90,20 @@ def score_clouds(denoiser: Denoiser, clouds: Iterable[Cloud]) -> dict:
     return out
 
 
+def local_maps(poses: np.ndarray, scans: Sequence[np.ndarray], keyframes: Mapping) -> list:
+    """The keyframe local maps ``pipeline=full`` cuts from ``scans`` along ``poses``
+    (world_T_lidar): its keyframe rule (``distance_m`` / ``rotation_deg``), the scans since the
+    previous keyframe merged in the keyframe's frame at ``voxel_size_m``."""
+    from dlc.keyframes import keyframe_windows, merge_local_map
+
+    voxel = float(keyframes["voxel_size_m"])
+    wins = keyframe_windows(poses, keyframes["distance_m"], keyframes["rotation_deg"])
+    return [
+        merge_local_map(poses[last], poses[first : last + 1], scans[first : last + 1], voxel)[0]
+        for first, last in wins
+    ]
+
+
 def kitti_clouds(
     folder: Path, cfg: DictConfig, keyframes: Mapping
 ) -> tuple[dict[str, list[Cloud]], float | None]:
@@ -89,7 +113,6 @@ def kitti_clouds(
     and intensities per ``cfg.intensity_scale``; and the intensity scale used."""
     from dlc.io import KittiSequence
     from dlc.io.frame import FirstFrames
-    from dlc.keyframes import keyframe_windows, merge_local_map
     from dlc.slam.odometry import correct_scan
 
     seq = FirstFrames(KittiSequence(folder, str(cfg.sequence), intensity_scale=RAW), cfg.frames)
@@ -98,14 +121,7 @@ def kitti_clouds(
     scans = [correct_scan(f.points, str(cfg.scan_correction)) for f in seq]
     scale = intensity_scale(cfg.intensity_scale, scans[0])
     scans = [apply_intensity(s, scale) for s in scans]
-    voxel = float(keyframes["voxel_size_m"])
-    wins = keyframe_windows(seq.poses, keyframes["distance_m"], keyframes["rotation_deg"])
-    maps = [
-        merge_local_map(
-            seq.poses[last], seq.poses[first : last + 1], scans[first : last + 1], voxel
-        )[0]  # fmt: skip
-        for first, last in wins
-    ]
+    maps = local_maps(seq.poses, scans, keyframes)
     singles = [s[voxel_downsample_indices(s, float(cfg.scan_voxel_m))] for s in scans]
     log.info("KITTI %s: %d keyframe maps from %d scans", seq.path, len(maps), len(scans))
     clouds = {"local maps": [(m, None) for m in maps], "single scans": [(s, None) for s in singles]}
@@ -166,6 +182,63 @@ def wads_rows(folder: Path, cfg: DictConfig, denoisers: Mapping[str, Denoiser],
                              "voxel_m": voxel, "method": name,
                              **score_clouds(den, clouds)})  # fmt: skip
     return rows
+
+
+def narrow_field_row(folder: Path, cfg: DictConfig, out_dir: Path) -> dict:
+    """The real narrow-field recording run by ``run_slam`` as a user runs it (see the module
+    docstring) into ``out_dir/narrow_field``: ATE, revisits, linked, false loops."""
+    from dlc.eval.run import run_and_score
+    from dlc.eval.script_config import compose_script
+    from dlc.eval.slam_loops import loop_closure_counts
+    from dlc.slam.pipeline import build_pipeline
+
+    run_dir = out_dir / "narrow_field"
+    overrides = ["dataset=generic", f"dataset.path={folder / cfg.scans}",
+                 f"dataset.poses={folder / cfg.poses}", f"dataset.times={folder / cfg.times}",
+                 *[str(o) for o in cfg.overrides], f"out_dir={run_dir}"]  # fmt: skip
+    run_cfg = compose_script("run_slam", overrides)
+    sequence = instantiate(run_cfg.dataset)
+    pipeline = build_pipeline(run_cfg, sequence, "generic")
+    metrics = run_and_score(pipeline, sequence, run_dir, progress=bool(cfg.progress),
+                            plots=True, overwrite=True)  # fmt: skip
+    counts = loop_closure_counts(run_dir, sequence.poses, np.asarray(sequence.times, float))
+    maps = local_maps(sequence.poses, [f.points for f in sequence], run_cfg.pipeline.keyframes)
+    dnet = score_clouds(instantiate(run_cfg.denoiser), [(m, None) for m in maps])
+    return {"data": "real narrow-field recording", "command": "run_slam " + " ".join(overrides),
+            "ate_rmse_m": metrics["ate_rmse_m"], "odometry_max_range_m":
+            pipeline.front_end.config.data.max_range, "revisits": counts["revisits"],
+            "linked": counts["success"], "accepted": counts["accepted"],
+            "false_loops": counts["false"],
+            "denoiser": next((o.split("=", 1)[1] for o in overrides
+                              if o.startswith("denoiser=")), "none"),
+            "denoiser_removed": dnet["removed"]}  # fmt: skip
+
+
+def narrow_field_checks(row: Mapping, targets: Mapping) -> list[dict]:
+    """ATE at most ``narrow_max_ate_m``, at least ``narrow_min_linked`` of the revisits
+    linked, no false loop."""
+    share = row["linked"] / row["revisits"] if row["revisits"] else 0.0
+    return [
+        {"method": "defaults", "check": "narrow field: odometry ATE [m]",
+         "value": row["ate_rmse_m"], "target": f"<= {targets.narrow_max_ate_m}",
+         "passed": row["ate_rmse_m"] <= targets.narrow_max_ate_m},
+        {"method": "defaults", "check": f"narrow field: revisits linked ({row['linked']} of "
+         f"{row['revisits']})", "value": share, "target": f">= {targets.narrow_min_linked}",
+         "passed": row["revisits"] > 0 and share >= targets.narrow_min_linked},
+        {"method": "defaults", "check": "narrow field: false loops", "value": row["false_loops"],
+         "target": "= 0", "passed": row["false_loops"] == 0},
+    ]  # fmt: skip
+
+
+def narrow_table(row: Mapping) -> str:
+    """The narrow-field run as a Markdown table."""
+    removed = _pct(row["denoiser_removed"])
+    body = [[row["data"], f"{row['odometry_max_range_m']:g}", f"{row['ate_rmse_m']:.3f}",
+             str(row["revisits"]), str(row["linked"]), str(row["accepted"]),
+             str(row["false_loops"]), removed]]  # fmt: skip
+    header = ["data", "odometry range [m]", "ATE [m]", "revisits", "linked", "loops accepted",
+              "false loops", f"{row['denoiser']}: removed from its keyframe maps [%]"]  # fmt: skip
+    return markdown_table(header, body, "lrrrrrrr")
 
 
 def find_row(rows: Sequence[Mapping], **match) -> Mapping | None:
@@ -264,20 +337,29 @@ def run(cfg: DictConfig) -> dict:
     )
     denoisers = build_denoisers(node)
     rows, skipped = [], []
+    out_dir = Path(cfg.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     kitti, wads = shared / str(cfg.kitti.folder), shared / str(cfg.wads.folder)
+    narrow = shared / str(cfg.narrow.folder)
     if _present(kitti, "KITTI", skipped):
         rows += kitti_rows(kitti, cfg, denoisers)
     if _present(wads, "WADS", skipped):
         rows += wads_rows(wads, cfg, denoisers, dnets)
-    results = {"rows": rows, "checks": checks(rows, dnets, classical, cfg.targets),
+    found = checks(rows, dnets, classical, cfg.targets)
+    narrow_row = None
+    if cfg.narrow.enabled and _present(narrow, "narrow-field", skipped):
+        narrow_row = narrow_field_row(narrow, cfg.narrow, out_dir)
+        found += narrow_field_checks(narrow_row, cfg.targets)
+    results = {"rows": rows, "narrow_field": narrow_row, "checks": found,
                "skipped": skipped, "checkpoints": dnets,
                "config": OmegaConf.to_container(cfg, resolve=True)}  # fmt: skip
-    out_dir = Path(cfg.out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "results.json").write_text(json.dumps(results, indent=2))
     legend = [f"- {label} = {path}" for label, path in dnets.items()]
-    text = "\n".join(["# Real-data checks", "", *legend, *[f"- {s}" for s in skipped], "",
-                      rows_table(rows), "", checks_table(results["checks"])])  # fmt: skip
+    parts = ["# Real-data checks", "", *legend, *[f"- {s}" for s in skipped], "",
+             rows_table(rows), ""]  # fmt: skip
+    if narrow_row is not None:
+        parts += [f"`{narrow_row['command']}`", "", narrow_table(narrow_row), ""]
+    text = "\n".join([*parts, checks_table(results["checks"])])
     (out_dir / "results.md").write_text(text)
     print(text)
     print(f"results in {out_dir}")

@@ -49,6 +49,13 @@ def compose_option(group: str, name: str, overrides: Mapping | None = None) -> D
     return OmegaConf.merge(node, overrides or {})
 
 
+def compose_script(name: str, overrides: list[str]) -> DictConfig:
+    """A script's config (``configs/<name>.yaml``) composed with command-line ``overrides``, as
+    that script would see it (no Hydra job is started)."""
+    with _hydra():
+        return compose(name, overrides=[f"hydra.searchpath=[file://{config_dir()}]", *overrides])
+
+
 def reject_group_lists(argv: list[str]) -> None:
     """Refuse the old ``loop=a,b`` / ``denoiser=a,b`` form of a method list (Hydra would read
     it as a multirun sweep over the config group).
