@@ -108,7 +108,8 @@ def _calibration_run(root: Path, run: Path, sensor: str) -> None:
             cand = q - 12
         rows.append(dict(query=q, candidate=cand, query_frame=q, candidate_frame=cand,
                          score=0.9, yaw_deg=0.0, accepted=0, fitness=fit,
-                         structure_fitness=struct, rmse_m=0.2, tx_m=t, ty_m=0.0, tz_m=0.0,
+                         structure_fitness=struct, rmse_m=0.2, distinctiveness=0.5, tx_m=t,
+                         ty_m=0.0, tz_m=0.0,
                          gt_distance_m="", reason=""))  # fmt: skip
     with open(run / "loops.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=LOOP_COLUMNS)

@@ -222,8 +222,8 @@ def test_loops_csv_schema_round_trips(tmp_path):
     assert [f.name for f in dataclasses.fields(LoopRow)] == LOOP_COLUMNS
     measured = make_pose(rotz(0.1), [1.23456, -2.5, 0.0004])
     accepted = LoopRecord(7, 2, 70, 20, 0.123456789, 12.34567, True, 0.876543, 0.912345,
-                          0.0456789, "", measured, 3.14159)  # fmt: skip
-    gated = LoopRecord(8, 3, 80, 30, 0.5, -1.0, False, np.nan, np.nan, np.nan,
+                          0.0456789, 0.4567891, "", measured, 3.14159)  # fmt: skip
+    gated = LoopRecord(8, 3, 80, 30, 0.5, -1.0, False, np.nan, np.nan, np.nan, np.nan,
                        "estimated 9.0 m apart, drift gate 6.0 m")  # fmt: skip
     writer = LoopWriter(tmp_path / "loops.csv")
     writer.write([accepted, gated])
@@ -235,9 +235,17 @@ def test_loops_csv_schema_round_trips(tmp_path):
     assert (a.score, a.yaw_deg, a.fitness, a.structure_fitness, a.rmse_m) == (
         0.123457, 12.346, 0.8765, 0.9123, 0.0457)  # fmt: skip
     assert (a.tx_m, a.ty_m, a.tz_m, a.gt_distance_m) == (1.235, -2.5, 0.0, 3.142)
-    assert np.isnan([g.fitness, g.tx_m]).all() and g.gt_distance_m is None
+    assert a.distinctiveness == 0.4568
+    assert np.isnan([g.fitness, g.tx_m, g.distinctiveness]).all() and g.gt_distance_m is None
     assert g.reason == "estimated 9.0 m apart, drift gate 6.0 m"
     assert read_loops(tmp_path / "missing.csv") == []
+    # a run written before the distinctiveness column reads with NaN there
+    lines = (tmp_path / "loops.csv").read_text().splitlines()
+    at = LOOP_COLUMNS.index("distinctiveness")
+    old = [",".join(c for i, c in enumerate(line.split(",")) if i != at) for line in lines[:2]]
+    (tmp_path / "old.csv").write_text("\n".join(old) + "\n")
+    (o,) = read_loops(tmp_path / "old.csv")
+    assert np.isnan(o.distinctiveness) and o.fitness == a.fitness
 
 
 # -- trajectory bookkeeping ----------------------------------------------------------------------
@@ -289,3 +297,31 @@ def test_gps_samples_are_tied_to_the_keyframe_of_their_frame():
         SensorFactors(True, 0.05, None).collect(
             SimpleNamespace(times=times, gps=None, path="seq"), poses, Keyframe(0, 0, 0, poses[0])
         )
+
+
+class StayingVerifier(FakeVerifier):
+    """Accepts every pair where the registration ends where it started (a featureless street:
+    ICP does not move along it)."""
+
+    def verify(self, query_points, candidate_map, initial_guess=None, anchors=None):
+        self.calls.append((len(query_points), len(candidate_map), initial_guess))
+        return VerificationResult(True, 0.98, 0.1, initial_guess, "", 0.97, 0, 0.0)
+
+
+def test_two_good_alignments_far_apart_are_no_loop():
+    """Registrations from the detector's yaw and from the estimate that both fit but end more
+    than AMBIGUOUS_M apart: the place repeats along the street, the loop is rejected; when
+    the estimate agrees with the detector the loop stands."""
+    from dlc.slam.loop_closer import AMBIGUOUS_M
+
+    history = straight_history()
+    query = history.keyframes[5]
+    closer = LoopCloser(lambda sensor: FakeDetector([]), StayingVerifier(), drift_ratio=None)
+    closer.start(None)
+    far = {**history.odometry_pose, 5: at_x(3.0)}.__getitem__  # the estimate: 3 m from 0
+    (record,) = closer.verify(query, [LoopCandidate(0, 0.9, 0.0)], history, far)
+    assert not record.accepted and record.reason.startswith("ambiguous")
+    assert f"{3.0:.1f} m apart" in record.reason and 3.0 > AMBIGUOUS_M
+    near = {**history.odometry_pose, 5: at_x(0.5)}.__getitem__
+    (record,) = closer.verify(query, [LoopCandidate(0, 0.9, 0.0)], history, near)
+    assert record.accepted

@@ -50,3 +50,34 @@ def test_wrong_place_rejected():
 def test_too_few_points_rejected():
     result = LoopVerifier().verify(np.zeros((10, 4), np.float32), structured_scene(0))
     assert not result.accepted and result.reason == "too few points"
+
+
+def corridor(n: int = 30000, seed: int = 0) -> np.ndarray:
+    """A straight corridor along x: floor and two flat walls 4 m apart, nothing across it."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-40, 40, n)
+    side = rng.integers(0, 3, n)
+    y = np.where(side == 0, rng.uniform(-2, 2, n), np.where(side == 1, -2.0, 2.0))
+    z = np.where(side == 0, 0.0, rng.uniform(0, 3, n))
+    return np.column_stack([x, y, z, np.zeros(n)]).astype(np.float32)
+
+
+def test_an_alignment_that_holds_along_a_corridor_pins_no_loop():
+    """The query 10 m further along a featureless corridor registers anywhere along it:
+    distinctiveness near 0, rejected with min_distinctiveness; a structured place is
+    distinctive and kept."""
+    walls = corridor()
+    query = walls.copy()
+    query[:, 0] -= 10.0  # seen from 10 m further along
+    verifier = LoopVerifier(min_distinctiveness=0.3, max_translation_m=None)
+    result = verifier.verify(query[np.abs(query[:, 0]) < 25], walls[np.abs(walls[:, 0]) < 25])
+    assert result.distinctiveness < 0.3
+    assert not result.accepted and result.reason.startswith("distinctiveness")
+    assert (
+        LoopVerifier(max_translation_m=None)
+        .verify(query[np.abs(query[:, 0]) < 25], walls[np.abs(walls[:, 0]) < 25])
+        .accepted
+    )
+    world = structured_scene(0)
+    kept = verifier.verify(world, world)
+    assert kept.accepted and kept.distinctiveness > 0.5

@@ -12,6 +12,7 @@ give a :class:`~dlc.slam.backend.LoopConstraint` for the back end.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,11 @@ from dlc.slam.verification import LoopVerifier, VerificationResult
 PoseEstimate = Callable[[int], np.ndarray]
 
 
+#: two passing registrations of one candidate ending farther apart than this (metres) leave
+#: the loop ambiguous: rejected. A true loop's two starts converge (within the voxel size)
+AMBIGUOUS_M = 1.0
+
+
 def register_candidate(
     verifier: LoopVerifier,
     query_cloud: np.ndarray,
@@ -43,6 +49,9 @@ def register_candidate(
     map and ``neighbors`` keyframes' on either side, in its frame, chained with odometry),
     seeded with the detector's yaw and, when given, with ``odometry_guess``
     (candidate_T_query); the better registration stands (accepted first, then fitness).
+
+    Both registrations passing but ending more than :data:`AMBIGUOUS_M` apart is no loop:
+    the place aligns equally well at two positions (a street of flat facades, a corridor).
 
     Returns ``(result, joined, query_T_joined)``: the loop joins the query to ``joined``, the
     neighbourhood keyframe it registers nearest to (``join_nearest``; else the candidate)."""
@@ -60,6 +69,12 @@ def register_candidate(
         for g in guesses
     ]  # fmt: skip
     result = max(results, key=lambda r: (bool(r.accepted), r.fitness))
+    ends = [r.candidate_T_query[:3, 3] for r in results if r.accepted]
+    spread = max((float(np.linalg.norm(a - b)) for a in ends for b in ends), default=0.0)
+    if spread > AMBIGUOUS_M:  # two starts, two good alignments: a street that repeats
+        result = replace(result, accepted=False, reason=(
+            f"ambiguous: registrations from the detector's yaw and from the estimate both "
+            f"fit, {spread:.1f} m apart"))  # fmt: skip
     joined, cand_T_joined = list(near.items())[result.anchor]
     # query_T_joined = query_T_cand @ cand_T_joined
     return result, joined, inverse(result.candidate_T_query) @ cand_T_joined
@@ -178,7 +193,8 @@ class LoopCloser:
                 records.append(self._register(kf, cand, history, estimate))
             else:
                 nan = float("nan")
-                rejected = dict(fitness=nan, structure_fitness=nan, rmse_m=nan, reason=gate)
+                rejected = dict(fitness=nan, structure_fitness=nan, rmse_m=nan,
+                                distinctiveness=nan, reason=gate)  # fmt: skip
                 records.append(self._record(kf, cand, history, accepted=False, **rejected))
         return records
 
@@ -208,7 +224,8 @@ class LoopCloser:
         return self._record(
             kf, cand._replace(candidate_id=joined), history, accepted=bool(result.accepted),
             fitness=float(result.fitness), structure_fitness=float(result.structure_fitness),
-            rmse_m=float(result.rmse_m), reason=result.reason, query_T_candidate=query_T_joined,
+            rmse_m=float(result.rmse_m), distinctiveness=float(result.distinctiveness),
+            reason=result.reason, query_T_candidate=query_T_joined,
         )  # fmt: skip
 
     def _record(self, kf: Keyframe, cand: LoopCandidate, history: KeyframeHistory, **result):

@@ -14,8 +14,8 @@ from dlc.slam.backend import LoopConstraint
 class LoopPair:
     """A (query, candidate) keyframe pair as verification judged it: keyframe ids and frame
     indices, the detector's score and yaw (degrees), whether the loop was accepted, and the
-    registration's fitness / structure fitness / RMSE (metres; NaN when rejected before
-    registration)."""
+    registration's fitness / structure fitness / RMSE (metres) / distinctiveness (NaN when
+    rejected before registration)."""
 
     query: int
     candidate: int
@@ -27,6 +27,7 @@ class LoopPair:
     fitness: float
     structure_fitness: float
     rmse_m: float
+    distinctiveness: float
 
 
 @dataclass(frozen=True)

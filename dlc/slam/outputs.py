@@ -223,6 +223,7 @@ LOOP_COLUMNS = [
     "fitness",
     "structure_fitness",
     "rmse_m",
+    "distinctiveness",
     "tx_m",
     "ty_m",
     "tz_m",
@@ -231,7 +232,7 @@ LOOP_COLUMNS = [
 ]
 # decimals written per float column
 _LOOP_DIGITS = {"score": 6, "yaw_deg": 3, "fitness": 4, "structure_fitness": 4, "rmse_m": 4,
-                "tx_m": 3, "ty_m": 3, "tz_m": 3}  # fmt: skip
+                "distinctiveness": 4, "tx_m": 3, "ty_m": 3, "tz_m": 3}  # fmt: skip
 
 
 #: per-keyframe denoising result (``save_keyframe_points``): ``keyframes/NNNNNN_kept.npy`` and
@@ -279,7 +280,8 @@ class LoopRow(LoopPair):
     def from_cells(cls, cells: Mapping[str, str]) -> LoopRow:
         """A row from its ``csv.DictReader`` cells."""
         ints = {k: int(cells[k]) for k in ("query", "candidate", "query_frame", "candidate_frame")}
-        floats = {k: float(cells[k]) for k in _LOOP_DIGITS}
+        floats = {k: float(cells.get(k, "nan")) for k in _LOOP_DIGITS}  # older runs: no
+        # distinctiveness column
         gt = float(cells["gt_distance_m"]) if cells["gt_distance_m"] != "" else None
         accepted = bool(int(cells["accepted"]))
         return cls(**ints, **floats, accepted=accepted, gt_distance_m=gt, reason=cells["reason"])
@@ -299,6 +301,7 @@ def loop_cells(record: LoopRecord) -> dict[str, object]:
         "fitness": record.fitness,
         "structure_fitness": record.structure_fitness,
         "rmse_m": record.rmse_m,
+        "distinctiveness": record.distinctiveness,
         "tx_m": t[0],
         "ty_m": t[1],
         "tz_m": t[2],

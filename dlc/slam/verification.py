@@ -25,6 +25,7 @@ from dlc.errors import ConfigError
 from dlc.geometry.registration import cloud_with_normals, point_to_plane_icp
 from dlc.geometry.se3 import make_pose, rotz, transform_points
 from dlc.geometry.voxel import voxel_downsample_xyz
+from dlc.loop.refine import distinctiveness
 
 
 @dataclass
@@ -46,6 +47,9 @@ class VerificationResult:
     anchor: int = 0
     #: metres from the query to that anchor, as registered
     apart_m: float = float("nan")
+    #: how much of the alignment is lost with the query moved along its least constrained
+    #: direction (0-1, :func:`dlc.loop.refine.distinctiveness`)
+    distinctiveness: float = float("nan")
 
 
 #: the thresholds a sensor config may set per verification method
@@ -67,6 +71,11 @@ class LoopVerifier:
         min_structure_fitness: minimum inlier fraction among structure points (|n_z| below
             ``structure_max_abs_nz``); skipped when the query has fewer than ``min_points``.
         max_rmse_m: maximum inlier RMSE to accept.
+        min_distinctiveness: an alignment that still holds with the query's structure points
+            moved ``distinctiveness_shift_m`` along their least constrained direction (a flat
+            street, a corridor) pins the loop nowhere along it: below this distinctiveness
+            (:func:`dlc.loop.refine.distinctiveness`) the loop is rejected; 0: off.
+        distinctiveness_shift_m: that shift (metres).
         max_translation_m: a loop joins keyframes at most this far apart (metres) by its own
             registration: the evaluation's 4 m loop radius less the registration's error in
             that distance, up to 0.2 m for well-registered pairs (fitness > 0.7) on the
@@ -89,6 +98,8 @@ class LoopVerifier:
     min_structure_fitness: float = 0.8
     structure_max_abs_nz: float = 0.7
     max_rmse_m: float = 0.3
+    min_distinctiveness: float = 0.0
+    distinctiveness_shift_m: float = 3.0
     max_translation_m: float | None = 3.8
     min_points: int = 100
     max_iterations: int | None = None
@@ -140,35 +151,45 @@ class LoopVerifier:
         target = voxel_downsample_xyz(candidate_map, self.voxel_size_m)
         if len(query) < self.min_points or len(target) < self.min_points:
             return VerificationResult(False, 0.0, np.inf, guess, "too few points")
+        with_normals = cloud_with_normals(target, 3 * self.voxel_size_m)
         if self.method == "open3d":
-            pose = self._icp_open3d(query, target, guess)
+            pose = point_to_plane_icp(query, with_normals, guess, self.max_correspondence_m,
+                                      self.max_iterations)  # fmt: skip
         else:
             pose = self._icp_kiss(query, target, guess)
         # Score against the full-resolution map: voxel-thinned targets inflate distances.
-        fitness, rmse, structure = self.score(query, np.asarray(candidate_map)[:, :3], pose)
+        fitness, rmse, structure, walls = self.score(query, np.asarray(candidate_map)[:, :3], pose)
         anchors = np.zeros((1, 3)) if anchors is None else np.asarray(anchors, float)
         gaps = np.linalg.norm(anchors - pose[:3, 3], axis=1)
         anchor = int(np.argmin(gaps))
         apart_m = float(gaps[anchor])
         near = self.max_translation_m is None or apart_m <= self.max_translation_m
-        accepted = (
-            near
-            and fitness >= self.min_fitness
+        # on the structure points: the ground holds under any horizontal shift
+        moved = transform_points(pose, query[:, :3])[walls]
+        distinct = distinctiveness(moved, with_normals, self.distinctiveness_shift_m,
+                                   self.inlier_distance_m) if len(moved) else 0.0  # fmt: skip
+        fits = (
+            fitness >= self.min_fitness
             and rmse <= self.max_rmse_m
             and (structure is None or structure >= self.min_structure_fitness)
         )
+        accepted = near and fits and distinct >= self.min_distinctiveness
         structure = -1.0 if structure is None else structure
         if accepted:
             reason = ""
         elif not near:
             reason = f"registered {apart_m:.1f} m apart, more than {self.max_translation_m} m"
-        else:
+        elif not fits:
             reason = f"fitness {fitness:.2f}, structure fitness {structure:.2f}, rmse {rmse:.2f} m"
-        return VerificationResult(accepted, fitness, rmse, pose, reason, structure, anchor, apart_m)
+        else:
+            reason = f"distinctiveness {distinct:.2f} below {self.min_distinctiveness}"
+        return VerificationResult(accepted, fitness, rmse, pose, reason, structure, anchor,
+                                  apart_m, distinct)  # fmt: skip
 
     def score(self, query: np.ndarray, target: np.ndarray, pose: np.ndarray):
-        """Inlier fraction, inlier RMSE (metres) and structure-point inlier fraction (None
-        when the query has too few structure points) of ``pose @ query`` against ``target``."""
+        """Inlier fraction, inlier RMSE (metres), structure-point inlier fraction (None when
+        the query has too few structure points) of ``pose @ query`` against ``target``, and the
+        query's structure-point mask."""
         moved = transform_points(pose, query[:, :3].astype(np.float64))
         dist, _ = cKDTree(target[:, :3]).query(moved, distance_upper_bound=self.inlier_distance_m)
         inliers = np.isfinite(dist)
@@ -177,13 +198,8 @@ class LoopVerifier:
         cloud = cloud_with_normals(moved, 3 * self.voxel_size_m)
         structure_mask = np.abs(np.asarray(cloud.normals)[:, 2]) < self.structure_max_abs_nz
         if structure_mask.sum() < self.min_points:
-            return fitness, rmse, None
-        return fitness, rmse, float(inliers[structure_mask].mean())
-
-    def _icp_open3d(self, query: np.ndarray, target: np.ndarray, guess: np.ndarray):
-        dst = cloud_with_normals(target, 3 * self.voxel_size_m)
-        return point_to_plane_icp(query, dst, guess, self.max_correspondence_m,
-                                  self.max_iterations)  # fmt: skip
+            return fitness, rmse, None, structure_mask
+        return fitness, rmse, float(inliers[structure_mask].mean()), structure_mask
 
     def _icp_kiss(self, query: np.ndarray, target: np.ndarray, guess: np.ndarray):
         from kiss_icp.mapping import VoxelHashMap
