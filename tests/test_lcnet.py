@@ -224,8 +224,7 @@ def test_narrow_field_of_view_gets_its_own_checkpoint(tmp_path):
         det.add(Keyframe.of_cloud(1, np.eye(4), points, time=1.0))
         assert det.checkpoint.name == expected and det.context_m == context
         assert len(det._db.index.vectors()) == 2  # the empty keyframe kept its database place
-        if context:  # both are start keyframes (within the first 40 m), so described alone too
-            assert len(det._start_db.index.vectors()) == 2
+        assert len(det._start_db.index.vectors()) == 0  # start_alone is off by default
 
 
 def test_pair_dataset_labels_and_yaw_augmentation():

@@ -262,3 +262,8 @@ def test_lcnet_checks_the_heading_by_default_and_the_baselines_do_not():
     default = inspect.signature(LCNetDetector).parameters["heading_tolerance_deg"].default
     assert default == HEADING_TOLERANCE_DEG
     assert ScanContextDetector().heading_tolerance_deg is None
+    # the SLAM loop verifies LC-Net's best 3; the start of a recording is not described alone
+    lcnet = OmegaConf.load(loops / "lcnet.yaml")
+    code = inspect.signature(LCNetDetector).parameters
+    assert (lcnet.top_k, lcnet.start_alone) == (3, False)
+    assert (code["top_k"].default, code["start_alone"].default) == (3, False)

@@ -62,6 +62,8 @@ def check(words: list[str]) -> None:
         words = ["python", *words[next(i for i, w in enumerate(words) if w.endswith(".py")) :]]
     assert words[0] == "python", f"no check for {shlex.join(words)}: add one here"
     script, args = words[1], words[2:]
+    if script == "scripts/finetune_recording.py":  # train.py loopnet with its experiment
+        script, args = "train.py", ["loopnet", "experiment=finetune_recording", *args]
     if script == "train.py":
         root = config_dir()
         task, *overrides = args

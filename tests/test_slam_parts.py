@@ -51,17 +51,18 @@ class FakeDetector:
 
 class FakeVerifier:
     """Accepts every pair; the measured candidate_T_query is a shift by ``measured_m``
-    (default 1 m along y), joined to the nearest of the ``anchors`` as the real one does."""
+    (default 1 m along y); the query's inliers lie on the map points of ``owner`` (the
+    keyframe the loop joins, the real one counts them)."""
 
-    def __init__(self, measured_m=(0.0, 1.0, 0.0)):
+    def __init__(self, measured_m=(0.0, 1.0, 0.0), owner=0):
         self.calls = []
-        self.measured_m = measured_m
+        self.measured_m, self.owner = measured_m, owner
 
-    def verify(self, query_points, candidate_map, initial_guess=None, anchors=None):
+    def verify(self, query_points, candidate_map, initial_guess=None, anchors=None,
+               owners=None):  # fmt: skip
         self.calls.append((len(query_points), len(candidate_map), initial_guess))
         measured = make_pose(np.eye(3), list(self.measured_m))
-        anchors = np.zeros((1, 3)) if anchors is None else anchors
-        anchor = int(np.argmin(np.linalg.norm(anchors - measured[:3, 3], axis=1)))
+        anchor = self.owner if owners is not None and self.owner in owners else 0
         return VerificationResult(True, 0.9, 0.1, measured, "", 0.95, anchor)
 
     def for_sensor(self, sensor):
@@ -117,7 +118,7 @@ def test_loop_closer_searches_within_the_gate_and_joins_the_nearest_keyframe():
     neighbourhood keyframe the query registers nearest to."""
     history = straight_history()  # keyframes 0..5 at x = 0, 2, ..., 10 m
     query = history.keyframes[5]
-    verifier = FakeVerifier(measured_m=(2.2, 0.5, 0.0))  # nearest to keyframe 1 (x = 2 m)
+    verifier = FakeVerifier(measured_m=(4.2, 0.5, 0.0), owner=2)  # the query overlaps 2
     closer = LoopCloser(lambda sensor: FakeDetector([LoopCandidate(0, 0.8, 0.0)]), verifier)
     closer.start(None)
     assert closer.detect(query) == [LoopCandidate(0, 0.8, 0.0)]
@@ -133,12 +134,13 @@ def test_loop_closer_searches_within_the_gate_and_joins_the_nearest_keyframe():
     (_, _, from_yaw), (_, _, from_odometry) = verifier.calls
     np.testing.assert_allclose(from_yaw, np.eye(4), atol=1e-12)
     np.testing.assert_allclose(from_odometry, at_x(0.5), atol=1e-12)
-    assert record.accepted and (record.query, record.candidate) == (5, 1)
-    assert record.candidate_frame == 3
-    # query_T_1 = (0_T_query)^-1 @ 0_T_1: the query 0.2 m past keyframe 1 and 0.5 m aside
+    assert record.accepted and (record.query, record.candidate) == (5, 2)
+    assert record.candidate_frame == 6
+    # query_T_2 = (0_T_query)^-1 @ 0_T_2: the query 0.2 m past keyframe 2 and 0.5 m aside
     np.testing.assert_allclose(record.query_T_candidate[:3, 3], [-0.2, -0.5, 0.0], atol=1e-9)
+
     alone = LoopCloser(lambda sensor: FakeDetector([LoopCandidate(0, 0.8, 0.0)]),
-                       FakeVerifier(measured_m=(2.2, 0.5, 0.0)), join_nearest=False,
+                       FakeVerifier(measured_m=(4.2, 0.5, 0.0), owner=2), join_nearest=False,
                        search_within_gate=False, odometry_guess=False)  # fmt: skip
     alone.start(None)
     alone.detect(query, history, estimate)
@@ -303,7 +305,8 @@ class StayingVerifier(FakeVerifier):
     """Accepts every pair where the registration ends where it started (a featureless street:
     ICP does not move along it)."""
 
-    def verify(self, query_points, candidate_map, initial_guess=None, anchors=None):
+    def verify(self, query_points, candidate_map, initial_guess=None, anchors=None,
+               owners=None):  # fmt: skip
         self.calls.append((len(query_points), len(candidate_map), initial_guess))
         return VerificationResult(True, 0.98, 0.1, initial_guess, "", 0.97, 0, 0.0)
 

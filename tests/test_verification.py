@@ -81,3 +81,21 @@ def test_an_alignment_that_holds_along_a_corridor_pins_no_loop():
     world = structured_scene(0)
     kept = verifier.verify(world, world)
     assert kept.accepted and kept.distinctiveness > 0.5
+
+
+def test_the_loop_joins_the_keyframe_holding_most_inliers():
+    """A candidate map of two keyframes' clouds: the query that matches the second one's
+    joins it, and the distance cap is measured to that keyframe."""
+    world = structured_scene(0)
+    first = world[world[:, 0] < 0]
+    second = world[world[:, 0] >= 0]
+    cand_map = np.concatenate([first, second])
+    owners = np.repeat([0, 1], [len(first), len(second)])
+    anchors = np.array([[-40.0, 0.0, 0.0], [1.0, 0.0, 0.0]])  # the first keyframe far away
+    query = second[second[:, 0] > 5]  # sees only the second keyframe's part
+    verifier = LoopVerifier(method="open3d", max_translation_m=3.8)
+    result = verifier.verify(query, cand_map, anchors=anchors, owners=owners)
+    assert result.anchor == 1 and result.apart_m == pytest.approx(1.0, abs=0.05)
+    assert result.accepted, result.reason
+    alone = verifier.verify(query, cand_map, anchors=anchors[:1], owners=np.zeros_like(owners))
+    assert alone.anchor == 0 and not alone.accepted  # 40 m from the first keyframe

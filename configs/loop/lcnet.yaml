@@ -13,10 +13,15 @@ min_travelled_m: 8.0      # and at least this many metres back along the traject
 heading_tolerance_deg: 45.0  # drop candidates whose yaw disagrees with the poses' heading
                              # change by more (degrees, dlc.loop.base) | null: off
 min_points: 100
-top_k: 1
+top_k: 3                  # candidates the SLAM loop verifies per query (evaluations score the
+                          # top 1): on the real narrow-field folder 1 linked 1 of 4 revisits, 3
+                          # linked 2; on the Livox validation 39 / 58 no false loop either way
 context_m: auto           # auto: as the checkpoint was trained (dlc.loop.context); metres override
-start_alone: true         # with context: the first context_m metres' keyframes (short of context)
-                          # are also described alone, and each query alone is matched to them
+start_alone: false        # true: the first context_m metres' keyframes (short of context) are
+                          # also described alone, and each query alone is matched to them. Off:
+                          # on the Livox validation sequence 58 it proposed a look-alike first
+                          # keyframe 10.6 m away that verification accepted; the drift gate's
+                          # search finds the real folder's returns to its start without it
 refine: true              # the top candidate moves to the keyframe nearest where registration
                           # puts the query, its score weighted by the alignment's
                           # distinctiveness (dlc.loop.refine) | auto: with context only | false

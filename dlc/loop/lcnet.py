@@ -100,7 +100,7 @@ class LCNetDetector(LoopDetector):
         min_time_gap_s: float = MIN_TIME_GAP_S,
         min_travelled_m: float = MIN_TRAVELLED_M,
         min_points: int = 100,
-        top_k: int = 1,
+        top_k: int = 3,
         threads: int | None = None,
         model: LCNet | None = None,
         train_projection: RangeProjection | None = None,
@@ -110,7 +110,7 @@ class LCNetDetector(LoopDetector):
         narrow_fov_checkpoint: str | Path | None = None,
         refine: bool | str | Mapping[str, Any] = True,
         heading_tolerance_deg: float | None = HEADING_TOLERANCE_DEG,
-        start_alone: bool = True,
+        start_alone: bool = False,
     ):
         """``narrow_fov_checkpoint``: the weights for a narrow horizontal field of view
         (:func:`dlc.loop.context.is_narrow_fov`: the sensor's ``fov_h_deg``, else the first

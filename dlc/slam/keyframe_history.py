@@ -53,13 +53,15 @@ class KeyframeHistory:
         ]  # fmt: skip
         return {k: base @ self.odometry_pose[k] for k in ids}
 
-    def neighbourhood_map(self, centre: int, neighbours: int) -> np.ndarray:
+    def neighbourhood_map(
+        self, centre: int, neighbours: int, owners: bool = False
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Local maps of keyframes ``centre +- neighbours`` in ``centre``'s frame (chained
-        with odometry), ``float32 (N, 4)``."""
-        base = inverse(self.odometry_pose[centre])
-        parts = [
-            transform_points(base @ self.odometry_pose[k], self.keyframes[k].cloud())
-            for k in range(centre - neighbours, centre + neighbours + 1)
-            if k in self.keyframes
-        ]
-        return np.concatenate(parts) if parts else np.zeros((0, 4), np.float32)
+        with odometry), ``float32 (N, 4)``, ``centre``'s first; with ``owners`` also each
+        point's keyframe as its position in :meth:`neighbourhood` ``(N,)``."""
+        near = self.neighbourhood(centre, neighbours)
+        parts = [transform_points(T, self.keyframes[k].cloud()) for k, T in near.items()]
+        cloud = np.concatenate(parts) if parts else np.zeros((0, 4), np.float32)
+        if not owners:
+            return cloud
+        return cloud, np.repeat(np.arange(len(parts)), [len(p) for p in parts])

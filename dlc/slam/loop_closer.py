@@ -53,19 +53,20 @@ def register_candidate(
     Both registrations passing but ending more than :data:`AMBIGUOUS_M` apart is no loop:
     the place aligns equally well at two positions (a street of flat facades, a corridor).
 
-    Returns ``(result, joined, query_T_joined)``: the loop joins the query to ``joined``, the
-    neighbourhood keyframe it registers nearest to (``join_nearest``; else the candidate)."""
-    cand_map = history.neighbourhood_map(cand.candidate_id, neighbors)
+    Returns ``(result, joined, query_T_joined)``: the loop joins the query to ``joined``, with
+    ``join_nearest`` the neighbourhood keyframe that holds most of the query's inliers (beyond
+    the verifier's cap: the nearest), else the candidate."""
+    cand_map, owners = history.neighbourhood_map(cand.candidate_id, neighbors, owners=True)
     near = history.neighbourhood(cand.candidate_id, neighbors)
-    if not join_nearest:
-        near = {cand.candidate_id: near[cand.candidate_id]}
     anchors = np.array([T[:3, 3] for T in near.values()])
+    if not join_nearest:
+        anchors, owners = anchors[:1], np.zeros_like(owners)
     # LoopCandidate.yaw: query_T_candidate ~ rotz(yaw), so candidate_T_query ~ rotz(-yaw).
     guesses = [make_pose(rotz(-cand.yaw), np.zeros(3))]
     if odometry_guess is not None:
         guesses.append(np.asarray(odometry_guess, dtype=np.float64))
     results = [
-        verifier.verify(query_cloud, cand_map, initial_guess=g, anchors=anchors)
+        verifier.verify(query_cloud, cand_map, initial_guess=g, anchors=anchors, owners=owners)
         for g in guesses
     ]  # fmt: skip
     result = max(results, key=lambda r: (bool(r.accepted), r.fitness))
@@ -106,10 +107,13 @@ class LoopCloser:
         odometry_guess: verification also starts from the current estimate of the two
             poses (candidate_T_query), not only from the detector's yaw: a detector's yaw on
             a sparse cloud can be far off while the odometry, inside the drift gate, is not.
-        join_nearest: the loop joins the query to the keyframe of the candidate's
-            neighbourhood map it registers nearest to, and ``max_translation_m`` is measured
-            to that one (false: to the candidate): a detector answer one keyframe along the
-            path from the nearest is still the same place.
+        join_nearest: the loop joins the keyframe of the candidate's neighbourhood map that
+            holds most of the query's inliers, or where that one lies beyond
+            ``max_translation_m`` the one the query registers nearest to; the cap is measured
+            to it (false: always the candidate). A detector answer one keyframe along the path
+            from the place is still the place; the keyframe the query overlaps is the one the
+            registration measured (its neighbours are placed by odometry alone, wrong at a
+            run's first keyframes before the motion is known).
     """
 
     def __init__(

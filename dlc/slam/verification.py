@@ -133,14 +133,18 @@ class LoopVerifier:
         initial_yaw_rad: float = 0.0,
         initial_guess: np.ndarray | None = None,
         anchors: np.ndarray | None = None,
+        owners: np.ndarray | None = None,
     ) -> VerificationResult:
         """Register ``query_points`` (query frame) to ``candidate_map`` (candidate frame).
 
         ``initial_guess`` (candidate_T_query) overrides the yaw-only initialisation.
         ``anchors`` ``(K, 3)``: positions (candidate frame, metres) of the keyframes whose
-        clouds make up ``candidate_map``, the candidate's first; ``max_translation_m`` is
-        measured to the one the query registers nearest to (:attr:`VerificationResult.anchor`).
-        None: the candidate alone.
+        clouds make up ``candidate_map``, the candidate's first, and ``owners`` ``(N,)`` which
+        of them each map point belongs to: the loop joins the keyframe that holds most of the
+        query's inliers (ties: the candidate), or where that one lies beyond
+        ``max_translation_m`` the keyframe the query registers nearest to
+        (:attr:`VerificationResult.anchor`); the cap is measured to it. None: the candidate
+        alone.
         """
         guess = (
             make_pose(rotz(initial_yaw_rad), np.zeros(3))
@@ -158,10 +162,16 @@ class LoopVerifier:
         else:
             pose = self._icp_kiss(query, target, guess)
         # Score against the full-resolution map: voxel-thinned targets inflate distances.
-        fitness, rmse, structure, walls = self.score(query, np.asarray(candidate_map)[:, :3], pose)
+        fitness, rmse, structure, walls, matched = self.score(
+            query, np.asarray(candidate_map)[:, :3], pose
+        )
         anchors = np.zeros((1, 3)) if anchors is None else np.asarray(anchors, float)
         gaps = np.linalg.norm(anchors - pose[:3, 3], axis=1)
-        anchor = int(np.argmin(gaps))
+        anchor = 0
+        if owners is not None and len(matched):  # the keyframe holding most inliers
+            anchor = int(np.argmax(np.bincount(owners[matched], minlength=len(anchors))))
+        if self.max_translation_m is not None and gaps[anchor] > self.max_translation_m:
+            anchor = int(np.argmin(gaps))  # beyond the loop radius: the nearest keyframe
         apart_m = float(gaps[anchor])
         near = self.max_translation_m is None or apart_m <= self.max_translation_m
         # on the structure points: the ground holds under any horizontal shift
@@ -188,18 +198,21 @@ class LoopVerifier:
 
     def score(self, query: np.ndarray, target: np.ndarray, pose: np.ndarray):
         """Inlier fraction, inlier RMSE (metres), structure-point inlier fraction (None when
-        the query has too few structure points) of ``pose @ query`` against ``target``, and the
-        query's structure-point mask."""
+        the query has too few structure points) of ``pose @ query`` against ``target``, the
+        query's structure-point mask and the target indices its inliers matched."""
         moved = transform_points(pose, query[:, :3].astype(np.float64))
-        dist, _ = cKDTree(target[:, :3]).query(moved, distance_upper_bound=self.inlier_distance_m)
+        dist, nearest = cKDTree(target[:, :3]).query(
+            moved, distance_upper_bound=self.inlier_distance_m
+        )
         inliers = np.isfinite(dist)
         fitness = float(inliers.mean()) if len(dist) else 0.0
         rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else np.inf
         cloud = cloud_with_normals(moved, 3 * self.voxel_size_m)
         structure_mask = np.abs(np.asarray(cloud.normals)[:, 2]) < self.structure_max_abs_nz
+        matched = nearest[inliers]
         if structure_mask.sum() < self.min_points:
-            return fitness, rmse, None, structure_mask
-        return fitness, rmse, float(inliers[structure_mask].mean()), structure_mask
+            return fitness, rmse, None, structure_mask, matched
+        return fitness, rmse, float(inliers[structure_mask].mean()), structure_mask, matched
 
     def _icp_kiss(self, query: np.ndarray, target: np.ndarray, guess: np.ndarray):
         from kiss_icp.mapping import VoxelHashMap
