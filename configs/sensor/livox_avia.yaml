@@ -33,12 +33,11 @@ odometry:
 rosette_hz: [73.1, -49.7]   # rotation rates of the two prisms (incommensurate: never repeats)
 range_sigma_m: 0.02
 intensity_sigma: 0.02
-# Loop verification thresholds (dlc.slam.verification.LoopVerifier.for_sensor), from
-# scripts/calibrate_verification.py sensor=livox_avia on its validation sequence 39: the
-# configured 0.7 / 0.8 accept 9/10 true and 0 false there, but the best false candidate reaches
-# fitness 0.868 / structure 0.794; these accept the same 9 with a margin. A sensor's
-# thresholds only ever tighten the defaults.
-verification:
-  open3d:
-    min_fitness: 0.92
-    min_structure_fitness: 0.94
+# Loop verification: the defaults (0.7 / 0.8 of configs/verification), no tighter block here.
+# The 0.92 / 0.94 this sensor had were chosen on simulated sequence 39 alone and refused every
+# true candidate of a real Livox-type recording (fitness 0.79-0.87). Chosen again on the
+# validation sequences 39 and 58 with the shared real folder, candidates of pipeline=full runs
+# as the loop closer now verifies them (3.8 m cap, two starts, the ambiguity check): 0.7 / 0.8
+# accept 41 of the 47 true ones and no false one (the best false: fitness 0.60 / structure
+# 0.33), 0.92 / 0.94 accept 35 and none of the real ones; the tightest choice that keeps every
+# accepted true one is looser than the defaults, and a sensor's thresholds only tighten them.

@@ -98,9 +98,9 @@ class LoopVerifier:
     min_structure_fitness: float = 0.8
     structure_max_abs_nz: float = 0.7
     max_rmse_m: float = 0.3
+    max_translation_m: float | None = 3.8
     min_distinctiveness: float = 0.0
     distinctiveness_shift_m: float = 3.0
-    max_translation_m: float | None = 3.8
     min_points: int = 100
     max_iterations: int | None = None
     sensor_thresholds: bool = True
