@@ -24,8 +24,11 @@ Described cloud: with ``context_m`` > 0 (default 0; ``auto``: 40 m for a narrow 
 field of view, none for sensors that see all around; :mod:`dlc.loop.context`), a keyframe is
 described by its cloud merged with the keyframes of the last ``context_m`` metres of travel.
 The keyframes of a recording's first ``context_m`` metres have less of it; with ``start_alone``
-(LC-Net's default) they are also described alone, and every query is also matched alone
-against them, so a return to the start is found (:meth:`LoopDetector.query`).
+(off by default: measured, not kept, docs/loop-closing.md) they are also described alone, and
+every query is also matched alone against them (:meth:`LoopDetector.query`).
+
+Search within: the SLAM loop may pass ``within``, the keyframes its drift gate can still
+accept; a detector that :attr:`~LoopDetector.searches_within` (LC-Net) ranks only those.
 
 Heading consistency: a candidate's yaw (in the query frame) must agree with the heading change
 between the query's and the candidate's poses to within ``heading_tolerance_deg``; the others

@@ -21,6 +21,10 @@ narrow horizontal field of view gets ``narrow_fov_checkpoint`` when one is set (
 Refinement (``refine``, on by default): the top candidate moves to the database keyframe where
 registering the query to it puts the query, its score weighted down when that alignment is not
 distinctive (:mod:`dlc.loop.refine`).
+
+In the SLAM loop (``within``: the keyframes the drift gate lets through) every allowed entry is
+re-ranked by the pair head, up to :data:`WITHIN_CANDIDATES` (the nearest descriptors first),
+instead of the descriptor shortlist; the loop closer verifies the best ``top_k`` (3).
 """
 
 from __future__ import annotations
