@@ -27,7 +27,12 @@ from dlc.keyframes import KeyframeRule
 from dlc.loop.context import context_decision
 from dlc.loop.range_image import RangeProjection, sequence_sensor
 from dlc.slam.odometry import resolve_deskew, resolve_scan_correction
-from dlc.slam.odometry_range import range_profile, resolve_max_range
+from dlc.slam.odometry_range import (
+    RANGE_FACTOR,
+    RANGE_PERCENTILE,
+    range_profile,
+    resolve_max_range,
+)
 from dlc.slam.pipeline import with_recorded_sensor
 from dlc.slam.scan_checks import ScanChecks
 
@@ -74,16 +79,15 @@ IRREGULAR_INTERVAL_CV = 0.5
 def odometry_range(cfg: DictConfig, seq) -> tuple[str, str]:
     """``(ranges, odometry range)`` in words: the returns' range percentiles and the KISS-ICP
     range the run will use (the sensor's, a given number, or ``auto``: from those ranges)."""
-    profile = range_profile(seq)
+    profile = range_profile(seq)  # the scans are read once: auto uses the same profile
     setting = with_recorded_sensor(cfg, seq).odometry.max_range_m
-    used = resolve_max_range(setting, seq)
+    implied = profile.odometry_max_range_m
     if setting == "auto":
-        how = (f"auto: {used:g} m, 2.5 x the 90th percentile; map voxels {used / 100:g} m "
-               "(odometry.max_range_m=N fixes it)")  # fmt: skip
+        how = (f"auto: {implied:g} m, {RANGE_FACTOR:g} x the {RANGE_PERCENTILE:g}th percentile; "
+               f"map voxels {implied / 100:g} m (odometry.max_range_m=N fixes it)")  # fmt: skip
     else:
-        implied = profile.odometry_max_range_m
-        how = (f"{used:g} m (set: odometry.max_range_m or the sensor config); the ranges imply "
-               f"{implied:g} m (odometry.max_range_m=auto)")  # fmt: skip
+        how = (f"{resolve_max_range(setting, seq):g} m (set: odometry.max_range_m or the sensor "
+               f"config); the ranges imply {implied:g} m (odometry.max_range_m=auto)")  # fmt: skip
     return profile.describe(), how
 
 

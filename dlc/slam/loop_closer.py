@@ -175,8 +175,7 @@ class LoopCloser:
         here = estimate(query)[:3, 3]
         where = np.array([estimate(c)[:3, 3] for c in ids])
         path = history.path_m[query] - np.array([history.path_m[c] for c in ids])
-        allowed = self.drift_floor_m + self.drift_ratio * path
-        near = np.linalg.norm(where - here, axis=1) <= allowed
+        near = np.linalg.norm(where - here, axis=1) <= self._drift_allowed_m(path)
         return [c for c, ok in zip(ids, near, strict=True) if ok]
 
     def add(self, kf: Keyframe) -> None:
@@ -208,11 +207,15 @@ class LoopCloser:
         if self.drift_ratio is None:
             return None
         distance = float(np.linalg.norm(estimate(query)[:3, 3] - estimate(candidate)[:3, 3]))
-        path = history.path_m[query] - history.path_m[candidate]
-        allowed = self.drift_floor_m + self.drift_ratio * path
+        allowed = float(self._drift_allowed_m(history.path_m[query] - history.path_m[candidate]))
         if distance <= allowed:
             return None
         return f"estimated {distance:.1f} m apart, drift gate {allowed:.1f} m"
+
+    def _drift_allowed_m(self, path_m):
+        """How far apart (metres, current estimate) the drift gate lets two keyframes be,
+        ``path_m`` (metres, a number or an array) of odometry between them."""
+        return self.drift_floor_m + self.drift_ratio * path_m
 
     def _register(self, kf: Keyframe, cand: LoopCandidate, history: KeyframeHistory,
                   estimate: PoseEstimate):  # fmt: skip

@@ -5,9 +5,10 @@ Its 100 m default suits a car's spinning LiDAR; a handheld narrow-field sensor o
 recording returns most points within a few metres, and 1 m voxels then leave too few points
 to register. ``odometry.max_range_m: auto`` (the default of ``sensor=auto``, so of
 ``dataset=generic`` and ``dataset=rosbag``) takes the range from the scans instead
-(:func:`auto_max_range_m`): :data:`RANGE_FACTOR` times the :data:`RANGE_PERCENTILE`-th
-percentile of the ranges of :data:`SAMPLE_SCANS` scans spread over the recording, rounded to
-5 m and kept within :data:`RANGE_LIMITS_M`. The named sensors keep their configs' ranges.
+(:attr:`RangeProfile.odometry_max_range_m`): :data:`RANGE_FACTOR` times the
+:data:`RANGE_PERCENTILE`-th percentile of the ranges of :data:`SAMPLE_SCANS` scans spread over
+the recording, rounded to 5 m and kept within :data:`RANGE_LIMITS_M`. The named sensors keep
+their configs' ranges.
 """
 
 from __future__ import annotations

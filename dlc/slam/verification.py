@@ -43,7 +43,7 @@ class VerificationResult:
     candidate_T_query: np.ndarray
     reason: str = ""
     structure_fitness: float = 0.0
-    #: which of the ``anchors`` the query registered nearest to (0: the candidate itself)
+    #: which of the ``anchors`` the loop joins (:meth:`LoopVerifier.verify`; 0: the candidate)
     anchor: int = 0
     #: metres from the query to that anchor, as registered
     apart_m: float = float("nan")
