@@ -276,3 +276,61 @@ def test_init_from_starts_training_from_a_checkpoint(tmp_path):
     atomic_save({"model": {}, "model_name": "DenoiseNet"}, tmp_path / "dn.pt")
     with pytest.raises(DataError, match="checkpoint is for model 'DenoiseNet', not 'lc_net'"):
         init_weights(task, tmp_path / "dn.pt")
+
+
+def test_pair_dataset_draws_denoised_inputs_with_their_fraction():
+    """``denoised_fraction``: each side of a pair comes from the bank's denoised inputs with
+    that probability, independently; 0 (or a bank without them) gives the raw inputs only."""
+    from dlc.data.loop_pairs import KeyframeBank, LoopPairDataset
+
+    rng = np.random.default_rng(0)
+    raw = rng.random((3, 2, 4, 12)).astype(np.float16)
+    bank = KeyframeBank(
+        name="t", frame_ids=np.arange(3), poses=np.stack([make_pose(np.eye(3), [x, 0, 0])
+                                                         for x in (0.0, 1.0, 60.0)]),
+        times=np.array([0.0, 50.0, 100.0]), inputs=raw, pairs=np.array([[1, 0]]),
+        overlaps=np.array([0.9], np.float32), yaws=np.zeros(1, np.float32),
+        denoised=-raw,  # negative: tells the two apart
+    )  # fmt: skip
+    kw = dict(encoder="range", yaw_cols=12, epoch_size=64, pos_fraction=1.0, yaw_augment=False)
+    sides = {"query": [], "cand": []}
+    for fraction, expect in ((0.0, {False}), (1.0, {True}), (0.5, {False, True})):
+        data = LoopPairDataset([bank], denoised_fraction=fraction, **kw)
+        for i in range(64):
+            item = data[i]
+            for side in sides:
+                sides[side].append(bool((item[side] <= 0).all()))
+        assert set(sides["query"][-64:]) == expect and set(sides["cand"][-64:]) == expect
+    mixed = np.array([sides["query"][-64:], sides["cand"][-64:]])
+    assert 0.3 < mixed.mean() < 0.7 and (mixed[0] != mixed[1]).any()  # drawn per side
+    assert bank.subset(np.array([True, True, False]), "s").denoised.shape[0] == 2
+
+
+def test_bank_denoised_inputs_are_the_cleaned_keyframes_and_cached_per_denoiser(tmp_path):
+    """build_bank with a denoiser: its inputs of each keyframe cleaned first, cached under a
+    key that changes with the denoiser's settings; the raw inputs stay those without one."""
+    from test_denoise_data import write_tiny_sequence
+
+    from dlc.data.loop_pairs import build_bank, denoiser_key
+    from dlc.denoise.classical import ROR
+    from dlc.loop.preprocess import Preprocessor
+
+    write_tiny_sequence(tmp_path / "syn", "10", seed=0)
+    cfg = LCNetConfig(**SMALL)
+    proj = RangeProjection(rows=16, cols=120, fov_up_deg=10.0, fov_down_deg=-30.0)
+    pre = Preprocessor(cfg, proj)
+    kw = dict(min_distance=0.4, search_radius=5.0, revisit_gap_s=0.0, cache_dir=tmp_path / "c",
+              progress=False)  # fmt: skip
+    plain = build_bank(tmp_path / "syn", "10", pre, proj, **kw)
+    assert plain.denoised is None
+    strict = ROR(nb_points=30, radius=0.2)  # removes most of a sparse scan
+    bank = build_bank(tmp_path / "syn", "10", pre, proj, denoiser=strict, **kw)
+    assert np.array_equal(bank.inputs, plain.inputs)
+    assert bank.denoised.shape == bank.inputs.shape
+    assert (bank.denoised[:, -1] > 0).sum() < (bank.inputs[:, -1] > 0).sum()  # fewer pixels
+    cached = sorted(p.name for p in (tmp_path / "c").glob("loopdenoised_*"))
+    assert len(cached) == 1
+    again = build_bank(tmp_path / "syn", "10", pre, proj, denoiser=strict, **kw)
+    assert np.array_equal(again.denoised, bank.denoised)
+    assert denoiser_key(ROR(nb_points=30, radius=0.2)) == denoiser_key(strict)
+    assert denoiser_key(ROR(nb_points=3, radius=0.2)) != denoiser_key(strict)

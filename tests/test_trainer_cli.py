@@ -200,6 +200,16 @@ def test_training_configs_compose_to_the_documented_schedules():
     assert cfg.data.root == "datasets/synthetic_loop"
     assert [src.root for src in cfg.data.extra_sources] == ["datasets/synthetic_sensors"]
     assert "50" in cfg.data.forbidden_sequences  # the sensor test sequences
+    # the noisy-scene LC-Net: fine-tuned from it with weather and D-Net keyframes
+    cfg = composed("loopnet", ["experiment=noise"])
+    epochs, lrs = schedule(cfg)
+    assert epochs == 20 and lrs == pytest.approx([3e-4 * 0.96**k for k in (1, 2, 3)])
+    assert cfg.init_from == "checkpoints/lc_net.pt"
+    assert cfg.data.denoiser._target_ == "dlc.denoise.dnet.DNetDenoiser"
+    assert cfg.data.denoised_fraction == 0.5 and composed("loopnet", []).data.denoiser is None
+    roots = [src.root for src in cfg.data.extra_sources]
+    assert "datasets/synthetic_weather" in roots and "datasets/synthetic_sensors" in roots
+    assert {"110", "117", "50"} <= set(cfg.data.forbidden_sequences)  # bench_noise's tests
     # another scheduler: the profile's gamma is the exponential one's, so drop it
     _, lrs = schedule(
         composed("loopnet", ["trainer/scheduler=constant", "~trainer.scheduler.gamma"])

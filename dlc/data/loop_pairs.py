@@ -25,6 +25,7 @@ bag) gives one bank, split by time into a training part and a held-back part
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +38,7 @@ from torch.utils.data import Dataset
 from tqdm import tqdm
 
 from dlc.cache import cache_key
+from dlc.denoise.base import Denoiser
 from dlc.errors import DataError
 from dlc.geometry.se3 import inverse
 from dlc.io import KittiSequence
@@ -65,6 +67,8 @@ class KeyframeBank:
     pairs: np.ndarray  # (P, 2) int64 (query, cand)
     overlaps: np.ndarray  # (P,) float
     yaws: np.ndarray  # (P,) radians, candidate heading in the query frame
+    #: (K, ...) float16 inputs of the same keyframes cleaned by a denoiser first, or None
+    denoised: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.frame_ids)
@@ -76,9 +80,10 @@ class KeyframeBank:
         keep = np.asarray(keep, dtype=bool)
         new_index = np.cumsum(keep) - 1
         both = keep[self.pairs[:, 0]] & keep[self.pairs[:, 1]] if len(self.pairs) else keep[:0]
+        denoised = None if self.denoised is None else self.denoised[keep]
         return KeyframeBank(name, self.frame_ids[keep], self.poses[keep], self.times[keep],
                             self.inputs[keep], new_index[self.pairs[both]].reshape(-1, 2),
-                            self.overlaps[both], self.yaws[both])  # fmt: skip
+                            self.overlaps[both], self.yaws[both], denoised)  # fmt: skip
 
 
 def open_sequence(root: str | Path | ScanSequence, sequence: str) -> tuple[ScanSequence, str]:
@@ -94,8 +99,8 @@ def build_bank(root: str | Path | ScanSequence, sequence: str, pre: Preprocessor
                search_radius: float = 15.0, pairs_per_query: int = 10, near_radius: float = 6.0,
                far_per_query: int = 4, revisit_gap_s: float = 30.0,
                max_keyframes: int | None = None, cache_dir: str | Path | None = None,
-               seed: int = 0, progress: bool = True,
-               context_m: float = 0.0) -> KeyframeBank:  # fmt: skip
+               seed: int = 0, progress: bool = True, context_m: float = 0.0,
+               denoiser: Denoiser | None = None) -> KeyframeBank:  # fmt: skip
     """Build (or load from ``cache_dir``) the bank of ``root/sequences/<sequence>`` (or of
     ``root`` itself, a sequence with poses, named ``sequence``): keyframes every
     ``min_distance`` metres, per query ``pairs_per_query`` candidates within ``search_radius``
@@ -122,17 +127,32 @@ def build_bank(root: str | Path | ScanSequence, sequence: str, pre: Preprocessor
     cache = Path(cache_dir) if cache_dir else None
     pair_path = cache / f"looppairs_{sequence}_{pair_key}.npz" if cache else None
     input_path = cache / f"loopinputs_{sequence}_{input_key}.npz" if cache else None
+    denoised_path = None
+    if cache and denoiser is not None:
+        key = cache_key(inputs=input_key, denoiser=denoiser_key(denoiser))
+        denoised_path = cache / f"loopdenoised_{sequence}_{key}.npz"
     kf = select_keyframes(seq.poses, min_distance=min_distance)
     if max_keyframes:
         kf = kf[:max_keyframes]
     poses, times = seq.poses[kf], seq.times[kf]
     have_pairs = pair_path is not None and pair_path.exists()
     have_inputs = input_path is not None and input_path.exists()
-    clouds: list[np.ndarray] = []
-    if not (have_pairs and have_inputs):
+    have_denoised = denoiser is None or (denoised_path is not None and denoised_path.exists())
+    scans: list[np.ndarray] = []
+    if not (have_pairs and have_inputs and have_denoised):
         for i in tqdm(kf, desc=f"keyframes {sequence}", disable=not progress, leave=False):
-            clouds.append(seq[int(i)].points)
-        clouds = with_context(clouds, poses, travelled_m(poses), context_m)
+            scans.append(seq[int(i)].points)
+    clouds = with_context(scans, poses, travelled_m(poses), context_m) if scans else []
+    denoised = None
+    if denoiser is not None and have_denoised:
+        denoised = np.load(denoised_path)["inputs"]
+    elif denoiser is not None:
+        cleaned = [denoiser(c).points for c in tqdm(scans, desc=f"{denoiser.name} {sequence}",
+                                                    disable=not progress, leave=False)]  # fmt: skip
+        cleaned = with_context(cleaned, poses, travelled_m(poses), context_m)
+        denoised = np.stack([pre(c) for c in cleaned]).astype(np.float16)
+        if denoised_path is not None:
+            _save_npz(denoised_path, inputs=denoised)
     if have_inputs:
         inputs = np.load(input_path)["inputs"]
     else:
@@ -149,7 +169,20 @@ def build_bank(root: str | Path | ScanSequence, sequence: str, pre: Preprocessor
         )  # fmt: skip
         if pair_path is not None:
             _save_npz(pair_path, pairs=pairs, overlaps=ovs, yaws=yaws)
-    return KeyframeBank(sequence, kf.astype(np.int64), poses, times, inputs, pairs, ovs, yaws)
+    return KeyframeBank(sequence, kf.astype(np.int64), poses, times, inputs, pairs, ovs, yaws,
+                        denoised)  # fmt: skip
+
+
+def denoiser_key(denoiser: Denoiser) -> str:
+    """Cache key of what ``denoiser`` does: its class, its scalar settings (threshold, voxel,
+    ...) and the content of the checkpoint file it loaded (its ``source``), if any."""
+    scalar = (bool, int, float, str, type(None))
+    settings = {k: v for k, v in vars(denoiser).items()
+                if not k.startswith("_") and isinstance(v, scalar)}  # fmt: skip
+    source = Path(str(settings.pop("source", "")))
+    if source.is_file():
+        settings["checkpoint_sha1"] = hashlib.sha1(source.read_bytes()).hexdigest()
+    return cache_key(kind=type(denoiser).__name__, **settings)
 
 
 def _save_npz(path: Path, **arrays) -> None:
@@ -203,8 +236,12 @@ class LoopPairDataset(Dataset):
                  pos_threshold: float = 0.3, neg_threshold: float = 0.15,
                  pos_max_distance: float = 4.0, neg_min_distance: float = 8.0,
                  far_distance: float = 40.0, yaw_augment: bool = True, seed: int = 0,
-                 fixed: bool = False):  # fmt: skip
+                 fixed: bool = False, denoised_fraction: float = 0.0):  # fmt: skip
+        """``denoised_fraction``: the probability that the query, and independently the
+        candidate, is taken from a bank's denoised inputs (:attr:`KeyframeBank.denoised`)
+        where it has them."""
         self.banks = [b for b in banks if len(b) > 0]
+        self.denoised_fraction = float(denoised_fraction)
         self.encoder, self.yaw_cols = encoder, int(yaw_cols)
         self.epoch_size = int(epoch_size)
         self.pos_fraction, self.hard_fraction = pos_fraction, hard_fraction
@@ -246,6 +283,15 @@ class LoopPairDataset(Dataset):
             return bi, q, bj, int(rng.integers(len(self.banks[bj])))
         return bi, q, bi, int(rng.choice(far))
 
+    def _input(self, rng: np.random.Generator, bank: int, keyframe: int) -> np.ndarray:
+        """The input of one keyframe: its denoised one with ``denoised_fraction`` (no draw
+        without denoised inputs, so such runs sample as before)."""
+        b = self.banks[bank]
+        if b.denoised is not None and self.denoised_fraction > 0:
+            if rng.random() < self.denoised_fraction:
+                return b.denoised[keyframe]
+        return b.inputs[keyframe]
+
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         epoch = 0 if self.fixed else self.epoch
         rng = np.random.default_rng([self.seed, epoch, int(i)])
@@ -260,17 +306,16 @@ class LoopPairDataset(Dataset):
         else:
             p = -1
         if p >= 0:
-            b = self.banks[bi]
-            q, c = b.pairs[p]
-            xq, xc = b.inputs[q], b.inputs[c]
-            ov, yaw = float(b.overlaps[p]), float(b.yaws[p])
+            bq = bc = bi
+            q, c = self.banks[bi].pairs[p]
+            ov, yaw = float(self.banks[bi].overlaps[p]), float(self.banks[bi].yaws[p])
             label = float(u < self.pos_fraction)
         else:
             bq, q, bc, c = self._random_negative(rng, bi)
-            xq, xc = self.banks[bq].inputs[q], self.banks[bc].inputs[c]
             ov, yaw, label = 0.0, 0.0, 0.0
             if bq == bc:
                 yaw = float(relative_yaw(self.banks[bq].poses[q], self.banks[bq].poses[c]))
+        xq, xc = self._input(rng, bq, q), self._input(rng, bc, c)
         xq = xq.astype(np.float32)
         if self.yaw_augment:
             shift = int(rng.integers(self.yaw_cols))
@@ -324,6 +369,7 @@ def sequence_bank(
         max_keyframes=cfg.get("max_keyframes"),
         cache_dir=cache_dir,
         context_m=context_m,
+        denoiser=cfg.get("denoiser"),
     )  # fmt: skip
     return bank, projection
 

@@ -25,6 +25,7 @@ from dlc.data.loop_pairs import (
     sequence_bank,
     split_recording,
 )
+from dlc.denoise.base import Denoiser
 from dlc.errors import ConfigError, DataError
 from dlc.io.frame import Sequence as ScanSequence
 from dlc.keyframes import select_keyframes
@@ -99,7 +100,10 @@ class PairMining:
     :func:`dlc.data.loop_pairs.build_bank` and :class:`~dlc.data.loop_pairs.LoopPairDataset`,
     distances in metres), shared by every data node of ``configs/train/loopnet/data``.
     ``context_m`` (metres or ``auto``) is the trailing context of each keyframe's description
-    (:mod:`dlc.loop.context`), recorded in the checkpoint."""
+    (:mod:`dlc.loop.context`), recorded in the checkpoint. ``denoiser`` (a ``configs/denoiser``
+    node, built by Hydra; None: off) also gives every bank its keyframes cleaned by it, and
+    each side of a pair is taken from those with ``denoised_fraction``: LC-Net then learns
+    the keyframes the pipeline hands it after denoising as well as raw ones."""
 
     cache_dir: str | None
     min_distance: float
@@ -120,6 +124,8 @@ class PairMining:
     epoch_size: int
     val_size: int
     context_m: float | str = "auto"
+    denoiser: Denoiser | None = None
+    denoised_fraction: float = 0.5
 
     def pair_settings(self) -> dict[str, float]:
         """The :class:`~dlc.data.loop_pairs.LoopPairDataset` labelling / sampling settings."""
@@ -130,6 +136,7 @@ class PairMining:
             neg_threshold=float(self.neg_threshold),
             pos_max_distance=float(self.pos_max_distance),
             neg_min_distance=float(self.neg_min_distance),
+            denoised_fraction=float(self.denoised_fraction),
         )
 
 

@@ -25,3 +25,6 @@ val_size: 512
 context_m: 0                          # trailing context (dlc.loop.context), metres or auto
                                       # (40 m for a narrow field of view, none for 360 deg
                                       # sensors; data=narrow_fov); recorded in the checkpoint
+denoiser: null                        # a configs/denoiser node (experiment=noise: dnet): every
+                                      # bank also holds its keyframes cleaned by it (cached) ...
+denoised_fraction: 0.5                # ... and each side of a pair is taken from those with this
