@@ -1,10 +1,13 @@
 # make demo = python scripts/demo.py: the main job on the embedded synthetic default.
-# Generates suite=demo (urban 80, garden 81, corridor 82) and LC-Net's validation sequence when
-# missing, then evaluates loop closure (Table IV), runs the full system and the baselines with
+# Generates the sequences of suite=demo it runs and LC-Net's validation sequence when missing,
+# then evaluates loop closure (Table IV), runs the full system and the baselines with
 # the shipped checkpoints and prints Tables I-IV (scripts/make_tables.py), plus the denoising
 # evaluation (before/after PNGs). A failed step stops it with exit status 1, naming the step.
 dataset_root: datasets/synthetic
-sequences: ["80"]        # the urban demo sequence; ["80", "81", "82"] for all three scenes (~3x longer)
+# 80: the clear urban demo sequence, where every denoiser gives about the same ATE; 98: the same
+# world and drive in heavy falling snow (16 % of the returns are snowflakes), where denoising
+# matters. Add "81" (garden) and "82" (corridor) for the other two scenes (longer).
+sequences: ["80", "98"]
 out_dir: outputs/demo
 checkpoints: [checkpoints/denoise_net_lite.pt, checkpoints/denoise_net.pt, checkpoints/lc_net.pt]
 # Denoise-Net loss ablations (python train.py denoise -m experiment=ablation loss=...): within the
@@ -19,6 +22,10 @@ ablations:
 # make_tables configurations whose SLAM runs the demo skips for its time budget besides the
 # ablations: the paper-size D-Net (~1.5 s per keyframe; denoiser=dnet is its real-time variant).
 slow_runs: [den_dnet_full]
+# sequence -> make_tables configurations not run on it for the time budget: on the snowy 98 the
+# loop-closure ablation and the KISS-SLAM baseline, which the clear 80 already shows.
+skip_on:
+  "98": [ours_wo_loop, kiss_slam]
 # LC-Net's validation sequence: Table IV's operating thresholds are its F1max thresholds. Generated
 # when missing, with the parameters of checkpoints/README.md (LC-Net, data): a dlc.sim suite entry.
 validation:

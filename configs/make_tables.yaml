@@ -10,7 +10,8 @@ run: missing          # missing: only configurations without a finished metrics.
 format: markdown      # markdown | latex
 sensor: hdl64         # the sensor= group of every run (simulator sequences use their meta.yaml)
 common_overrides: [progress=false]   # appended to every run
-skip: []              # configurations not to run now (their cells say so), e.g. [abl_no_geo]
+skip: []              # configurations not to run now (their cells say so), e.g. [abl_no_geo];
+                      #   NAME@SEQUENCE skips NAME on that sequence only, e.g. [kiss_slam@98]
 
 # configuration name -> script (run_slam | run_baseline) + Hydra overrides
 configs:
@@ -46,7 +47,9 @@ tables:
   II:   # loop closure success / failure (accepted false loops apart)
     Ours (w/o Denoising): ours_wo_denoising
     Ours (Full): ours_full
-  III:  # denoisers and Denoise-Net loss ablations (all with loop=lcnet)
+  III:  # denoisers and Denoise-Net loss ablations (all with loop=lcnet): ATE, t_err and the
+        # quality of map.ply against the simulator's mesh.ply (dlc.eval.map_quality): the share
+        # of map points > 0.3 m from it (noise) and the mean map-to-mesh distance; n/a on real data
     none: ours_wo_denoising
     SOR: den_sor
     ROR: den_ror

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -198,10 +199,25 @@ def test_demo_fails_when_a_table_run_did_not_finish(tmp_path, monkeypatch):
     monkeypatch.setattr(demo, "generate_data", lambda cfg: {})
     monkeypatch.setattr(demo, "run_step", lambda title, args, repo: ran.append(title) or 0.0)
     cfg = demo_config(tmp_path)
-    (tmp_path / "demo" / "runs" / "loop_closure").mkdir(parents=True)
-    (tmp_path / "demo" / "runs" / "loop_closure" / "table.md").write_text("| LC-Net |\n")
+    loop_eval = tmp_path / "demo" / "runs" / "loop_closure"
+    loop_eval.mkdir(parents=True)
+    (loop_eval / "table.md").write_text("| LC-Net |\n")
+    (loop_eval / "results.json").write_text(json.dumps({"sequences": ["80", "98"]}))
     with pytest.raises(demo.StepFailed) as failed:
         demo.run(cfg, scripts=REPO / "scripts")
     assert ran == ["4/5 full system, baselines, Tables I-IV"]  # step 3 reused its table
-    assert "4/5 full system" in str(failed.value.code) and "ours_full on 80" in failed.value.code
+    assert "4/5 full system" in str(failed.value.code) and "ours_full on 98" in failed.value.code
     assert "abl_no_geo" not in failed.value.code  # skipped configurations are documented n/a
+    assert "kiss_slam on 80" in failed.value.code and "kiss_slam on 98" not in failed.value.code
+
+
+def test_demo_reruns_a_loop_evaluation_without_every_sequence(tmp_path):
+    """Step 3 reuses an evaluation only when its results.json covers every demo sequence (an
+    older demo's, on 80 alone, would leave Table IV without 98)."""
+    path = tmp_path / "loop_closure"
+    path.mkdir()
+    (path / "table.md").write_text("| LC-Net |\n")
+    assert not demo.loop_eval_done(path, ["80", "98"])  # no results.json
+    (path / "results.json").write_text(json.dumps({"sequences": ["80"]}))
+    assert not demo.loop_eval_done(path, ["80", "98"])
+    assert demo.loop_eval_done(path, ["80"])

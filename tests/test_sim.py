@@ -172,13 +172,22 @@ def test_suite_default_08_revisits_only_in_the_opposite_direction():
     assert rev.frames(SAME) == 0
 
 
-@pytest.mark.parametrize("name", ["80", "81", "82"])
+@pytest.mark.parametrize("name", ["80", "81", "82", "98"])
 def test_demo_sequences_have_both_kinds_of_revisit(name):
     cfg = sequence_config(base_config(), load_option("suite", "demo")["sequences"][name])
     _, traj, sensor = build_trajectory(cfg)
     times = frame_times(cfg, sensor)
     rev = find_revisits(traj.poses(times), times)
     assert rev.events(SAME) >= 1 and rev.events(OPPOSITE) >= 1
+
+
+def test_demo_98_is_80_in_snow():
+    """The demo's noisy sequence: 80's world and drive (same entry) plus falling snow only."""
+    entries = load_option("suite", "demo")["sequences"]
+    snowy = dict(entries["98"])
+    assert snowy.pop("noise") == {"weather": {"rate": 0.3, "range_scale_m": 6.0,
+                                              "intensity": [0.0, 0.04]}}  # fmt: skip
+    assert snowy == entries["80"]
 
 
 def test_trajectory_respects_vehicle_limits_and_imu_matches_poses():

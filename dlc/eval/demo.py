@@ -1,15 +1,18 @@
 """``make demo``: the main job on the embedded synthetic default, end to end
 (``scripts/demo.py``, ``configs/demo.yaml``).
 
-1. generate ``suite=demo`` (one short sequence per scene) unless it is already there;
+1. generate the ``suite=demo`` sequences it runs (the clear urban 80 and 98, the same world and
+   drive in heavy falling snow) unless they are already there;
 2. generate LC-Net's validation sequence (``validation``: ``datasets/synthetic_loop/19``, whose
    F1max thresholds are Table IV's operating points) unless it is already there;
 3. evaluate loop closure for Table IV (``scripts/eval_loop_closure.py``): LC-Net and Scan
-   Context, each on the raw keyframes and on the real-time D-Net's (``denoiser=dnet``);
+   Context, each on the raw keyframes and on the real-time D-Net's (``denoiser=dnet``), on
+   every demo sequence;
 4. run the full system (Denoise-Net + LC-Net + GTSAM), its ablations and the baselines
-   (KISS-ICP, KISS-SLAM) on it with the shipped checkpoints, and print Tables I-IV
-   (``scripts/make_tables.py``; the SLAM runs of the D-Net loss ablations and of the
-   paper-size D-Net are skipped to keep the time budget: their cells say so);
+   (KISS-ICP, KISS-SLAM) on them with the shipped checkpoints, and print Tables I-IV
+   (``scripts/make_tables.py``; to keep the time budget the SLAM runs of the D-Net loss
+   ablations and of the paper-size D-Net are skipped, and on a sequence of ``skip_on`` the
+   configurations it names: their cells say so);
 5. evaluate the denoisers, and the loss-ablation checkpoints that are present, on its local
    maps (``scripts/eval_denoise.py``: table, before/after PNGs).
 
@@ -32,6 +35,7 @@ from rich.console import Console
 
 from dlc.config_path import config_dir
 from dlc.errors import ConfigError
+from dlc.eval.paper_tables import skip_entry
 from dlc.sim import base_config, generate_sequence, generate_suite, sequence_config
 
 console = Console()
@@ -89,7 +93,7 @@ def loop_eval_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
 
 def tables_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
     """``scripts/make_tables.py`` arguments: the demo sequences, Table IV from step 3's
-    evaluation, the loss ablations' SLAM rows skipped."""
+    evaluation, the skipped SLAM runs (:func:`skipped_configurations`)."""
     table_configs = set(OmegaConf.load(config_dir() / "make_tables.yaml").configs)
     return [
         f"dataset_root={cfg.dataset_root}",
@@ -102,23 +106,37 @@ def tables_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
 
 
 def skipped_configurations(cfg: DictConfig, table_configs: set[str]) -> list[str]:
-    """The make_tables configurations the demo skips (the loss ablations' and ``slow_runs``'
-    SLAM runs)."""
-    return [k for k in [*cfg.ablations, *cfg.slow_runs] if k in table_configs]
+    """make_tables' ``skip`` entries of the demo: the loss ablations' and ``slow_runs``' SLAM
+    runs, and ``NAME@SEQUENCE`` for the configurations ``skip_on`` names on a demo sequence."""
+    skip = [k for k in [*cfg.ablations, *cfg.slow_runs] if k in table_configs]
+    sequences = {str(s) for s in cfg.sequences}
+    for sequence, names in (cfg.get("skip_on") or {}).items():
+        if str(sequence) in sequences:
+            skip += [f"{k}@{sequence}" for k in names if k in table_configs]
+    return skip
 
 
 def unfinished_runs(cfg: DictConfig, out: Path, sequences: list[str]) -> list[str]:
     """``<config> on <sequence>`` for every run Tables I-III need, not skipped, whose folder
     does not hold a finished run (``metrics.json`` with ``status: ok``)."""
     tables = OmegaConf.load(config_dir() / "make_tables.yaml")
-    skipped = set(skipped_configurations(cfg, set(tables.configs)))
-    needed = sorted({n for t in ("I", "II", "III") for n in tables.tables[t].values()} - skipped)
+    skipped = skipped_configurations(cfg, set(tables.configs))
+    needed = sorted({n for t in ("I", "II", "III") for n in tables.tables[t].values()})
     return [
         f"{name} on {s} (see {out / 'runs' / s / name / 'stdout.log'})"
         for s in sequences
         for name in needed
-        if not run_ok(out / "runs" / s / name)
+        if not skip_entry(skipped, s, name) and not run_ok(out / "runs" / s / name)
     ]
+
+
+def loop_eval_done(path: Path, sequences: list[str]) -> bool:
+    """Whether the loop-closure evaluation in ``path`` finished (``table.md``) and covered
+    every one of ``sequences`` (its ``results.json``), so step 3 can reuse it."""
+    results = path / "results.json"
+    if not ((path / "table.md").is_file() and results.is_file()):
+        return False
+    return set(sequences) <= {str(s) for s in json.loads(results.read_text()).get("sequences", [])}
 
 
 def run_ok(path: Path) -> bool:
@@ -144,10 +162,11 @@ def denoise_overrides(cfg: DictConfig, out: Path, seq_list: str, repo: Path) -> 
 
 
 def generate_data(cfg: DictConfig) -> dict[str, float]:
-    """Steps 1 and 2: the demo suite and the validation sequence; seconds per step."""
-    console.rule("1/5 synthetic demo suite")
+    """Steps 1 and 2: the demo sequences and the validation sequence; seconds per step."""
+    console.rule("1/5 synthetic demo sequences")
     t0 = time.perf_counter()
-    generate_suite("demo", base_config(), root=cfg.dataset_root, threads=int(cfg.threads))
+    generate_suite("demo", base_config(), root=cfg.dataset_root, threads=int(cfg.threads),
+                   only=[str(s) for s in cfg.sequences])  # fmt: skip
     times = {"generate": time.perf_counter() - t0}
     console.rule("2/5 LC-Net validation sequence (Table IV thresholds)")
     t0 = time.perf_counter()
@@ -176,7 +195,7 @@ def run(cfg: DictConfig, scripts: Path) -> dict[str, float]:
     seq_list = "[" + ",".join(sequences) + "]"
     times = generate_data(cfg)
     title = "3/5 loop-closure evaluation (Table IV)"
-    if (out / "runs" / "loop_closure" / "table.md").is_file():
+    if loop_eval_done(out / "runs" / "loop_closure", sequences):
         console.rule(title)
         console.print(f"found {out / 'runs' / 'loop_closure' / 'table.md'}")
     else:

@@ -5,6 +5,8 @@ Each configuration runs once per sequence into ``runs_dir/<sequence>/<config>/``
 (``scripts/run_slam.py`` or ``scripts/run_baseline.py``, as subprocesses from the checkout);
 Table IV comes from ``scripts/eval_loop_closure.py``. :func:`make_tables` writes ``tables.md``
 (or ``tables.tex``) and ``cells.json`` (every cell -> the run directory it came from).
+Table III adds the quality of each run's ``map.ply`` against the simulator's ``mesh.ply``
+(:mod:`dlc.eval.map_quality`).
 """
 
 from __future__ import annotations
@@ -13,23 +15,28 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 from omegaconf import DictConfig
 from rich.console import Console
 
 from dlc.errors import ConfigError
+from dlc.eval.map_quality import NOISE_DISTANCE_M, map_quality
 from dlc.eval.odometry import errors_by_length, kitti_segment_errors
 from dlc.eval.script_config import sequence_name
 from dlc.eval.slam_loops import loop_closure_counts
 from dlc.eval.tables import Table, fmt_number
 from dlc.io import KittiSequence
-from dlc.io.kitti import read_poses
+from dlc.io.kitti import read_poses, write_pose_matrix_file
 
 console = Console()
 #: ``configs.<name>.script`` -> the script that runs it
 RUN_SCRIPTS = {"run_slam": "run_slam.py", "run_baseline": "run_baseline.py"}
+#: Table III's columns per sequence: localisation error, then map quality
+TABLE_III_COLUMNS = ("ATE [cm]", "t_err [%]", "map noise [%]", "map-mesh [cm]")
 
 
 def finished(path: Path, frames: int) -> bool:
@@ -57,8 +64,8 @@ def run_configuration(
         return out, None
     if cfg.run == "none":
         return out, "not run (run=none)"
-    if name in (cfg.skip or []):
-        return out, f"skipped (skip={name}); run scripts/make_tables.py without it"
+    if entry := skip_entry(cfg.skip or [], sequence, name):
+        return out, f"skipped (skip={entry}); run scripts/make_tables.py without it"
     required = spec.get("requires")  # optional per configuration
     if required and not (repo / required).is_file() and not Path(required).is_file():
         return out, f"needs {required}"
@@ -89,6 +96,13 @@ def run_configuration(
         return out, f"failed ({tail[0][:120]}); see {out / 'stdout.log'}"
     console.print(f"    done in {time.perf_counter() - t0:.0f} s")
     return out, None
+
+
+def skip_entry(skip: Iterable[str], sequence: str, name: str) -> str | None:
+    """The entry of ``skip`` that keeps configuration ``name`` from running on ``sequence``:
+    ``name`` (every sequence) or ``name@sequence`` (that one only); None when none does."""
+    entries = set(skip)
+    return next((e for e in (name, f"{name}@{sequence}") if e in entries), None)
 
 
 def segment_error_cm(path: Path, sequence: KittiSequence, length_m: float = 200.0):
@@ -156,23 +170,55 @@ def table_two(cfg, sequences, results, seqs) -> Table:
     return table
 
 
-def table_three(cfg, sequences, results) -> Table:
-    header = ["denoiser"] + [f"{m} {s}" for s in sequences for m in ("ATE [cm]", "t_err [%]")]
-    table = Table("Table III: localisation error by denoiser and Denoise-Net loss", header)
+def map_quality_cells(path: Path, sequence: KittiSequence) -> list[str]:
+    """Table III's map-quality cells of the run in ``path``: the share of its ``map.ply``
+    points farther than :data:`~dlc.eval.map_quality.NOISE_DISTANCE_M` from the sequence's
+    ``mesh.ply`` (%) and their mean distance to it (cm); "n/a" without a mesh (real data),
+    a map or ground-truth poses."""
+    needed = (sequence.path / "mesh.ply", path / "map.ply")
+    if sequence.poses is None or not all(p.is_file() for p in needed):
+        return ["n/a", "n/a"]
+    with tempfile.TemporaryDirectory() as tmp:
+        # map_quality reads poses_kitti.txt as it is, but a KITTI-layout run writes it in the
+        # camera frame: hand it the LiDAR-frame poses, the frame of map.ply and of the mesh.
+        write_pose_matrix_file(
+            Path(tmp) / "poses_kitti.txt", read_poses(path / "poses_kitti.txt", sequence.tr)
+        )
+        (Path(tmp) / "map.ply").symlink_to((path / "map.ply").resolve())
+        quality = map_quality(tmp, sequence.path, sequence.poses)
+    if quality.points == 0:
+        return ["n/a", "n/a"]
+    return [
+        fmt_number(quality.noise_share, 1, 100.0),
+        fmt_number(quality.mean_distance_m, 1, 100.0),
+    ]
+
+
+def table_three(cfg, sequences, results, seqs) -> Table:
+    header = ["denoiser"] + [f"{m} {s}" for s in sequences for m in TABLE_III_COLUMNS]
+    title = "Table III: localisation error and map quality by denoiser and Denoise-Net loss"
+    table = Table(title, header)
     for label, name in cfg.tables.III.items():
         cells, sources = [label], {}
         for s in sequences:
             path, problem, metrics = results[(s, name)]
             if problem:
-                cells += ["n/a", "n/a"]
+                cells += ["n/a"] * len(TABLE_III_COLUMNS)
                 table.notes.append(f"{label} on {s}: {problem}")
                 continue
             cells += [
                 fmt_number(metrics.get("ate_rmse_m"), 1, 100.0),
                 fmt_number(metrics.get("t_err_pct"), 2),
+                *map_quality_cells(path, seqs[s]),
             ]
-            sources.update({f"{m} {s}": str(path) for m in ("ATE [cm]", "t_err [%]")})
+            sources.update({f"{m} {s}": str(path) for m in TABLE_III_COLUMNS})
         table.add_row(cells, sources)
+    table.notes.append(
+        f"map noise: share of the run's map.ply points farther than {NOISE_DISTANCE_M} m from "
+        "the simulator's mesh.ply (snow, glass ghosts, outliers the denoiser left), the map "
+        "moved by the trajectory's alignment to ground truth that ATE uses; map-mesh: mean "
+        "distance of all map points to the mesh; n/a without mesh.ply (real data) or map.ply"
+    )
     return table
 
 
@@ -233,7 +279,7 @@ def make_tables(cfg: DictConfig, scripts: Path) -> str:
     tables = [
         table_one(cfg, sequences, results, seqs),
         table_two(cfg, sequences, results, seqs),
-        table_three(cfg, sequences, results),
+        table_three(cfg, sequences, results, seqs),
     ]
     four, four_source = table_four(cfg, scripts)
     body = "\n".join(t.render(cfg.format) for t in tables)
