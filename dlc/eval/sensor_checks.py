@@ -39,8 +39,12 @@ from dlc.slam.outputs import read_loops
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _script(name: str, args: Sequence[str], log: Path) -> None:
-    """Run ``scripts/<name>.py args`` from the checkout; its output goes to ``log``."""
+def run_script(name: str, args: Sequence[str], log: Path) -> None:
+    """Run ``scripts/<name>.py args`` from the checkout; its output goes to ``log``.
+
+    Raises:
+        DataError: the script failed (names ``log`` and the last line of its output).
+    """
     cmd = [sys.executable, str(REPO / "scripts" / f"{name}.py"), *args]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True)
@@ -51,26 +55,58 @@ def _script(name: str, args: Sequence[str], log: Path) -> None:
         raise DataError(log, f"{name} failed: {tail[0][:200]}")
 
 
+def require_sequences(root: Path, sequences: Sequence[str], note: str = "") -> None:
+    """Refuse test sequences missing under ``root``, naming the ``configs/suite`` option that
+    writes them (``note`` is appended to the message).
+
+    Raises:
+        ConfigError: some of ``sequences`` have no folder under ``root/sequences``.
+    """
+    missing = [s for s in sequences if not (root / "sequences" / s).is_dir()]
+    if missing:
+        suite = suite_for_root(root)
+        make = (f"python scripts/make_synthetic.py suite={suite}" if suite else
+                "generate them (no configs/suite option writes there)")  # fmt: skip
+        raise ConfigError(f"{root}/sequences lacks {missing}: {make}{note}")
+
+
+def loop_eval_args(cfg: DictConfig, root: Path, sequences: Sequence[str], out: Path, *,
+                   denoisers: Sequence[str] = ("none",),
+                   extra: Sequence[str] = ()) -> list[str]:  # fmt: skip
+    """eval_loop_closure's command line: ``cfg.loops`` on ``sequences`` with ``denoisers``,
+    then ``extra`` and ``cfg.loop_eval_overrides`` (of a key given twice, the later wins)."""
+    args = [f"dataset.root={root}", f"sequences=[{','.join(sequences)}]",
+            f"loops=[{','.join(str(x) for x in cfg.loops)}]",
+            f"denoisers=[{','.join(str(x) for x in denoisers)}]", "progress=false",
+            f"out_dir={out}"]  # fmt: skip
+    if cfg.lcnet_checkpoint:
+        args.append(f"lcnet_checkpoint={Path(str(cfg.lcnet_checkpoint)).resolve()}")
+    return [*args, *extra, *cfg.loop_eval_overrides]
+
+
 def loop_eval(cfg: DictConfig, root: Path, sequences: list[str], out: Path) -> dict:
     """eval_loop_closure's ``results`` of ``cfg.loops`` on ``sequences`` (per-sensor
     thresholds)."""
-    args = [f"dataset.root={root}", f"sequences=[{','.join(sequences)}]",
-            f"loops=[{','.join(str(x) for x in cfg.loops)}]", "denoisers=[none]",
-            "progress=false", f"out_dir={out}"]  # fmt: skip
-    if cfg.lcnet_checkpoint:
-        args.append(f"lcnet_checkpoint={Path(str(cfg.lcnet_checkpoint)).resolve()}")
-    _script("eval_loop_closure", [*args, *cfg.loop_eval_overrides], out / "stdout.log")
+    run_script("eval_loop_closure", loop_eval_args(cfg, root, sequences, out), out / "stdout.log")
     return json.loads((out / "results.json").read_text())["results"]
+
+
+def slam_args(cfg: DictConfig, root: Path, sequence: str, out: Path,
+              overrides: Sequence[str]) -> list[str]:  # fmt: skip
+    """run_slam's command line: ``pipeline=full`` on ``root``'s ``sequence`` into ``out`` with
+    ``overrides`` (and ``cfg.lcnet_checkpoint`` as LC-Net's weights when set)."""
+    args = ["dataset=synthetic", f"dataset.root={root}", f"dataset.sequence='{sequence}'",
+            "pipeline=full", f"out_dir={out}", "overwrite=true", "progress=false",
+            "plots=false", *overrides]  # fmt: skip
+    if cfg.lcnet_checkpoint:
+        args.append(f"loop.checkpoint={Path(str(cfg.lcnet_checkpoint)).resolve()}")
+    return args
 
 
 def slam_loops(cfg: DictConfig, root: Path, sequence: str, out: Path) -> dict:
     """Accepted loops of a ``pipeline=full`` run and the farthest apart (ground truth, m)."""
-    args = ["dataset=synthetic", f"dataset.root={root}", f"dataset.sequence='{sequence}'",
-            "pipeline=full", f"out_dir={out}", "overwrite=true", "progress=false",
-            "plots=false", *cfg.slam_overrides]  # fmt: skip
-    if cfg.lcnet_checkpoint:
-        args.append(f"loop.checkpoint={Path(str(cfg.lcnet_checkpoint)).resolve()}")
-    _script("run_slam", args, out / "stdout.log")
+    run_script("run_slam", slam_args(cfg, root, sequence, out, cfg.slam_overrides),
+               out / "stdout.log")  # fmt: skip
     accepted = [r for r in read_loops(out / "loops.csv") if r.accepted]
     dists = [r.gt_distance_m for r in accepted if r.gt_distance_m is not None]
     far = [d for d in dists if d > float(cfg.targets.max_loop_distance_m)]
@@ -142,15 +178,7 @@ def run(cfg: DictConfig) -> dict:
     """The checks of ``configs/bench_sensors.yaml``; returns what ``results.json`` holds."""
     root = Path(str(cfg.root)).resolve()
     sequences = [sequence_name(s) for s in cfg.sequences]
-    missing = [s for s in sequences if not (root / "sequences" / s).is_dir()]
-    if missing:
-        suite = suite_for_root(root)
-        make = (f"python scripts/make_synthetic.py suite={suite}" if suite else
-                "generate them (no configs/suite option writes there)")  # fmt: skip
-        raise ConfigError(
-            f"{root}/sequences lacks {missing}: {make} (and suite=sensors for the validation "
-            "sequences)"
-        )
+    require_sequences(root, sequences, " (and suite=sensors for the validation sequences)")
     if {"lcnet", "scancontext"} - {str(x) for x in cfg.loops}:
         raise ConfigError(f"loops={list(cfg.loops)} must hold lcnet and scancontext")
     out_dir = Path(str(cfg.out_dir)).resolve()
