@@ -1,4 +1,5 @@
-# The noisy-scene test sequences of scripts/bench_noise.py: falling snow and rain at several
+# The noisy-scene test sequences of scripts/bench_noise.py (10 Hz sweeps with motion distortion, as
+# the sensors record them): falling snow and rain at several
 # rates and glass-dense streets and corridors, on four sensors, each route a loop around a block,
 # its first street again (same-direction revisits) and back down it after a U-turn
 # (opposite-direction revisits). Nothing is trained, calibrated or chosen on them: choices are
@@ -6,7 +7,7 @@
 # other. 110 / 111 / 112 are one world and route (seed 8110) at snow rates 0 / 0.1 / 0.3 (the
 # simulator draws weather after every other effect, so only the snow differs): the clear
 # reference and the rate curve of bench_noise's plot.
-#   python scripts/make_synthetic.py suite=noise_test      (~1,000 frames, a few minutes)
+#   python scripts/make_synthetic.py suite=noise_test      (~4,600 frames, about a minute)
 # Weather: rate = P(particle) per ray that meets a surface, range ~ the sensor's min_range + Exp(range_scale_m)
 # (configs/noise/default.yaml); rain is denser near the sensor and darker than snow.
 name: noise_test
@@ -17,9 +18,7 @@ sequences:
     sensor: hdl64
     seed: 8110
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
   "111":   # light snow
@@ -27,9 +26,7 @@ sequences:
     sensor: hdl64
     seed: 8110
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
     noise:
@@ -39,9 +36,7 @@ sequences:
     sensor: hdl64
     seed: 8110
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
     noise:
@@ -51,9 +46,7 @@ sequences:
     sensor: vlp32c
     seed: 8113
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0], [0, 1], [0, 0]]
     noise:
@@ -63,9 +56,8 @@ sequences:
     sensor: ouster64
     seed: 8114
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0, columns: 512}
+    sensor_overrides: {columns: 512}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [25.0, 35.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
     noise:
@@ -75,9 +67,7 @@ sequences:
     sensor: vlp16
     seed: 8115
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0], [0, 1], [0, 0]]
     noise:
@@ -87,9 +77,7 @@ sequences:
     sensor: hdl64
     seed: 8116
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0], shop_glass_prob: 0.95, curtain_glass_prob: 0.8}
     route: [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0], [0, 1], [0, 0]]
   "117":   # glass-dense corridor
@@ -97,8 +85,7 @@ sequences:
     sensor: ouster64
     seed: 8117
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0, columns: 512}
+    sensor_overrides: {columns: 512}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [20.0, 30.0], glass_wall_prob: 0.95}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]

@@ -12,9 +12,7 @@ sequences:
     sensor: hdl64
     seed: 8100
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0], [0, 1], [0, 0]]
     noise:
@@ -24,9 +22,7 @@ sequences:
     sensor: vlp32c
     seed: 8101
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
     noise:
@@ -36,9 +32,8 @@ sequences:
     sensor: ouster64
     seed: 8102
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0, columns: 512}
+    sensor_overrides: {columns: 512}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [25.0, 35.0]}
     route: [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0], [0, 1], [0, 0]]
     noise:
@@ -48,9 +43,8 @@ sequences:
     sensor: ouster64
     seed: 8103
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0, columns: 512}
+    sensor_overrides: {columns: 512}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0], shop_glass_prob: 0.95, curtain_glass_prob: 0.8}
     route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
   "104":   # glass-dense corridor
@@ -58,8 +52,6 @@ sequences:
     sensor: hdl64
     seed: 8104
     frames: route
-    motion_distortion: false
     gps: {enabled: false}
-    sensor_overrides: {rate_hz: 5.0}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [20.0, 30.0], glass_wall_prob: 0.95}
     route: [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0], [0, 1], [0, 0]]

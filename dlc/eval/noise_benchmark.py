@@ -53,7 +53,6 @@ from dlc.eval.sensor_checks import (
     slam_args,
 )
 from dlc.eval.slam_loops import loop_closure_counts
-from dlc.geometry.se3 import lidar_to_cam
 from dlc.io import KittiSequence
 from dlc.markdown import markdown_table
 from dlc.slam.outputs import read_loops
@@ -144,8 +143,7 @@ def system_run(cfg: DictConfig, seq: KittiSequence, denoiser: str, out: Path) ->
     rv = cfg.revisit
     counts = loop_closure_counts(out, seq.poses, seq.times, rv.max_distance_m, rv.min_time_gap_s,
                                  rv.tolerance_m)  # fmt: skip
-    # map_quality aligns with poses_kitti.txt, which is in the ground truth file's (camera) frame
-    quality = map_quality(out, seq.path, lidar_to_cam(seq.poses, seq.tr))
+    quality = map_quality(out, seq)
     metrics = json.loads((out / "metrics.json").read_text())
     return {"accepted": len(dists), "true": sum(d is not None and d <= far for d in dists),
             "false": sum(d is not None and d > far for d in dists),

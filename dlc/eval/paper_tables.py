@@ -15,7 +15,6 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -30,7 +29,7 @@ from dlc.eval.script_config import sequence_name
 from dlc.eval.slam_loops import loop_closure_counts
 from dlc.eval.tables import Table, fmt_number
 from dlc.io import KittiSequence
-from dlc.io.kitti import read_poses, write_pose_matrix_file
+from dlc.io.kitti import read_poses
 
 console = Console()
 #: ``configs.<name>.script`` -> the script that runs it
@@ -178,14 +177,7 @@ def map_quality_cells(path: Path, sequence: KittiSequence) -> list[str]:
     needed = (sequence.path / "mesh.ply", path / "map.ply")
     if sequence.poses is None or not all(p.is_file() for p in needed):
         return ["n/a", "n/a"]
-    with tempfile.TemporaryDirectory() as tmp:
-        # map_quality reads poses_kitti.txt as it is, but a KITTI-layout run writes it in the
-        # camera frame: hand it the LiDAR-frame poses, the frame of map.ply and of the mesh.
-        write_pose_matrix_file(
-            Path(tmp) / "poses_kitti.txt", read_poses(path / "poses_kitti.txt", sequence.tr)
-        )
-        (Path(tmp) / "map.ply").symlink_to((path / "map.ply").resolve())
-        quality = map_quality(tmp, sequence.path, sequence.poses)
+    quality = map_quality(path, sequence)
     if quality.points == 0:
         return ["n/a", "n/a"]
     return [
