@@ -12,8 +12,12 @@ lcnet_checkpoint: null            # null: configs/loop/lcnet.yaml's checkpoints/
 val_sequence: none                # F1max and recall@1 need no operating threshold
 loop_eval_overrides: []           # more eval_loop_closure overrides (they win), e.g.
                                   # ["denoisers=[none,dnet]"]
+# What each denoiser of `denoisers` keeps of the keyframes' real and noise points, by range band
+# (dlc.eval.removal_by_range; every `every`-th keyframe); null: skip
+removal: {every: 5}
 # System level: run_slam pipeline=full loop=lcnet, once per denoiser, into out_dir/slam/<seq>/<d>
 slam: true
+slam_sequences: null              # null: every sequence; or a subset, e.g. [112,117]
 slam_denoisers: [none, dror, sor, ror, dnet]
 slam_overrides: [loop=lcnet]      # appended to every run (denoiser=<d> comes after them)
 run: missing                      # missing: reuse finished runs of the same command line | all

@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 import yaml
 from omegaconf import OmegaConf
@@ -191,3 +192,40 @@ def test_a_finished_evaluation_of_the_same_command_is_reused(tmp_path, monkeypat
     cfg.run = "all"  # or a partial one, or another command line: it runs again
     nb.detector_level(cfg, tmp_path, ["111"], out)
     assert len(ran) == 1 and ran[0][0] == "eval_loop_closure" and ran[0][1] == args
+
+
+def test_removal_by_range_counts_by_hand():
+    """Two keyframes of four points each (real at 5 m and 30 m, noise at 5 m and 50 m) and a
+    denoiser that keeps what lies within 20 m: its shares per band, computed by hand."""
+    from dlc.denoise.base import Denoiser
+    from dlc.eval.removal_by_range import band_names, kept_by_range, kept_table
+    from dlc.io.frame import Frame
+    from dlc.io.labels import CLEAN, WEATHER
+
+    class Near(Denoiser):
+        name = "near"
+
+        def filter(self, points):
+            return np.linalg.norm(points[:, :3], axis=1) < 20.0, None, None
+
+    points = np.array([[5, 0, 0, 0], [30, 0, 0, 0], [0, 5, 0, 0], [0, 50, 0, 0]], np.float32)
+    labels = np.array([CLEAN, CLEAN, WEATHER, WEATHER], np.uint32)
+    poses = np.stack([np.eye(4), np.eye(4)])
+    poses[1, 0, 3] = 3.0  # 3 m apart: two keyframes
+    frames = [Frame(index=i, time=float(i), points=points, labels=labels) for i in range(2)]
+
+    class Seq:
+        path = "seq"
+
+        def __init__(self):
+            self.poses = poses
+
+        def __getitem__(self, i):
+            return frames[i]
+
+    out = kept_by_range(Seq(), {"near": Near()}, every=1)
+    assert band_names() == ["0-10 m", "10-20 m", "20-40 m", "> 40 m"]
+    assert out["points"] == {"clean": [2, 0, 2, 0], "noise": [2, 0, 0, 2]}
+    assert out["near"]["clean"] == [1.0, None, 0.0, None]
+    assert out["near"]["noise"] == [1.0, None, None, 0.0]
+    assert "| near | 100 % | - | 0 % | - | 100 % | - | - | 0 % |" in kept_table(out)

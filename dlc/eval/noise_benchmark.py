@@ -41,9 +41,10 @@ from omegaconf import DictConfig, OmegaConf
 from dlc.cache import cache_key
 from dlc.config_path import config_dir
 from dlc.errors import ConfigError, DataError
-from dlc.eval.loop_closure import method_label
+from dlc.eval.loop_closure import build_denoiser, method_label
 from dlc.eval.map_quality import map_quality
 from dlc.eval.paper_tables import finished
+from dlc.eval.removal_by_range import kept_by_range, kept_table
 from dlc.eval.script_config import sequence_name
 from dlc.eval.sensor_checks import (
     checks_table,
@@ -294,6 +295,16 @@ def plot_noise_rates(path: Path, per_sequence: Mapping[str, Mapping]) -> Path | 
     return path
 
 
+def removal_level(cfg: DictConfig, seqs: Mapping[str, KittiSequence],
+                  per_sequence: dict[str, dict]) -> None:  # fmt: skip
+    """Per sequence, what each of ``cfg.denoisers`` keeps of its keyframes' real and noise
+    points by range band (every ``cfg.removal.every``-th keyframe), into ``"removal"``."""
+    built = {d: build_denoiser(str(d)) for d in cfg.denoisers if str(d) != "none"}
+    print(f"removal by range: {list(built)}, every {cfg.removal.every}th keyframe", flush=True)
+    for s, seq in seqs.items():
+        per_sequence[s]["removal"] = kept_by_range(seq, built, int(cfg.removal.every))
+
+
 def report(per_sequence: Mapping[str, Mapping], checked: Sequence[Mapping]) -> str:
     """``results.md``: the sequences, a detector table per sequence, the system table and the
     checks."""
@@ -303,6 +314,14 @@ def report(per_sequence: Mapping[str, Mapping], checked: Sequence[Mapping]) -> s
     for s, r in per_sequence.items():
         parts += [f"### {s} ({r['sensor']}, {r['noise']['kind']})", "",
                   detector_table(r["detectors"])]  # fmt: skip
+    if any(r.get("removal") for r in per_sequence.values()):
+        parts += ["## What each denoiser keeps, by range", "",
+                  "Share of the keyframe scans' real and noise points kept (simulator labels).",
+                  ""]  # fmt: skip
+        for s, r in per_sequence.items():
+            if r.get("removal"):
+                parts += [f"### {s} ({r['sensor']}, {r['noise']['kind']})", "",
+                          kept_table(r["removal"])]  # fmt: skip
     if any(r.get("slam") for r in per_sequence.values()):
         parts += ["## System level (pipeline=full, loop=lcnet)", "", system_table(per_sequence)]
     parts += ["## Checks", "", checks_table(checked)]
@@ -334,10 +353,14 @@ def run(cfg: DictConfig) -> dict:
         detectors = {label: {"f1_max": m[s]["f1_max"], "recall_at_1": m[s]["recall_at_1"]}
                      for label, m in loops.items() if s in m}  # fmt: skip
         per_sequence[s] = {"sensor": noise[s]["sensor"], "noise": noise[s], "detectors": detectors}
+    if cfg.removal:
+        removal_level(cfg, seqs, per_sequence)
     if cfg.slam:
         denoisers = [str(d) for d in cfg.slam_denoisers]
-        print(f"system level: run_slam denoiser={denoisers} on {sequences} ...", flush=True)
-        for s in sequences:
+        slam_seqs = sequences if cfg.slam_sequences is None else [
+            s for s in (sequence_name(x) for x in cfg.slam_sequences) if s in seqs]  # fmt: skip
+        print(f"system level: run_slam denoiser={denoisers} on {slam_seqs} ...", flush=True)
+        for s in slam_seqs:
             per_sequence[s]["slam"] = {d: system_run(cfg, seqs[s], d, out_dir / "slam" / s / d)
                                        for d in denoisers}  # fmt: skip
     checked = checks(per_sequence, cfg.targets, [str(c) for c in cfg.classical])
