@@ -22,10 +22,13 @@ ablations:
 # make_tables configurations whose SLAM runs the demo skips for its time budget besides the
 # ablations: the paper-size D-Net (~1.5 s per keyframe; denoiser=dnet is its real-time variant).
 slow_runs: [den_dnet_full]
-# sequence -> make_tables configurations not run on it for the time budget: on the snowy 98 the
-# loop-closure ablation and the KISS-SLAM baseline, which the clear 80 already shows.
+# sequence -> make_tables configurations not run on it for the time budget (ten SLAM runs, about
+# the eight of the demo when it ran 80 alone): the classical filters of Table III where they
+# change nothing, on the clear 80 (they are compared on 98, where the noise is), and on the snowy
+# 98 the loop-closure ablation and the baselines, which 80 already shows.
 skip_on:
-  "98": [ours_wo_loop, kiss_slam]
+  "80": [den_sor, den_ror, den_dror]
+  "98": [ours_wo_loop, kiss_icp, kiss_slam]
 # LC-Net's validation sequence: Table IV's operating thresholds are its F1max thresholds. Generated
 # when missing, with the parameters of checkpoints/README.md (LC-Net, data): a dlc.sim suite entry.
 validation:

@@ -90,10 +90,22 @@ def test_demo_hands_each_script_overrides_it_accepts(tmp_path):
         den = compose("eval_denoise", overrides=denoise_overrides(demo, tmp_path, seq_list, REPO))
     assert list(tables.sequences) == [80, 98]
     assert {k.split("@")[0] for k in tables.skip} <= set(tables.configs)
-    # on the snowy 98 the runs the clear 80 already shows are skipped, Table III's are not
-    assert {"ours_wo_loop@98", "kiss_slam@98"} <= set(tables.skip)
-    kept = ["ours_full", "ours_wo_denoising", "den_dror", "den_sor", "den_ror", "kiss_icp"]
-    assert not any(skip_entry(tables.skip, s, k) for s in ("80", "98") for k in kept)
+    # on the snowy 98 the runs the clear 80 already shows are skipped, Table III's filters run
+    # there only: ten SLAM runs in all
+    assert {"ours_wo_loop@98", "kiss_icp@98", "kiss_slam@98"} <= set(tables.skip)
+    assert {"den_dror@80", "den_sor@80", "den_ror@80"} <= set(tables.skip)
+    kept = {
+        "80": ["ours_full", "ours_wo_denoising", "ours_wo_loop", "kiss_icp", "kiss_slam"],
+        "98": ["ours_full", "ours_wo_denoising", "den_dror", "den_sor", "den_ror"],
+    }
+    assert not any(skip_entry(tables.skip, s, k) for s, names in kept.items() for k in names)
+    runs = [
+        (s, k)
+        for s in ("80", "98")
+        for k in tables.configs
+        if k in {*kept["80"], *kept["98"]} and not skip_entry(tables.skip, s, k)
+    ]
+    assert len(runs) == 10
     # Table IV in full, on both sequences: each detector without and with the real-time D-Net
     assert list(loop.sequences) == [80, 98]
     assert list(loop.loops) == ["lcnet", "scancontext"] and list(loop.denoisers) == ["none", "dnet"]
