@@ -89,3 +89,26 @@ def test_a_folder_of_scans_gets_the_sensor_inferred_from_them(tmp_path):
         1.0 / np.median(np.diff(read_times(seq / "times.txt"))), 2
     )
     assert not any("no scan times given" in w for w in out["warnings"])
+
+
+def test_labelled_noise_cues_are_ratios_to_the_real_points():
+    """Real points on a 1 m grid at 5 m, intensity 0.5; ghosts on a 4 m grid at 20 m,
+    intensity 0.05: intensity x0.1, range x4, 8-NN distance x4, by construction."""
+    from dlc.eval.inspect_data import labelled_noise
+    from dlc.io.labels import CLEAN, GHOST
+
+    def plane(x: float, step: float, intensity: float) -> np.ndarray:
+        g = np.arange(-10, 11) * step
+        yy, zz = np.meshgrid(g, g)
+        pts = np.stack([np.full(yy.size, x), yy.ravel(), zz.ravel()], axis=1)
+        return np.concatenate([pts, np.full((len(pts), 1), intensity)], axis=1)
+
+    real, ghost = plane(5.0, 1.0, 0.5), plane(20.0, 4.0, 0.05)
+    points = np.concatenate([real, ghost]).astype(np.float32)
+    labels = np.concatenate([np.full(len(real), CLEAN), np.full(len(ghost), GHOST)])
+    text = labelled_noise([(points, labels.astype(np.uint32))])
+    assert text.startswith("ghost 50.0 % (x real: intensity 0.10, range 4.00, 8-NN distance 4.0")
+    assert labelled_noise([]) is None
+    assert labelled_noise([(real.astype(np.float32), np.zeros(len(real), np.uint32))]) == (
+        "none (every labelled point is real)"
+    )

@@ -22,6 +22,7 @@ from rich.table import Table
 
 from dlc.errors import ConfigError
 from dlc.eval.script_config import compose_option
+from dlc.io.labels import CLEAN, NAMES, noise_label
 from dlc.io.validation import unpadded_names
 from dlc.keyframes import KeyframeRule
 from dlc.loop.context import context_decision
@@ -122,6 +123,43 @@ def deskew_decision(deskew: bool, stamped: int, inspected: int) -> str:
     return f"on ({stamped} of {inspected} scans carry per-point times)"
 
 
+def labelled_noise(frames: list[tuple[np.ndarray, np.ndarray]], k: int = 8) -> str | None:
+    """What labelled scans' noise looks like beside their real points, per noise class: its
+    share, and its median intensity, median range and mean distance to its ``k`` nearest
+    neighbours in the scan, each as a ratio to the real points' (the cues a denoiser has:
+    real glass reflections are dark, far and sparse). ``frames``: ``(points, labels)`` pairs;
+    None when no scan has labels."""
+    from scipy.spatial import cKDTree
+
+    if not frames:
+        return None
+    rows: dict[int, list[np.ndarray]] = {}
+    for points, labels in frames:
+        if len(points) <= k:
+            continue
+        dist, _ = cKDTree(points[:, :3]).query(points[:, :3], k=k + 1)
+        feats = np.stack([points[:, 3], np.linalg.norm(points[:, :3], axis=1),
+                          dist[:, 1:].mean(axis=1)], axis=1)  # fmt: skip
+        label = noise_label(labels)
+        for cls in np.unique(label):
+            rows.setdefault(int(cls), []).append(feats[label == cls])
+    if CLEAN not in rows:
+        return None
+    stats = {c: np.concatenate(v) for c, v in rows.items()}
+    total = sum(len(v) for v in stats.values())
+    real = stats[CLEAN]
+    ref = (np.median(real[:, 0]), np.median(real[:, 1]), real[:, 2].mean())
+    parts = []
+    for cls, v in sorted(stats.items()):
+        if cls == CLEAN:
+            continue
+        ratio = [np.median(v[:, 0]) / ref[0] if ref[0] else float("nan"),
+                 np.median(v[:, 1]) / ref[1], v[:, 2].mean() / ref[2]]  # fmt: skip
+        cues = f"intensity {ratio[0]:.2f}, range {ratio[1]:.2f}, {k}-NN distance {ratio[2]:.2f}"
+        parts.append(f"{NAMES.get(cls, cls)} {100 * len(v) / total:.1f} % (x real: {cues})")
+    return "; ".join(parts) or "none (every labelled point is real)"
+
+
 def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
     """Report on ``cfg.dataset`` (its first ``cfg.frames`` scans); returns the facts and the
     warnings it printed."""
@@ -130,10 +168,12 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
     seq = instantiate(cfg.dataset)
     n = min(int(cfg.frames), len(seq))
     checks, counts, intensities, stamped = ScanChecks(), [], [], 0
-    first = None
+    first, labelled = None, []
     for i in range(n):
         frame = seq[i]
         first = frame.points if first is None else first
+        if frame.labels is not None:
+            labelled.append((frame.points, frame.labels))
         checks.check(i, frame.points)
         counts.append(len(frame.points))
         intensities.append(frame.points[:, 3] if len(frame.points) else np.zeros(0))
@@ -165,6 +205,9 @@ def inspect(cfg: DictConfig, dataset_choice: str | None = None) -> dict:
         "loop_verification": loop_verification(seq_sensor),
         "loop_context": context_decision(seq_sensor, first if first is not None else empty),
     }
+    noise = labelled_noise(labelled)
+    if noise is not None:
+        facts["labelled_noise"] = noise
     order = unpadded_names(list(getattr(seq, "scan_paths", [])))
     found = [order] if order else []
     times_from = (seq.meta or {}).get("times_from", "")
