@@ -93,3 +93,20 @@ def test_sensor_auto_on_a_real_kitti_scan(shared_data):
     proj = RangeProjection.infer(scan)
     assert proj.rows == 64  # HDL-64E
     assert abs(proj.fov_up_deg - 2.0) < 1.5 and abs(proj.fov_down_deg + 24.8) < 1.5
+
+
+def test_cache_writes_go_through_a_file_of_their_own_process(tmp_path, monkeypatch):
+    """Two processes filling one cache entry at once each write their own temporary file,
+    so neither renames away the other's (an evaluation run beside another used to fail)."""
+    import os
+    from pathlib import Path
+
+    from dlc.cache import save_npz_atomic
+
+    seen = []
+    real_savez = np.savez
+    monkeypatch.setattr(np, "savez", lambda f, **a: (seen.append(Path(f).name), real_savez(f, **a)))
+    save_npz_atomic(tmp_path / "gt.npz", a=np.arange(3))
+    assert seen == [f".gt.{os.getpid()}.tmp.npz"]
+    assert np.load(tmp_path / "gt.npz")["a"].tolist() == [0, 1, 2]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gt.npz"]

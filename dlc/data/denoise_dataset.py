@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from dlc.cache import cache_key
+from dlc.cache import cache_key, save_npz_atomic
 from dlc.data.augment import (
     AugmentConfig,
     IntensityAugmentConfig,
@@ -62,12 +62,9 @@ class LocalMap:
     name: str = ""
 
     def save(self, path: Path) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez(tmp, points=self.points, labels=self.labels, clean=self.clean,
-                 clean_normals=self.clean_normals, clean_sigma=self.clean_sigma,
-                 name=np.array(self.name))  # fmt: skip
-        tmp.replace(path)
+        save_npz_atomic(path, points=self.points, labels=self.labels, clean=self.clean,
+                        clean_normals=self.clean_normals, clean_sigma=self.clean_sigma,
+                        name=np.array(self.name))  # fmt: skip
 
     @classmethod
     def load(cls, path: Path) -> LocalMap:

@@ -37,7 +37,7 @@ from scipy.spatial import cKDTree
 from torch.utils.data import Dataset
 from tqdm import tqdm
 
-from dlc.cache import cache_key
+from dlc.cache import cache_key, save_npz_atomic
 from dlc.denoise.base import Denoiser
 from dlc.errors import DataError
 from dlc.geometry.se3 import inverse
@@ -152,13 +152,13 @@ def build_bank(root: str | Path | ScanSequence, sequence: str, pre: Preprocessor
         cleaned = with_context(cleaned, poses, travelled_m(poses), context_m)
         denoised = np.stack([pre(c) for c in cleaned]).astype(np.float16)
         if denoised_path is not None:
-            _save_npz(denoised_path, inputs=denoised)
+            save_npz_atomic(denoised_path, inputs=denoised)
     if have_inputs:
         inputs = np.load(input_path)["inputs"]
     else:
         inputs = np.stack([pre(c) for c in clouds]).astype(np.float16)
         if input_path is not None:
-            _save_npz(input_path, inputs=inputs)
+            save_npz_atomic(input_path, inputs=inputs)
     if have_pairs:
         z = np.load(pair_path)
         pairs, ovs, yaws = z["pairs"], z["overlaps"], z["yaws"]
@@ -168,7 +168,7 @@ def build_bank(root: str | Path | ScanSequence, sequence: str, pre: Preprocessor
             far_per_query, revisit_gap_s, seed, progress, sequence,
         )  # fmt: skip
         if pair_path is not None:
-            _save_npz(pair_path, pairs=pairs, overlaps=ovs, yaws=yaws)
+            save_npz_atomic(pair_path, pairs=pairs, overlaps=ovs, yaws=yaws)
     return KeyframeBank(sequence, kf.astype(np.int64), poses, times, inputs, pairs, ovs, yaws,
                         denoised)  # fmt: skip
 
@@ -183,13 +183,6 @@ def denoiser_key(denoiser: Denoiser) -> str:
     if source.is_file():
         settings["checkpoint_sha1"] = hashlib.sha1(source.read_bytes()).hexdigest()
     return cache_key(kind=type(denoiser).__name__, **settings)
-
-
-def _save_npz(path: Path, **arrays) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, **arrays)
-    tmp.replace(path)
 
 
 def _mine_pairs(

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from dlc.cache import save_npz_atomic
 from dlc.geometry.se3 import inverse
 from dlc.loop.base import MIN_TIME_GAP_S, MIN_TRAVELLED_M, travelled_m
 from dlc.loop.overlap import overlap, relative_yaw
@@ -155,16 +156,13 @@ def overlap_ground_truth(
 
 
 def save_ground_truth(path: str | Path, gt: LoopGroundTruth) -> None:
-    """Write ``gt`` to an ``.npz`` (atomic rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``gt`` to an ``.npz`` (atomic rename, :func:`dlc.cache.save_npz_atomic`)."""
     lens = np.array([len(p) for p in gt.positives], dtype=np.int64)
     flat = np.concatenate(gt.positives) if len(gt.positives) else np.zeros(0, np.int64)
     ov_keys = np.array(list(gt.overlaps.keys()), dtype=np.int64).reshape(-1, 2)
     ov_vals = np.array(list(gt.overlaps.values()), dtype=np.float64)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(
-        tmp,
+    save_npz_atomic(
+        path,
         ids=gt.ids,
         poses=gt.poses,
         times=gt.times,
@@ -174,7 +172,6 @@ def save_ground_truth(path: str | Path, gt: LoopGroundTruth) -> None:
         ov_keys=ov_keys,
         ov_vals=ov_vals,
     )
-    tmp.replace(path)
 
 
 def load_ground_truth(path: str | Path) -> LoopGroundTruth:
