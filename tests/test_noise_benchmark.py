@@ -144,6 +144,14 @@ def test_noise_rate_plot_from_one_world_at_several_rates(tmp_path):
     png = nb.plot_noise_rates(tmp_path / "noise_rates.png", per)
     assert png is not None and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert png.stat().st_size > 5000
+    # the detector level alone (no pipeline run on the world) still gives its panel
+    for s, rate in (("110", 0.0), ("111", 0.1), ("112", 0.3)):
+        per[s].pop("slam")
+        per[s]["detectors"] = _det(lcnet=0.9 - rate, scancontext=0.8, lcnet_dnet=0.95)
+    assert nb.rate_series(per) == {}
+    assert nb.rate_series(per, "detectors") == {"urban, hdl64, seed 8110": ["110", "111", "112"]}
+    png = nb.plot_noise_rates(tmp_path / "detector_rates.png", per)
+    assert png is not None and png.stat().st_size > 5000
     assert nb.plot_noise_rates(tmp_path / "none.png", {"113": per["113"]}) is None
     assert not (tmp_path / "none.png").exists()
 

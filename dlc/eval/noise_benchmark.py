@@ -240,12 +240,13 @@ def system_table(per_sequence: Mapping[str, Mapping]) -> str:
     return markdown_table(header, body, "llrrrrrrr")
 
 
-def rate_series(per_sequence: Mapping[str, Mapping]) -> dict[str, list[str]]:
+def rate_series(per_sequence: Mapping[str, Mapping], level: str = "slam") -> dict[str, list[str]]:
     """Sequences of one world at two or more weather rates (world label -> sequences by
-    rate), those that ran the pipeline."""
+    rate), among those with results at ``level`` (``slam``: the pipeline ran; ``detectors``:
+    the detector level)."""
     worlds: dict[str, list[str]] = {}
     for s, r in per_sequence.items():
-        if r.get("slam"):
+        if r.get(level):
             worlds.setdefault(r["noise"]["world"], []).append(s)
     out = {}
     for group in worlds.values():
@@ -256,38 +257,66 @@ def rate_series(per_sequence: Mapping[str, Mapping]) -> dict[str, list[str]]:
     return out
 
 
+def _rate_lines(ax, per_sequence: Mapping[str, Mapping], series: Mapping[str, list[str]],
+                level: str, value) -> None:  # fmt: skip
+    """One line per method of ``level`` (and world) on ``ax``: ``value(result)`` against the
+    weather rate."""
+    for world, group in series.items():
+        methods = dict.fromkeys(m for s in group for m in per_sequence[s][level])
+        for m in methods:
+            runs = [(per_sequence[s]["noise"]["weather_rate"], per_sequence[s][level][m])
+                    for s in group if m in per_sequence[s][level]]  # fmt: skip
+            label = m if len(series) == 1 else f"{m} ({world})"
+            ax.plot([r for r, _ in runs], [value(x) for _, x in runs], "o-", label=label)
+
+
 def plot_noise_rates(path: Path, per_sequence: Mapping[str, Mapping]) -> Path | None:
-    """Two panels against the weather rate, one line per pipeline denoiser (and world): the
-    fraction of revisits linked and the ATE (m). None (nothing written) without a world at two
-    or more rates."""
-    series = rate_series(per_sequence)
-    if not series:
+    """Panels against the weather rate, over the sequences of one world at several rates:
+    LC-Net's F1max per denoiser of its keyframes (the detector level), and where the pipeline
+    ran on them, one line per denoiser, the fraction of revisits linked and the ATE (m). None
+    (nothing written) without a world at two or more rates."""
+    detector = rate_series(per_sequence, "detectors")
+    system = rate_series(per_sequence)
+    if not detector and not system:
         return None
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_link, ax_ate) = plt.subplots(1, 2, figsize=(10, 4), dpi=120)
-    for world, group in series.items():
-        denoisers = dict.fromkeys(d for s in group for d in per_sequence[s]["slam"])
-        for d in denoisers:
-            runs = [(per_sequence[s]["noise"]["weather_rate"], per_sequence[s]["slam"][d])
-                    for s in group if d in per_sequence[s]["slam"]]  # fmt: skip
-            label = d if len(series) == 1 else f"{d} ({world})"
-            rates = [rate for rate, _ in runs]
-            ax_link.plot(rates, [m["revisits_linked"] / m["revisits"] if m["revisits"] else
-                                 float("nan") for _, m in runs], "o-", label=label)  # fmt: skip
-            ax_ate.plot(rates, [m["ate_rmse_m"] if m["ate_rmse_m"] is not None else float("nan")
-                                for _, m in runs], "o-", label=label)  # fmt: skip
-    title = next(iter(series)) if len(series) == 1 else f"{len(series)} worlds"
-    ax_link.set(xlabel="weather rate (P(particle) per ray)", ylabel="revisits linked (fraction)",
-                ylim=(0, 1.05), title=f"revisits linked: {title}")  # fmt: skip
-    ax_ate.set(xlabel="weather rate (P(particle) per ray)", ylabel="ATE [m]",
-               title=f"ATE: {title}")  # fmt: skip
-    for ax in (ax_link, ax_ate):
+    lcnet = {s: {m: v for m, v in r["detectors"].items() if m.startswith("lcnet")}
+             for s, r in per_sequence.items()}  # fmt: skip
+    view = {s: {**r, "detectors": lcnet[s]} for s, r in per_sequence.items()}
+    panels = (1 if detector else 0) + (2 if system else 0)
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 4), dpi=120, squeeze=False)
+    axes = list(axes[0])
+    rate = "weather rate (P(particle) per ray)"
+
+    def nan(x):
+        return float("nan") if x is None else x
+
+    if detector:
+        ax = axes.pop(0)
+        _rate_lines(ax, view, detector, "detectors", lambda m: nan(m["f1_max"]))
+        ax.set(xlabel=rate, ylabel="F1max", ylim=(0, 1.05),
+               title=f"LC-Net on each denoiser's keyframes: {next(iter(detector))}")  # fmt: skip
+    if system:
+        ax_link, ax_ate = axes
+        _rate_lines(
+            ax_link,
+            per_sequence,
+            system,
+            "slam",
+            lambda m: m["revisits_linked"] / m["revisits"] if m["revisits"] else nan(None),
+        )
+        _rate_lines(ax_ate, per_sequence, system, "slam", lambda m: nan(m["ate_rmse_m"]))
+        title = next(iter(system)) if len(system) == 1 else f"{len(system)} worlds"
+        ax_link.set(xlabel=rate, ylabel="revisits linked (fraction)", ylim=(0, 1.05),
+                    title=f"pipeline=full: {title}")  # fmt: skip
+        ax_ate.set(xlabel=rate, ylabel="ATE [m]", title=f"pipeline=full ATE: {title}")
+    for ax in fig.axes:
         ax.grid(alpha=0.3)
-    ax_link.legend(fontsize=8)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -374,7 +403,7 @@ def run(cfg: DictConfig) -> dict:
     (out_dir / "results.md").write_text(text)
     print(text)
     if png is None:
-        print("noise_rates.png: no world at two or more weather rates among the sequences run")
+        print("noise_rates.png: no world at two or more weather rates among the sequences")
     passed = sum(c["passed"] for c in checked)
     print(f"{passed}/{len(checked)} checks pass; results in {out_dir}")
     return results
