@@ -86,30 +86,13 @@ def _seq(noisy: bool, detectors: dict, slam: dict | None = None) -> dict:
 
 
 def test_checks_pass_and_fail_by_the_rules():
-    good = _seq(
-        True,
-        _det(
-            lcnet=0.9,
-            scancontext=0.7,
-            lcnet_dnet=0.93,
-            lcnet_dror=0.9,
-            lcnet_sor=0.88,
-            lcnet_ror=0.91,
-        ),
-        _slam(none=(30, 0), dror=(33, 0), sor=(31, 0), ror=(34, 0), dnet=(34, 0)),
-    )
-    bad = _seq(
-        True,
-        _det(
-            lcnet=0.6,
-            scancontext=0.7,
-            lcnet_dnet=0.84,
-            lcnet_dror=0.9,
-            lcnet_sor=0.8,
-            lcnet_ror=0.7,
-        ),
-        _slam(dror=(33, 0), sor=(35, 0), dnet=(34, 1)),
-    )
+    f1 = dict(lcnet=0.9, scancontext=0.7, lcnet_dnet=0.93, lcnet_dror=0.9, lcnet_sor=0.88,
+              lcnet_ror=0.91)  # fmt: skip
+    linked = _slam(none=(30, 0), dror=(33, 0), sor=(31, 0), ror=(34, 0), dnet=(34, 0))
+    good = _seq(True, _det(**f1), linked)
+    # below Scan Context raw, under 0.85 and DROR on D-Net keyframes, fewer links, a false loop
+    f1.update(lcnet=0.6, lcnet_dnet=0.84, lcnet_sor=0.8, lcnet_ror=0.7)
+    bad = _seq(True, _det(**f1), _slam(dror=(33, 0), sor=(35, 0), dnet=(34, 1)))
     clear_ok = _seq(False, _det(lcnet=0.95, scancontext=0.99, lcnet_dnet=0.935))
     clear_bad = _seq(False, _det(lcnet=0.95, scancontext=0.5, lcnet_dnet=0.92))
     per = {"111": good, "112": bad, "110": clear_ok, "109": clear_bad}  # fmt: skip
