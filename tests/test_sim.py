@@ -449,20 +449,35 @@ def test_make_synthetic_root_is_the_command_line_one_else_the_suite_one():
 
 
 def test_no_two_suite_sequences_share_a_seed_or_a_name():
-    """Test sets (sensors_test, sensors_check) are independent of the training and validation
-    suites only if no sequence of any suite reuses another's seed; a sequence name means one
-    sequence whichever suite's root it is under."""
+    """Test sets (sensors_test, sensors_check, noise_test) are independent of the training and
+    validation suites only if no sequence of any suite reuses another's seed; a sequence name
+    means one sequence whichever suite's root it is under. The one exception: within a suite,
+    entries that differ only in their falling snow / rain (one world and drive at several
+    weather rates: noise_test 110-112, demo 80 / 98) share it by design."""
     from omegaconf import OmegaConf
 
-    seeds: dict[int, str] = {}
+    def without_weather(entry) -> dict:
+        out = OmegaConf.to_container(entry)
+        noise = dict(out.pop("noise", None) or {})
+        noise.pop("weather", None)
+        return {**out, "noise": noise}
+
+    seeds: dict[int, tuple[str, str, dict]] = {}
     names: dict[str, str] = {}
     for path in sorted((config_dir() / "suite").glob("*.yaml")):
         for name, entry in (OmegaConf.load(path).get("sequences") or {}).items():
             where = f"{path.stem}/{name}"
-            assert entry.seed not in seeds, f"{where} reuses the seed of {seeds[entry.seed]}"
+            if entry.seed in seeds:
+                suite, first, world = seeds[entry.seed]
+                assert suite == path.stem and world == without_weather(entry), (
+                    f"{where} reuses the seed of {first} (only a weather variant of the same "
+                    "suite may)"
+                )
             assert str(name) not in names, f"{where} reuses the name of {names[str(name)]}"
-            seeds[entry.seed] = names[str(name)] = where
+            seeds.setdefault(entry.seed, (path.stem, where, without_weather(entry)))
+            names[str(name)] = where
     assert len(seeds) > 20
+    assert seeds[8110][1] == "noise_test/110" and seeds[80][1] == "demo/80"
 
 
 def test_local_map_lies_on_the_mesh_in_the_last_sweep_frame():
