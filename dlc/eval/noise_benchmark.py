@@ -298,8 +298,8 @@ def plot_noise_rates(path: Path, per_sequence: Mapping[str, Mapping]) -> Path | 
     if detector:
         ax = axes.pop(0)
         _rate_lines(ax, view, detector, "detectors", lambda m: nan(m["f1_max"]))
-        ax.set(xlabel=rate, ylabel="F1max", ylim=(0, 1.05),
-               title=f"LC-Net on each denoiser's keyframes: {next(iter(detector))}")  # fmt: skip
+        ax.set(xlabel=rate, ylabel="F1max", ylim=(0, 1.05))
+        ax.set_title(f"LC-Net on each denoiser's keyframes\n{next(iter(detector))}", fontsize=10)
     if system:
         ax_link, ax_ate = axes
         _rate_lines(
@@ -311,9 +311,10 @@ def plot_noise_rates(path: Path, per_sequence: Mapping[str, Mapping]) -> Path | 
         )
         _rate_lines(ax_ate, per_sequence, system, "slam", lambda m: nan(m["ate_rmse_m"]))
         title = next(iter(system)) if len(system) == 1 else f"{len(system)} worlds"
-        ax_link.set(xlabel=rate, ylabel="revisits linked (fraction)", ylim=(0, 1.05),
-                    title=f"pipeline=full: {title}")  # fmt: skip
-        ax_ate.set(xlabel=rate, ylabel="ATE [m]", title=f"pipeline=full ATE: {title}")
+        ax_link.set(xlabel=rate, ylabel="revisits linked (fraction)", ylim=(0, 1.05))
+        ax_link.set_title(f"pipeline=full: revisits linked\n{title}", fontsize=10)
+        ax_ate.set(xlabel=rate, ylabel="ATE [m]")
+        ax_ate.set_title(f"pipeline=full: ATE\n{title}", fontsize=10)
     for ax in fig.axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
