@@ -25,11 +25,10 @@ classical: [dror, sor, ror]       # the classical filters D-Net is compared with
 revisit:                          # ground-truth revisits (Table II's: dlc.eval.slam_loops)
   max_distance_m: 4.0
   min_time_gap_s: 30.0
-  tolerance_m: 4.0
+  tolerance_m: 4.0                # an accepted loop between keyframes farther apart is false
 targets:
   min_dnet_f1max: 0.85            # LC-Net F1max on D-Net keyframes, every noisy sequence
   max_clear_change: 0.02          # clear sequences: |LC-Net F1max on D-Net - on raw keyframes|
-  max_loop_distance_m: 4.0        # an accepted loop between keyframes farther apart is false
 threads: 2
 out_dir: outputs/bench_noise/${now:%Y-%m-%d}/${now:%H-%M-%S}
 

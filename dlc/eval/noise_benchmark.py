@@ -12,7 +12,7 @@ whether the scene is glass-dense (a glass probability raised above the scene's d
   per (detector, denoiser), which need no operating threshold (``val_sequence=none``).
 - **System level**: ``scripts/run_slam.py pipeline=full loop=lcnet denoiser=<d>`` per
   ``slam_denoisers`` into ``out_dir/slam/<sequence>/<d>``: loops accepted, true and false
-  (keyframes more than ``max_loop_distance_m`` apart by ground truth), revisits linked
+  (keyframes more than ``revisit.tolerance_m`` apart by ground truth), revisits linked
   (:func:`dlc.eval.slam_loops.loop_closure_counts`, Table II's count), ATE and the map's noise
   share and distance to the mesh (:func:`dlc.eval.map_quality.map_quality`).
 
@@ -56,7 +56,6 @@ from dlc.eval.sensor_checks import (
 from dlc.eval.slam_loops import loop_closure_counts
 from dlc.io import KittiSequence
 from dlc.markdown import markdown_table
-from dlc.slam.outputs import read_loops
 
 
 # -- the noise of a sequence -------------------------------------------------------------------
@@ -139,15 +138,13 @@ def system_run(cfg: DictConfig, seq: KittiSequence, denoiser: str, out: Path) ->
         run_script("run_slam", args, out / "stdout.log")
         print(f"  {seq.name} denoiser={denoiser}: done in {time.perf_counter() - t0:.0f} s",
               flush=True)  # fmt: skip
-    far = float(cfg.targets.max_loop_distance_m)
-    dists = [r.gt_distance_m for r in read_loops(out / "loops.csv") if r.accepted]
     rv = cfg.revisit
     counts = loop_closure_counts(out, seq.poses, seq.times, rv.max_distance_m, rv.min_time_gap_s,
                                  rv.tolerance_m)  # fmt: skip
     quality = map_quality(out, seq)
     metrics = json.loads((out / "metrics.json").read_text())
-    return {"accepted": len(dists), "true": sum(d is not None and d <= far for d in dists),
-            "false": sum(d is not None and d > far for d in dists),
+    return {"accepted": counts["accepted"], "true": counts["accepted"] - counts["false"],
+            "false": counts["false"],
             "revisits_linked": counts["success"], "revisits": counts["revisits"],
             "ate_rmse_m": metrics.get("ate_rmse_m"), "map_noise_share": quality.noise_share,
             "map_mean_distance_m": quality.mean_distance_m, "run_dir": str(out)}  # fmt: skip
