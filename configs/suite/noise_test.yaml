@@ -7,7 +7,7 @@
 # other. 110 / 111 / 112 are one world and route (seed 8110) at snow rates 0 / 0.1 / 0.3 (the
 # simulator draws weather after every other effect, so only the snow differs): the clear
 # reference and the rate curve of bench_noise's plot.
-#   python scripts/make_synthetic.py suite=noise_test      (~4,600 frames, about a minute)
+#   python scripts/make_synthetic.py suite=noise_test      (~4,600 frames, about 6 min on 2 cores)
 # Weather: rate = P(particle) per ray that meets a surface, range ~ the sensor's min_range + Exp(range_scale_m)
 # (configs/noise/default.yaml); rain is denser near the sensor and darker than snow.
 name: noise_test
