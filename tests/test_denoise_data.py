@@ -265,3 +265,22 @@ def test_pooled_maps_take_each_root_with_its_own_caps(tmp_path):
     assert [k.split("_")[1] for k, _ in train] == ["10"] * n_a + ["20"] * 2
     n_val = len(synthetic_maps(b, ["35"], window=3, stride=1, voxel_m=0.2))
     assert [k.split("_")[1] for k, _ in pooled.maps("val")] == ["35"] * n_val  # uncapped
+
+
+def test_ghost_darkening_changes_only_the_ghosts():
+    """darken_ghosts: one gain in ghost_gain on the GHOST points, the others untouched; off
+    (enabled false or ghost_prob 0) a copy, with nothing drawn from the generator."""
+    from dlc.data.augment import IntensityAugmentConfig, darken_ghosts
+
+    intensity = np.array([0.8, 0.5, 0.6, 0.4], np.float32)
+    labels = np.array([CLEAN, GHOST, OUTLIER, GHOST], np.uint16)
+    cfg = IntensityAugmentConfig(enabled=True, ghost_prob=1.0, ghost_gain=(0.1, 0.2))
+    out = darken_ghosts(intensity, labels, np.random.default_rng(0), cfg)
+    np.testing.assert_array_equal(out[[0, 2]], intensity[[0, 2]])
+    gain = out[[1, 3]] / intensity[[1, 3]]
+    assert gain[0] == pytest.approx(gain[1]) and 0.1 <= gain[0] <= 0.2
+    for off in (IntensityAugmentConfig(enabled=False, ghost_prob=1.0),
+                IntensityAugmentConfig(enabled=True, ghost_prob=0.0)):  # fmt: skip
+        rng = np.random.default_rng(1)
+        np.testing.assert_array_equal(darken_ghosts(intensity, labels, rng, off), intensity)
+        assert rng.uniform() == np.random.default_rng(1).uniform()

@@ -257,3 +257,39 @@ def test_denoiser_options_name_the_two_dnets(monkeypatch):
     assert full.checkpoint == "checkpoints/denoise_net.pt"
     for node in (lite, full):
         assert node.runtime == "auto" and node.device == "auto" and node.precision == "fp32"
+
+
+def test_distill_loss_leaves_out_points_without_a_target():
+    """NaN teacher logits (single-scan maps) carry no target: the loss is that of the other
+    points, and 0 with no gradient when no point has one."""
+    s = torch.tensor([0.3, -1.0, 2.0], requires_grad=True)
+    t = torch.tensor([1.0, float("nan"), -2.0])
+    keep = torch.tensor([True, False, True])
+    assert float(distill_loss(s, t)) == pytest.approx(float(distill_loss(s[keep], t[keep])))
+    none = distill_loss(s, torch.full((3,), float("nan")))
+    none.backward()
+    assert float(none) == 0.0 and torch.all(s.grad == 0)
+
+
+def test_single_scan_maps_get_no_teacher_targets(tiny_root, tmp_path):
+    """single_scan_every adds keyframes' own scans as maps; the teacher runs on the multi-scan
+    maps only, and a single-scan patch's teacher_logit is NaN (labels alone teach there)."""
+    ckpt = save_dnet(tmp_path / "teacher.pt")
+    maps = synthetic_maps(tiny_root, ["00"], window=3, stride=2)
+    both = synthetic_maps(tiny_root, ["00"], window=3, stride=2, single_scan_every=1)
+    assert [k for k, _ in both[: len(maps)]] == [k for k, _ in maps]
+    assert len(both) == 2 * len(maps)
+    cache = tmp_path / "cache"
+    teacher = TeacherLogits(ckpt, cache)
+    pcfg = PatchConfig(n_query=32, n_context=96, n_gt=48)
+    ds = DenoisePatches(both, LITE, pcfg, patches_per_map=1, cache_dir=cache, teacher=teacher)
+    ds.prepare(progress=False)
+    scans = [ds.cache.get(k, fn)[0].scans for k, fn in both]
+    assert scans[: len(maps)] == [3] * len(maps) and scans[len(maps) :] == [1] * len(maps)
+    single_key, single_fn = both[len(maps)]
+    single = ds.cache.get(single_key, single_fn)[0]
+    assert len(single.points) < len(ds.cache.get(*both[0])[0].points)
+    assert not (teacher.folder / f"{single_key}.npy").exists()
+    assert (teacher.folder / f"{both[0][0]}.npy").is_file()
+    assert torch.isnan(ds[len(maps)]["teacher_logit"]).all()
+    assert torch.isfinite(ds[0]["teacher_logit"]).all()

@@ -102,7 +102,10 @@ class IntensityAugmentConfig:
     ``patch_radius_m`` metres around random points) with their own gain (log-uniform in
     ``patch_gain``). Results are clipped to ``[0, 1]``. ``prob``: chance that a view is
     augmented at all. ``enabled``: off, nothing is changed and nothing drawn (D-Net training's
-    default, ``data.patch.intensity_augment.enabled``)."""
+    default, ``data.patch.intensity_augment.enabled``). Then, label-aware and independent of
+    ``prob`` (:func:`darken_ghosts`): with ``ghost_prob`` the view's reflection ghosts get one
+    more gain, log-uniform in ``ghost_gain`` (real glass reflections are about a twelfth as
+    bright as the real surfaces beside them, the simulator's about half)."""
 
     enabled: bool = False
     prob: float = 0.8
@@ -113,6 +116,8 @@ class IntensityAugmentConfig:
     patches: tuple[int, int] = (0, 4)
     patch_radius_m: tuple[float, float] = (0.5, 3.0)
     patch_gain: tuple[float, float] = (0.3, 3.0)
+    ghost_prob: float = 0.0
+    ghost_gain: tuple[float, float] = (0.1, 1.0)
 
 
 def _with_intensity(points: np.ndarray, intensity: np.ndarray) -> np.ndarray:
@@ -177,4 +182,19 @@ def augment_intensity(
         centres = out[rng.integers(0, len(out), k), :3]
         radii = rng.uniform(*cfg.patch_radius_m, k)
         out = patch_intensity(out, centres, radii, _log_uniform(rng, cfg.patch_gain, k))
+    return out
+
+
+def darken_ghosts(
+    intensity: np.ndarray, labels: np.ndarray, rng: np.random.Generator,
+    cfg: IntensityAugmentConfig,
+) -> np.ndarray:  # fmt: skip
+    """``intensity`` ``(N,)`` with the reflection ghosts' (``labels == GHOST``) multiplied by
+    one gain log-uniform in ``cfg.ghost_gain``, with chance ``cfg.ghost_prob`` (a copy; nothing
+    drawn when ``cfg.enabled`` is off or ``ghost_prob`` is 0)."""
+    out = np.array(intensity, dtype=np.float32, copy=True)
+    if not cfg.enabled or cfg.ghost_prob <= 0 or rng.uniform() >= cfg.ghost_prob:
+        return out
+    ghost = np.asarray(labels) == GHOST
+    out[ghost] = np.clip(out[ghost] * float(_log_uniform(rng, cfg.ghost_gain)), 0.0, 1.0)
     return out

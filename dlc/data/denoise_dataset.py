@@ -32,6 +32,7 @@ from dlc.data.augment import (
     AugmentConfig,
     IntensityAugmentConfig,
     augment_intensity,
+    darken_ghosts,
     inject_noise,
     random_similarity,
 )
@@ -51,7 +52,9 @@ class LocalMap:
 
     ``points`` ``float32 (N, 4)`` noisy input; ``labels`` ``uint16 (N,)`` noise labels;
     ``clean`` ``float32 (M, 3)``; ``clean_normals`` ``float32 (M, 3)`` (toward the sensor);
-    ``clean_sigma`` ``float32 (M,)`` normalised curvature weights for L_Geo.
+    ``clean_sigma`` ``float32 (M,)`` normalised curvature weights for L_Geo; ``scans``: how many
+    scans were merged into it (1: a single scan, as the loop detector's keyframes are; 0:
+    unknown, e.g. a Paris tile).
     """
 
     points: np.ndarray
@@ -60,17 +63,19 @@ class LocalMap:
     clean_normals: np.ndarray
     clean_sigma: np.ndarray
     name: str = ""
+    scans: int = 0
 
     def save(self, path: Path) -> None:
         save_npz_atomic(path, points=self.points, labels=self.labels, clean=self.clean,
                         clean_normals=self.clean_normals, clean_sigma=self.clean_sigma,
-                        name=np.array(self.name))  # fmt: skip
+                        name=np.array(self.name), scans=np.array(self.scans))  # fmt: skip
 
     @classmethod
     def load(cls, path: Path) -> LocalMap:
         with np.load(path) as z:
+            scans = int(z["scans"]) if "scans" in z.files else 0
             return cls(z["points"], z["labels"], z["clean"], z["clean_normals"],
-                       z["clean_sigma"], str(z["name"]))  # fmt: skip
+                       z["clean_sigma"], str(z["name"]), scans)  # fmt: skip
 
 
 def make_local_map(
@@ -82,8 +87,10 @@ def make_local_map(
     normal_k: int = 16,
     sigma_floor: float = 0.2,
     seed: int = 0,
+    scans: int = 0,
 ) -> LocalMap:
-    """Preprocess raw ``(N, 4)`` noisy points + labels and ``(M, >=3)`` clean points."""
+    """Preprocess raw ``(N, 4)`` noisy points + labels and ``(M, >=3)`` clean points, merged
+    from ``scans`` scans (0: unknown)."""
     rng = np.random.default_rng(seed)
     if voxel_m > 0:
         keep = voxel_downsample_indices(points, voxel_m, rng)
@@ -102,6 +109,7 @@ def make_local_map(
         clean_normals=normals,
         clean_sigma=curvature_weights(curv, floor=sigma_floor),
         name=name,
+        scans=int(scans),
     )
 
 
@@ -192,7 +200,9 @@ class DenoisePatches(Dataset):
         patch: patch settings; ``patches_per_map`` samples per map and epoch.
         cache_dir: where preprocessed maps are stored.
         teacher: distillation targets (:class:`dlc.data.teacher.TeacherLogits`): each sample
-            then carries the teacher's logit of every query point (``teacher_logit``).
+            then carries the teacher's logit of every query point (``teacher_logit``), NaN
+            (no target) on single-scan maps: a teacher trained on multi-scan maps takes a
+            single scan's sparse far structure for noise, and the labels alone teach there.
     """
 
     def __init__(self, maps, model_cfg, patch: PatchConfig, patches_per_map: int = 8,
@@ -227,13 +237,18 @@ class DenoisePatches(Dataset):
         if self.teacher is not None:
             for key, _ in tqdm(self.maps, desc="teacher logits", disable=not progress):
                 # the cached file alone: no neighbour indices built just to read its points
-                self.teacher.logits(key, LocalMap.load(self.cache.path(key)).points)
+                lm = LocalMap.load(self.cache.path(key))
+                if lm.scans != 1:
+                    self.teacher.logits(key, lm.points)
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         key, fn = self.maps[i // self.per_map]
         lm, noisy_idx, clean_idx = self.cache.get(key, fn)
         rng = np.random.default_rng([self.seed, 0 if self.fixed else self.epoch, i])
-        teacher = None if self.teacher is None else self.teacher.logits(key, lm.points)
+        teacher = None
+        if self.teacher is not None:
+            teacher = (np.full(len(lm.points), np.nan, np.float32) if lm.scans == 1
+                       else self.teacher.logits(key, lm.points))  # fmt: skip
         return patch_sample(lm, noisy_idx, clean_idx, self.model_cfg, self.patch, rng, teacher,
                             self._visibility(key, lm))  # fmt: skip
 
@@ -292,6 +307,7 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
         intensity = pts[:, 3]
         if intensity_cfg.enabled:
             intensity = augment_intensity(pts, intensity_rng, intensity_cfg)[:, 3]
+            intensity = darken_ghosts(intensity, lm.labels[ctx], intensity_rng, intensity_cfg)
         views.append({
             "xyz": xyz,
             "intensity": intensity.astype(np.float32),
@@ -317,10 +333,13 @@ def patch_sample(lm: LocalMap, noisy_idx, clean_idx, mcfg, pcfg: PatchConfig,
 def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int | None = 5,
                    stride: int = 10, voxel_m: float = 0.05,
                    max_maps_per_sequence: int | None = None, sigma_floor: float = 0.2,
-                   keyframe_distance_m: float | None = None) -> list:  # fmt: skip
+                   keyframe_distance_m: float | None = None,
+                   single_scan_every: int | None = None) -> list:  # fmt: skip
     """``(key, build_fn)`` local maps of KITTI-layout sequences with labels/ and clean/:
     every ``stride``-th window of :func:`local_map_windows` (fixed ``window`` scans, or the
-    pipeline's keyframe rule with ``keyframe_distance_m``)."""
+    pipeline's keyframe rule with ``keyframe_distance_m``). With ``single_scan_every`` = n,
+    every n-th of those keyframes also gives its own scan alone as a map (what the loop
+    detector's denoiser cleans, and what a thinned keyframe export looks like)."""
     from dlc.io import KittiSequence
 
     out = []
@@ -331,16 +350,17 @@ def synthetic_maps(root: str | Path, sequences: Iterable[str], window: int | Non
             wins = wins[:: max(1, len(wins) // max_maps_per_sequence)][:max_maps_per_sequence]
         # the key changes when the sequence is regenerated (simulator fingerprint, file times)
         stamp = [seq.meta.get("fingerprint"), len(seq), seq.scan_paths[-1].stat().st_mtime_ns]
+        if single_scan_every:
+            wins = wins + [(kf, 1) for kf, _ in wins[:: int(single_scan_every)]]
         for kf, window in wins:
             params = {"src": str(Path(seq.path).resolve()), "kf": kf, "window": window,
                       "voxel": voxel_m, "sigma_floor": sigma_floor, "stamp": stamp,
-                      "v": 2}  # fmt: skip
+                      "v": 3}  # fmt: skip
 
             def fn(seq=seq, kf=kf, name=name, window=window):
                 p, lab, c = sequence_local_map(seq, kf, window)
-                return make_local_map(
-                    p, lab, c, f"{name}/{kf:06d}", voxel_m, sigma_floor=sigma_floor
-                )
+                return make_local_map(p, lab, c, f"{name}/{kf:06d}", voxel_m,
+                                      sigma_floor=sigma_floor, scans=window)  # fmt: skip
 
             out.append((f"syn_{name}_{kf:06d}_{cache_key(params)}", fn))
     return out
@@ -387,7 +407,7 @@ def patch_config(cfg) -> PatchConfig:
     """A :class:`PatchConfig` from a plain/OmegaConf mapping (ranges given as lists)."""
     d = dict(cfg or {})
     aug = {k: tuple(v) if k == "scale" else v for k, v in dict(d.pop("augment", {}) or {}).items()}
-    ranges = ("gain", "gamma", "patches", "patch_radius_m", "patch_gain")
+    ranges = ("gain", "gamma", "patches", "patch_radius_m", "patch_gain", "ghost_gain")
     intensity = dict(d.pop("intensity_augment", {}) or {})
     intensity = {k: tuple(v) if k in ranges else v for k, v in intensity.items()}
     return PatchConfig(**d, augment=AugmentConfig(**aug),

@@ -118,11 +118,18 @@ def distill_loss(
 ) -> torch.Tensor:
     """Knowledge distillation of the outlier decision: BCE of ``logit / T`` against the soft
     target ``sigmoid(teacher_logit / T)``, times ``T^2`` (Hinton et al. 2015), mean over points,
-    less the target's own entropy: 0 exactly when the student's logits equal the teacher's."""
+    less the target's own entropy: 0 exactly when the student's logits equal the teacher's.
+    Points whose teacher logit is NaN have no target (maps the teacher is not trusted on, e.g.
+    single scans: :class:`dlc.data.denoise_dataset.DenoisePatches`) and are left out."""
     t = float(temperature)
-    target = torch.sigmoid(teacher_logit.to(logit.dtype) / t)
-    bce = F.binary_cross_entropy_with_logits(logit / t, target)
-    entropy = F.binary_cross_entropy_with_logits(teacher_logit.to(logit.dtype) / t, target)
+    teacher = teacher_logit.to(logit.dtype)
+    known = torch.isfinite(teacher)
+    if not bool(known.any()):
+        return logit.sum() * 0.0
+    teacher, student = teacher[known] / t, logit[known] / t
+    target = torch.sigmoid(teacher)
+    bce = F.binary_cross_entropy_with_logits(student, target)
+    entropy = F.binary_cross_entropy_with_logits(teacher, target)
     return (bce - entropy) * t * t
 
 

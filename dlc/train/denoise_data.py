@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from dlc.data.denoise_dataset import DenoisePatches, paris_maps, patch_config, synthetic_maps
@@ -81,6 +81,11 @@ class KeyframeMaps(DenoiseData):
             None: a fixed ``window`` of scans ending at each frame.
         stride: every ``stride``-th local map.
         max_maps_per_sequence_train, max_maps_per_sequence_val: caps (None: all).
+        single_scan_every: training only: every n-th keyframe map is also given as the
+            keyframe's own scan alone (None: none). The loop detector's denoiser cleans single
+            keyframe scans, and a recording of thinned keyframe exports is as sparse; a D-Net
+            that saw only multi-scan maps takes their sparse far structure for noise.
+            Validation keeps the maps alone, so its loss stays comparable across runs.
     """
 
     keyframe_distance_m: float | None
@@ -88,17 +93,21 @@ class KeyframeMaps(DenoiseData):
     stride: int
     max_maps_per_sequence_train: int | None
     max_maps_per_sequence_val: int | None
+    single_scan_every: int | None = field(default=None, kw_only=True)
 
     def maps_of(self, source: Mapping, split: str) -> list:
         """``(key, build_fn)`` maps of one ``source`` (``root``, ``<split>_sequences``;
-        ``stride`` / ``max_maps_per_sequence_<split>`` override the shared values)."""
+        ``stride`` / ``max_maps_per_sequence_<split>`` / ``single_scan_every`` override the
+        shared values)."""
         _check_split(split)
         cap = source.get(f"max_maps_per_sequence_{split}")
         cap = getattr(self, f"max_maps_per_sequence_{split}") if cap is None else cap
+        single = source.get("single_scan_every", self.single_scan_every)
         seqs = [str(s) for s in source[f"{split}_sequences"]]
         return synthetic_maps(source["root"], seqs, self.window,
                               source.get("stride") or self.stride, self.voxel_m, cap,
-                              self.sigma_floor, self.keyframe_distance_m)  # fmt: skip
+                              self.sigma_floor, self.keyframe_distance_m,
+                              single if split == "train" else None)  # fmt: skip
 
 
 @dataclass
