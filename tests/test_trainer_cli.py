@@ -187,6 +187,15 @@ def test_training_configs_compose_to_the_documented_schedules():
         cfg.data.patch.intensity_augment.enabled
         and cfg.data.patch.intensity_augment.gain[0] == 0.05
     )
+    # its fine-tune for single scans and dark reflections: the same student and data, from
+    # the shipped weights, with single-scan maps and darkened ghosts
+    cfg = composed("denoise", ["experiment=lite_scans"])
+    epochs, lrs = schedule(cfg)
+    assert epochs == 40 and lrs == pytest.approx([3e-4] * 3)
+    assert cfg.init_from == "checkpoints/denoise_net_lite.pt" and cfg.data.single_scan_every == 2
+    assert cfg.model.k_small == 8 and cfg.data.teacher == "checkpoints/denoise_net.pt"
+    assert cfg.data.patch.intensity_augment.ghost_prob == 0.5
+    assert composed("denoise", []).data.patch.intensity_augment.ghost_prob == 0.0
     epochs, lrs = schedule(composed("loopnet", []))  # 1e-3 x0.85 per epoch, 12 epochs
     assert epochs == 12 and lrs == pytest.approx([1e-3 * 0.85**k for k in (1, 2, 3)])
     cfg = composed("loopnet", ["experiment=paper"])  # the paper's schedule wins over the profile

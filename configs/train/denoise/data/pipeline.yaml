@@ -19,3 +19,4 @@ window: null
 stride: 8
 max_maps_per_sequence_train: null
 max_maps_per_sequence_val: 4
+single_scan_every: null   # training: every n-th keyframe map also as its scan alone (experiment=lite_scans)

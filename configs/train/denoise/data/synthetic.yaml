@@ -11,3 +11,4 @@ window: null               #   keyframe (null: a fixed `window` of scans ending 
 stride: 8                  # every 8th keyframe
 max_maps_per_sequence_train: null
 max_maps_per_sequence_val: 4
+single_scan_every: null   # training: every n-th keyframe map also as its scan alone (experiment=lite_scans)

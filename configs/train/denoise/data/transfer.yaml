@@ -39,6 +39,7 @@ window: null
 stride: 8
 max_maps_per_sequence_train: null
 max_maps_per_sequence_val: 4
+single_scan_every: null   # training: every n-th keyframe map also as its scan alone (experiment=lite_scans)
 patch:
   # a real driver's intensities may be a tenth of the simulator's reflectance (a VLP-32C's
   # 0-255 read as /255: real surfaces around 0.03) or twice it: gains over that whole range
