@@ -21,6 +21,11 @@ sensor_val_sequences: {vlp16: "35", vlp32c: "36", ouster64: "38", livox_avia: ["
 # (dlc.eval.script_config.compose_option); on the command line loops=[a,b] denoisers=[a,b].
 loops: [lcnet, scancontext, mapclosures]   # options of configs/loop
 denoisers: [none]          # options of configs/denoiser, e.g. [none,dnet] (none: clouds as read)
+# Per denoiser, merged into its option: the keyframes here are single scans, so D-Net removes at
+# its checkpoint's single-scan operating point (chosen for the loop detector on validation
+# sequences: scripts/calibrate_keyframe_denoiser.py); {} for the thresholds of the local maps.
+denoiser_overrides:
+  dnet: {operating_point: single_scan}
 lcnet_checkpoint: null     # LC-Net weights (null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt)
 loop_overrides: {}         # per detector, e.g. +loop_overrides.scancontext.num_candidates=25
 # Candidate exclusion, set on every detector (before loop_overrides; configs/loop/*.yaml have

@@ -14,6 +14,7 @@ import json
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -149,9 +150,22 @@ def resolve_split(cfg: DictConfig) -> Split:
                  sensor_val)  # fmt: skip
 
 
-def build_denoiser(name: str) -> Denoiser | None:
-    """The ``configs/denoiser`` option ``name``; None for ``none`` (clouds as read)."""
-    return None if name == "none" else instantiate(compose_option("denoiser", name))
+def build_denoiser(name: str, overrides: Mapping | None = None) -> Denoiser | None:
+    """The ``configs/denoiser`` option ``name`` with ``overrides`` merged in (e.g. the
+    script's ``denoiser_overrides.<name>``); None for ``none`` (clouds as read)."""
+    if name == "none":
+        return None
+    try:
+        return instantiate(compose_option("denoiser", name, overrides))
+    except Exception as err:  # Hydra wraps the denoiser's own ConfigError
+        cause = err.__cause__ if isinstance(err.__cause__, ConfigError) else err
+        if not isinstance(cause, ConfigError) or "operating_point" not in str(cause):
+            raise
+        raise ConfigError(
+            f"{cause}; python scripts/calibrate_keyframe_denoiser.py checkpoint=<it> adds the "
+            f"single-scan one, or denoiser_overrides.{name}.operating_point=null cleans the "
+            "keyframes at its local-map threshold"
+        ) from None
 
 
 def build_detector(name: str, cfg: DictConfig, sensor: dict) -> LoopDetector:
@@ -264,7 +278,7 @@ class _Run:
             raise ConfigError(f"{seq.path}: loop-closure evaluation needs ground-truth poses")
         sensor = sensor_for(cfg, seq)
         if self._denoiser is None and dn != "none":
-            self._denoiser = build_denoiser(dn)
+            self._denoiser = build_denoiser(dn, (cfg.get("denoiser_overrides") or {}).get(dn))
         kcfg = cfg.keyframes
         kfs = keyframes_from_ground_truth(
             seq, min_distance=kcfg.min_distance, every=kcfg.every,

@@ -45,7 +45,7 @@ from dlc.eval.loop_closure import build_denoiser, method_label
 from dlc.eval.map_quality import map_quality
 from dlc.eval.paper_tables import finished
 from dlc.eval.removal_by_range import kept_by_range, kept_table
-from dlc.eval.script_config import sequence_name
+from dlc.eval.script_config import compose_script, sequence_name
 from dlc.eval.sensor_checks import (
     checks_table,
     loop_eval_args,
@@ -325,8 +325,14 @@ def plot_noise_rates(path: Path, per_sequence: Mapping[str, Mapping]) -> Path | 
 def removal_level(cfg: DictConfig, seqs: Mapping[str, KittiSequence],
                   per_sequence: dict[str, dict]) -> None:  # fmt: skip
     """Per sequence, what each of ``cfg.denoisers`` keeps of its keyframes' real and noise
-    points by range band (every ``cfg.removal.every``-th keyframe), into ``"removal"``."""
-    built = {d: build_denoiser(str(d)) for d in cfg.denoisers if str(d) != "none"}
+    points by range band (every ``cfg.removal.every``-th keyframe), into ``"removal"``. Each
+    denoiser is built as the detector level builds it (eval_loop_closure's
+    ``denoiser_overrides`` under ``cfg.loop_eval_overrides``: D-Net at its single-scan
+    operating point)."""
+    loop_cfg = compose_script("eval_loop_closure", [str(o) for o in cfg.loop_eval_overrides])
+    overrides = loop_cfg.get("denoiser_overrides") or {}
+    built = {str(d): build_denoiser(str(d), overrides.get(str(d)))
+             for d in cfg.denoisers if str(d) != "none"}  # fmt: skip
     print(f"removal by range: {list(built)}, every {cfg.removal.every}th keyframe", flush=True)
     for s, seq in seqs.items():
         per_sequence[s]["removal"] = kept_by_range(seq, built, int(cfg.removal.every))
