@@ -21,6 +21,14 @@ wads:
   label_map: wads          # configs/label_map: 110 falling snow = noise, all else real
   intensity: [auto, raw]   # auto: as a user reads them (0-255 -> /255); raw: the file's 0-255
   voxels_m: [0, 0.2]       # 0: the scan as recorded; 0.2: the pipeline's local-map voxel
+  # Validation rows (the targets do not read them): the targets' scans changed as another
+  # sensor or driver would give them (dlc.eval.real_checks.augment_cloud)
+  augment:
+    - {name: "intensity x0.3", gain: 0.3}      # a driver's darker scale
+    - {name: "intensity x3", gain: 3.0}        # a brighter one (clipped to 1)
+    - {name: "thinned to 50 %", keep: 0.5}     # a sparser sensor
+    - {name: "range noise 3 cm", range_sigma_m: 0.03}
+  augment_seed: 0
 narrow:                    # a real narrow-field recording, run as a user runs it (run_slam)
   enabled: true
   folder: real_livox_hku2  # scans/*.pcd, poses.txt (KITTI rows, LiDAR frame), times.txt

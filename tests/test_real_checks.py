@@ -121,6 +121,51 @@ def test_wads_clouds_intensity_contract(tmp_path):
     np.testing.assert_array_equal(thin_noise, labels[rows] == 110)  # labels follow their points
 
 
+def test_wads_augmentations_change_what_they_name(tmp_path):
+    """Each wads.augment entry: a gain scales (and clips) intensities only, keep thins points
+    and labels together, range noise moves points along their rays only; the augmented rows
+    sit beside the target rows, which the checks still read."""
+    from dlc.eval.real_checks import augment_cloud, find_row, wads_rows
+
+    rng = np.random.default_rng(0)
+    pts = np.c_[rng.uniform(-20, 20, (400, 3)), rng.uniform(0, 1, 400)].astype(np.float32)
+    noise = rng.uniform(size=400) < 0.2
+    bright, same = augment_cloud(pts, noise, {"gain": 3.0}, rng)
+    np.testing.assert_array_equal(bright[:, :3], pts[:, :3])
+    np.testing.assert_array_equal(same, noise)
+    np.testing.assert_allclose(bright[:, 3], np.minimum(pts[:, 3] * 3, 1), rtol=1e-6)
+    thin, thin_noise = augment_cloud(pts, noise, {"keep": 0.5}, rng)
+    assert 120 < len(thin) < 280 and len(thin_noise) == len(thin)
+    rows = [np.flatnonzero((pts == p).all(axis=1))[0] for p in thin]
+    np.testing.assert_array_equal(thin_noise, noise[rows])
+    moved, _ = augment_cloud(pts, noise, {"range_sigma_m": 0.03}, rng)
+    unit = pts[:, :3] / np.linalg.norm(pts[:, :3], axis=1, keepdims=True)
+    np.testing.assert_allclose(moved[:, :3] / np.linalg.norm(moved[:, :3], axis=1,
+                               keepdims=True), unit, atol=1e-5)  # fmt: skip
+    step = np.linalg.norm(moved[:, :3], axis=1) - np.linalg.norm(pts[:, :3], axis=1)
+    assert 0.02 < step.std() < 0.04
+
+    raw = np.c_[pts[:, :3], np.round(pts[:, 3] * 255)].astype(np.float32)
+    write_scan(tmp_path / "scan.bin", raw)
+    write_labels(tmp_path / "scan.label", np.where(noise, 110, 40).astype(np.uint32))
+    cfg = OmegaConf.create({
+        "wads": {"label_map": "wads", "intensity": ["auto"], "voxels_m": [0],
+                 "augment": [{"name": "thinned", "keep": 0.5}]},
+        "targets": {"wads_intensity": "auto", "wads_voxel_m": 0},
+    })  # fmt: skip
+
+    class Near(Denoiser):
+        name = "near"
+
+        def filter(self, points):
+            return np.linalg.norm(points[:, :3], axis=1) < 20.0, None, None
+
+    got = wads_rows(tmp_path, cfg, {"near": Near()}, [])
+    assert [r["data"] for r in got] == ["WADS snow scan", "WADS snow scan, thinned"]
+    assert got[1]["points"] < got[0]["points"] == 400
+    assert find_row(got, data="WADS snow scan", method="near") is got[0]
+
+
 def test_kitti_clouds_keyframe_rule(tmp_path):
     from test_denoise_data import write_tiny_sequence
 

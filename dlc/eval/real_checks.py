@@ -9,7 +9,10 @@
   precision / recall / F1 of the removed points against the label map's noise (110 falling
   snow) and the fraction of real points kept, with intensities as a user reads them (the
   contract of :mod:`dlc.io.intensity`, ``auto``: 0-255 -> divided by 255) and raw (the file's
-  0-255 values), on the scan as recorded and voxel-thinned.
+  0-255 values), on the scan as recorded and voxel-thinned. Every labelled scan of the folder
+  is scored (the whole WADS sequence where a user has it), and again changed as other sensors
+  and drivers would give it (``wads.augment``: an intensity gain, random thinning, range
+  noise): rows for validation, which the targets do not read.
 
 - **Narrow field of view** (``real_livox_hku2``: a real Livox-type recording as a folder of
   keyframe clouds with another SLAM system's poses and times, returning to its start): run as a
@@ -155,6 +158,26 @@ def wads_clouds(folder: Path, cfg: DictConfig) -> dict[tuple[str, float], tuple]
     return out
 
 
+def augment_cloud(points: np.ndarray, noise: np.ndarray, augment: Mapping,
+                  rng: np.random.Generator) -> Cloud:  # fmt: skip
+    """``(points, noise)`` changed by one ``wads.augment`` entry: ``gain`` multiplies the
+    intensities (clipped to [0, 1]), ``keep`` keeps that random fraction of the points,
+    ``range_sigma_m`` adds Gaussian noise along each point's ray (metres)."""
+    from dlc.data.augment import scale_intensity
+
+    if "gain" in augment:
+        points = scale_intensity(points, float(augment["gain"]))
+    if "keep" in augment:
+        keep = rng.random(len(points)) < float(augment["keep"])
+        points, noise = points[keep], noise[keep]
+    if "range_sigma_m" in augment:
+        points = np.array(points, dtype=np.float32, copy=True)
+        r = np.linalg.norm(points[:, :3], axis=1, keepdims=True)
+        step = rng.normal(0.0, float(augment["range_sigma_m"]), (len(points), 1))
+        points[:, :3] *= (1.0 + step / np.maximum(r, 1e-6)).astype(np.float32)
+    return points, noise
+
+
 def kitti_rows(folder: Path, cfg: DictConfig, denoisers: Mapping[str, Denoiser]) -> list[dict]:
     """One row per (cloud kind, method) of the KITTI check."""
     keyframes = compose_option("pipeline", str(cfg.pipeline)).keyframes
@@ -175,12 +198,22 @@ def wads_rows(folder: Path, cfg: DictConfig, denoisers: Mapping[str, Denoiser],
     intensity, so they run on the first intensity setting only."""
     rows = []
     first = str(cfg.wads.intensity[0])
-    for (setting, voxel), (scale, clouds) in wads_clouds(folder, cfg.wads).items():
+    found = wads_clouds(folder, cfg.wads)
+    for (setting, voxel), (scale, clouds) in found.items():
         for name, den in denoisers.items():
             if setting == first or name in dnets:
                 rows.append({"data": "WADS snow scan", "intensity": setting, "scale": scale,
                              "voxel_m": voxel, "method": name,
                              **score_clouds(den, clouds)})  # fmt: skip
+    target = (str(cfg.targets.wads_intensity), float(cfg.targets.wads_voxel_m))
+    scale, clouds = found.get(target, (None, []))
+    for i, augment in enumerate(cfg.wads.get("augment") or []):
+        rng = np.random.default_rng([int(cfg.wads.get("augment_seed", 0)), i])
+        changed = [augment_cloud(p, n, augment, rng) for p, n in clouds]
+        for name, den in denoisers.items():
+            rows.append({"data": f"WADS snow scan, {augment['name']}", "intensity": target[0],
+                         "scale": scale, "voxel_m": target[1], "method": name,
+                         **score_clouds(den, changed)})  # fmt: skip
     return rows
 
 
