@@ -6,6 +6,8 @@
 root: datasets/synthetic_noise_test
 sequences: ["110", "111", "112", "113", "114", "115", "116", "117"]
 # Detector level: eval_loop_closure with these detectors on raw keyframes and on each denoiser's
+# (D-Net at its single-scan operating point: eval_loop_closure's denoiser_overrides, which the
+# removal level below builds its denoisers with too)
 loops: [lcnet, scancontext]
 denoisers: [none, dnet, dror, sor, ror]
 lcnet_checkpoint: null            # null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt
