@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 from test_loop_eval import _write_sequence
 
 from dlc.checkpoint import load_checkpoint
@@ -58,6 +59,11 @@ def test_calibration_end_to_end_writes_the_best_offset(tmp_path):
         run = json.loads((out / f"offset_{r['offset']:g}" / "results.json").read_text())
         assert r["f1max"]["00"] == run["results"]["scancontext+dnet"]["00"]["f1_max"]
     assert record["offset"] == choose(rows)["offset"]
+    # each run's own command line builds D-Net at that candidate's threshold
+    run_args = yaml.safe_load((out / "offset_60" / ".hydra" / "overrides.yaml").read_text())
+    sub = compose_script("eval_loop_closure", run_args)
+    built = build_denoiser("dnet", sub.denoiser_overrides.dnet)
+    assert built.threshold == pytest.approx(rows[1]["threshold"])
     written = load_checkpoint(ckpt)
     base = load_checkpoint(LITE)["threshold"]
     assert written["threshold"] == base  # the map threshold stays

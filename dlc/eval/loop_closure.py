@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate, to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
@@ -157,8 +158,8 @@ def build_denoiser(name: str, overrides: Mapping | None = None) -> Denoiser | No
         return None
     try:
         return instantiate(compose_option("denoiser", name, overrides))
-    except Exception as err:  # Hydra wraps the denoiser's own ConfigError
-        cause = err.__cause__ if isinstance(err.__cause__, ConfigError) else err
+    except InstantiationException as err:  # Hydra wraps the denoiser's own ConfigError
+        cause = err.__cause__
         if not isinstance(cause, ConfigError) or "operating_point" not in str(cause):
             raise
         raise ConfigError(
