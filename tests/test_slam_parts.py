@@ -68,6 +68,9 @@ class FakeVerifier:
     def for_sensor(self, sensor):
         return self
 
+    def prepare(self, candidate_map):
+        return candidate_map  # the real one thins it and builds its trees once per candidate
+
 
 def straight_history(n: int = 6, step_m: float = 2.0) -> KeyframeHistory:
     history = KeyframeHistory()

@@ -41,6 +41,26 @@ def test_true_loop_accepted_with_yaw_guess(method):
     assert np.rad2deg(yaw) == pytest.approx(100, abs=0.5)
 
 
+@pytest.mark.parametrize("method", ["open3d", "kiss"])
+def test_prepared_map_verifies_as_the_array(method):
+    """A map prepared once (thinned, normals, kd-tree) gives every start the result the raw
+    array gives, and too small a map is still "too few points"."""
+    world = structured_scene(0)
+    candidate_T_query = make_pose(rotz(np.deg2rad(30)), [1.0, 0.5, 0.0])
+    query = transform_points(inverse(candidate_T_query), world)
+    verifier = LoopVerifier(method=method)
+    prepared = verifier.prepare(world)
+    assert verifier.prepare(prepared) is prepared
+    for yaw in (27.0, 33.0):
+        direct = verifier.verify(query, world, initial_yaw_rad=np.deg2rad(yaw))
+        again = verifier.verify(query, prepared, initial_yaw_rad=np.deg2rad(yaw))
+        assert direct.accepted and again.accepted
+        assert again.fitness == pytest.approx(direct.fitness, abs=1e-9)
+        np.testing.assert_allclose(again.candidate_T_query, direct.candidate_T_query, atol=1e-6)
+    tiny = verifier.prepare(world[:10])
+    assert verifier.verify(query, tiny).reason == "too few points"
+
+
 def test_wrong_place_rejected():
     result = LoopVerifier().verify(structured_scene(3), structured_scene(4))
     assert not result.accepted

@@ -65,8 +65,9 @@ def register_candidate(
     guesses = [make_pose(rotz(-cand.yaw), np.zeros(3))]
     if odometry_guess is not None:
         guesses.append(np.asarray(odometry_guess, dtype=np.float64))
+    target = verifier.prepare(cand_map)  # once for every start
     results = [
-        verifier.verify(query_cloud, cand_map, initial_guess=g, anchors=anchors, owners=owners)
+        verifier.verify(query_cloud, target, initial_guess=g, anchors=anchors, owners=owners)
         for g in guesses
     ]  # fmt: skip
     result = max(results, key=lambda r: (bool(r.accepted), r.fitness))

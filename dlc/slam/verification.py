@@ -52,6 +52,19 @@ class VerificationResult:
     distinctiveness: float = float("nan")
 
 
+@dataclass(frozen=True)
+class PreparedMap:
+    """A candidate map made ready for :meth:`LoopVerifier.verify` once, for every registration
+    of one candidate (:meth:`LoopVerifier.prepare`): the map at full resolution (metres,
+    candidate frame) with its kd-tree for scoring, and its voxel-thinned copy with normals,
+    the registration target."""
+
+    points: np.ndarray
+    thinned: np.ndarray
+    with_normals: Any = None
+    tree: Any = None
+
+
 #: the thresholds a sensor config may set per verification method
 SENSOR_THRESHOLDS = ("min_fitness", "min_structure_fitness", "max_rmse_m")
 
@@ -126,16 +139,30 @@ class LoopVerifier:
             self.max_iterations = 30 if self.method == "open3d" else 500
         self.max_correspondence_m = tuple(float(d) for d in self.max_correspondence_m)
 
+    def prepare(self, candidate_map: np.ndarray | PreparedMap) -> PreparedMap:
+        """``candidate_map`` ``(N, 3+)`` (candidate frame, metres) thinned to
+        ``voxel_size_m``, with normals and kd-tree: what every :meth:`verify` of it needs.
+        Registering one query from several starts against one map prepares it once."""
+        if isinstance(candidate_map, PreparedMap):
+            return candidate_map
+        points = np.asarray(candidate_map)[:, :3]
+        thinned = voxel_downsample_xyz(candidate_map, self.voxel_size_m)
+        if len(thinned) < self.min_points:
+            return PreparedMap(points, thinned)
+        normals = cloud_with_normals(thinned, 3 * self.voxel_size_m)
+        return PreparedMap(points, thinned, normals, cKDTree(points))
+
     def verify(
         self,
         query_points: np.ndarray,
-        candidate_map: np.ndarray,
+        candidate_map: np.ndarray | PreparedMap,
         initial_yaw_rad: float = 0.0,
         initial_guess: np.ndarray | None = None,
         anchors: np.ndarray | None = None,
         owners: np.ndarray | None = None,
     ) -> VerificationResult:
-        """Register ``query_points`` (query frame) to ``candidate_map`` (candidate frame).
+        """Register ``query_points`` (query frame) to ``candidate_map`` (candidate frame;
+        an array, or :meth:`prepare`'s result to register against it again cheaply).
 
         ``initial_guess`` (candidate_T_query) overrides the yaw-only initialisation.
         ``anchors`` ``(K, 3)``: positions (candidate frame, metres) of the keyframes whose
@@ -152,19 +179,17 @@ class LoopVerifier:
             else (np.asarray(initial_guess, dtype=np.float64))
         )
         query = voxel_downsample_xyz(query_points, self.voxel_size_m)
-        target = voxel_downsample_xyz(candidate_map, self.voxel_size_m)
-        if len(query) < self.min_points or len(target) < self.min_points:
+        target = self.prepare(candidate_map)
+        if len(query) < self.min_points or len(target.thinned) < self.min_points:
             return VerificationResult(False, 0.0, np.inf, guess, "too few points")
-        with_normals = cloud_with_normals(target, 3 * self.voxel_size_m)
+        with_normals = target.with_normals
         if self.method == "open3d":
             pose = point_to_plane_icp(query, with_normals, guess, self.max_correspondence_m,
                                       self.max_iterations)  # fmt: skip
         else:
-            pose = self._icp_kiss(query, target, guess)
+            pose = self._icp_kiss(query, target.thinned, guess)
         # Score against the full-resolution map: voxel-thinned targets inflate distances.
-        fitness, rmse, structure, walls, matched = self.score(
-            query, np.asarray(candidate_map)[:, :3], pose
-        )
+        fitness, rmse, structure, walls, matched = self.score(query, target, pose)
         anchors = np.zeros((1, 3)) if anchors is None else np.asarray(anchors, float)
         gaps = np.linalg.norm(anchors - pose[:3, 3], axis=1)
         anchor = 0
@@ -196,14 +221,14 @@ class LoopVerifier:
         return VerificationResult(accepted, fitness, rmse, pose, reason, structure, anchor,
                                   apart_m, distinct)  # fmt: skip
 
-    def score(self, query: np.ndarray, target: np.ndarray, pose: np.ndarray):
+    def score(self, query: np.ndarray, target: np.ndarray | PreparedMap, pose: np.ndarray):
         """Inlier fraction, inlier RMSE (metres), structure-point inlier fraction (None when
-        the query has too few structure points) of ``pose @ query`` against ``target``, the
-        query's structure-point mask and the target indices its inliers matched."""
+        the query has too few structure points) of ``pose @ query`` against ``target`` (at
+        full resolution), the query's structure-point mask and the target indices its inliers
+        matched."""
         moved = transform_points(pose, query[:, :3].astype(np.float64))
-        dist, nearest = cKDTree(target[:, :3]).query(
-            moved, distance_upper_bound=self.inlier_distance_m
-        )
+        tree = target.tree if isinstance(target, PreparedMap) else cKDTree(target[:, :3])
+        dist, nearest = tree.query(moved, distance_upper_bound=self.inlier_distance_m)
         inliers = np.isfinite(dist)
         fitness = float(inliers.mean()) if len(dist) else 0.0
         rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else np.inf
