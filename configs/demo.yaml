@@ -43,6 +43,9 @@ validation:
   motion_distortion: false
   gps: {enabled: false}
 threads: 2
+# make_tables' runs at once for the configurations outside Table I (on 98 the classical filters of
+# Table III, which report no timing); Table I's runs, whose ms/frame is reported, run alone
+parallel: 2
 
 hydra:
   run:

@@ -10,6 +10,8 @@ run: missing          # missing: only configurations without a finished metrics.
 format: markdown      # markdown | latex
 sensor: hdl64         # the sensor= group of every run (simulator sequences use their meta.yaml)
 common_overrides: [progress=false]   # appended to every run
+parallel: 1           # runs at once for the configurations outside Table I (their cells hold no
+                      #   timing); Table I's, whose ms/frame is reported, always run alone
 skip: []              # configurations not to run now (their cells say so), e.g. [abl_no_geo];
                       #   NAME@SEQUENCE skips NAME on that sequence only, e.g. [kiss_slam@98]
 

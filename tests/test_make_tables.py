@@ -169,3 +169,48 @@ def test_skip_entries_for_every_sequence_or_one():
     assert skip_entry(skip, "80", "abl_no_geo") == "abl_no_geo"
     assert skip_entry(skip, "98", "kiss_slam") == "kiss_slam@98"
     assert skip_entry(skip, "80", "kiss_slam") is None
+
+
+def test_runs_outside_table_one_run_in_parallel_table_one_alone(tmp_path, monkeypatch):
+    """With parallel=2 the configurations without a timing column overlap; Table I's (its
+    ms/frame) never share the machine with another run."""
+    import threading
+    import time
+
+    import pytest
+
+    from dlc.errors import ConfigError
+    from dlc.eval import paper_tables
+
+    spans, lock = {}, threading.Lock()
+
+    def fake_run(cfg, scripts, sequence, name):
+        start = time.perf_counter()
+        time.sleep(0.2)
+        out = tmp_path / sequence / name
+        out.mkdir(parents=True)
+        (out / "metrics.json").write_text(json.dumps({"status": "ok"}))
+        with lock:
+            spans[(sequence, name)] = (start, time.perf_counter())
+        return out, None
+
+    monkeypatch.setattr(paper_tables, "run_configuration", fake_run)
+    cfg = OmegaConf.create({
+        "parallel": 2,
+        "configs": {n: {"script": "run_slam", "overrides": []} for n in "abcd"},
+        "tables": {"I": {"A": "a"}, "II": {"A": "a"}, "III": {"B": "b", "C": "c", "D": "d"}},
+    })  # fmt: skip
+    results = paper_tables.collect_runs(cfg, REPO / "scripts", ["00", "01"])
+    assert set(results) == {(s, n) for s in ("00", "01") for n in "abcd"}
+    assert all(problem is None for _, problem, _ in results.values())
+
+    def overlaps(x, y):
+        return spans[x][0] < spans[y][1] and spans[y][0] < spans[x][1]
+
+    for timed in [("00", "a"), ("01", "a")]:
+        assert not any(overlaps(timed, other) for other in spans if other != timed)
+    untimed = [job for job in spans if job[1] != "a"]
+    assert any(overlaps(x, y) for x in untimed for y in untimed if x != y)
+    cfg.parallel = 0
+    with pytest.raises(ConfigError, match="parallel=0"):
+        paper_tables.collect_runs(cfg, REPO / "scripts", ["00"])

@@ -93,7 +93,8 @@ def loop_eval_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
 
 def tables_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
     """``scripts/make_tables.py`` arguments: the demo sequences, Table IV from step 3's
-    evaluation, the skipped SLAM runs (:func:`skipped_configurations`)."""
+    evaluation, the skipped SLAM runs (:func:`skipped_configurations`), how many of the runs
+    outside Table I go at once (``parallel``)."""
     table_configs = set(OmegaConf.load(config_dir() / "make_tables.yaml").configs)
     return [
         f"dataset_root={cfg.dataset_root}",
@@ -102,6 +103,7 @@ def tables_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
         f"out_dir={(out / 'tables').resolve()}",
         f"loop_eval_dir={(out / 'runs' / 'loop_closure').resolve()}",
         f"skip=[{','.join(skipped_configurations(cfg, table_configs))}]",
+        f"parallel={int(cfg.parallel)}",
     ]
 
 

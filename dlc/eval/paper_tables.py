@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -241,20 +242,37 @@ def table_four(cfg: DictConfig, scripts: Path) -> tuple[str, str | None]:
 
 def collect_runs(cfg: DictConfig, scripts: Path, sequences: list[str]) -> dict:
     """``(sequence, configuration) -> (run dir, problem or None, metrics)`` for every
-    configuration the tables refer to, running those that are missing."""
+    configuration the tables refer to, running those that are missing.
+
+    Table I's configurations (its ms/frame column) run one at a time; the others, whose
+    cells hold no timing, run ``cfg.parallel`` at a time after them. A run's figures do not
+    depend on its speed (the keyframe worker never skips work unless ``max_backlog`` says).
+    """
     needed = sorted({n for t in ("I", "II", "III") for n in cfg.tables[t].values()})
     for name in needed:
         if name not in cfg.configs:
             raise ConfigError(f"tables refer to configuration {name!r}, not in configs")
-    results = {}
-    for s in sequences:
-        for name in needed:
-            path, problem = run_configuration(cfg, scripts, s, name)
-            metrics = {} if problem else json.loads((path / "metrics.json").read_text())
-            if not problem and metrics.get("status") != "ok":
-                problem = f"run status {metrics.get('status')}"
-            results[(s, name)] = (path, problem, metrics)
+    parallel = int(cfg.get("parallel", 1))
+    if parallel < 1:
+        raise ConfigError(f"parallel={parallel}: runs at once, at least 1")
+    timed = set(cfg.tables.I.values())
+    jobs = [(s, name) for s in sequences for name in needed]
+    results = {job: run_result(*run_configuration(cfg, scripts, *job))
+               for job in jobs if job[1] in timed}  # fmt: skip
+    untimed = [job for job in jobs if job[1] not in timed]
+    with ThreadPoolExecutor(parallel) as pool:  # threads: each run is its own process
+        futures = {job: pool.submit(run_configuration, cfg, scripts, *job) for job in untimed}
+        results |= {job: run_result(*future.result()) for job, future in futures.items()}
     return results
+
+
+def run_result(path: Path, problem: str | None) -> tuple[Path, str | None, dict]:
+    """A run's ``(dir, problem, metrics)``: a finished run whose ``metrics.json`` does not say
+    ``status: ok`` is a problem too."""
+    metrics = {} if problem else json.loads((path / "metrics.json").read_text())
+    if not problem and metrics.get("status") != "ok":
+        problem = f"run status {metrics.get('status')}"
+    return path, problem, metrics
 
 
 def make_tables(cfg: DictConfig, scripts: Path) -> str:
