@@ -44,8 +44,10 @@ validation:
   gps: {enabled: false}
 threads: 2
 # make_tables' runs at once for the configurations outside Table I (on 98 the classical filters of
-# Table III, which report no timing); Table I's runs, whose ms/frame is reported, run alone
-parallel: 2
+# Table III, which report no timing); Table I's, whose ms/frame is reported, always run alone.
+# 1 on 2 cores: there two at once took as long as one after the other (98's three filter runs:
+# 430 s against 443 s, each run's odometry and keyframe worker already using both cores)
+parallel: 1
 
 hydra:
   run:
