@@ -20,9 +20,10 @@ def network_projection(
     sample_points: np.ndarray | None = None,
 ) -> RangeProjection:
     """The network's range-image grid: the sensor's vertical field of view, the model's
-    ``rows x cols`` and ``max_range``."""
+    ``rows x cols``, ``max_range`` and ``pixel_return``."""
     base = projection_from_sensor(sensor, sample_points, cols=model_cfg.cols, rows=model_cfg.rows)
-    return replace(base, rows=model_cfg.rows, cols=model_cfg.cols, max_range=model_cfg.max_range)
+    return replace(base, rows=model_cfg.rows, cols=model_cfg.cols, max_range=model_cfg.max_range,
+                   pixel_return=model_cfg.pixel_return)  # fmt: skip
 
 
 def downsample_points(

@@ -22,6 +22,8 @@ _ROW_KEYS = ("rows", "beams", "channels", "n_beams", "num_beams", "lasers")
 _UP_KEYS = ("fov_up_deg", "fov_up", "elevation_max_deg", "max_elevation_deg", "vfov_max_deg")
 _DOWN_KEYS = ("fov_down_deg", "fov_down", "elevation_min_deg", "min_elevation_deg", "vfov_min_deg")
 _RANGE_KEYS = ("max_range", "max_range_m", "range_max")
+#: :attr:`RangeProjection.pixel_return` options
+PIXEL_RETURNS = ("closest", "supported")
 
 
 def _pick(cfg: Mapping[str, Any], keys: tuple[str, ...], default: Any = None) -> Any:
@@ -40,6 +42,13 @@ class RangeProjection:
         fov_up_deg, fov_down_deg: elevation of the top and bottom image edges (degrees).
         max_range: returns beyond this range (metres) are dropped.
         min_range: returns closer than this (metres, the ego vehicle) are dropped.
+        pixel_return: which of the returns falling into one pixel it shows. ``closest``: the
+            nearest. ``supported``: the nearest one that another return of the same pixel
+            lies within ``support_m + support_frac x range`` of (a surface: several rays of
+            the pixel agree), the nearest where none does. A snowflake or a stray echo is one
+            ray: in heavy snow most pixels of a coarse image hold one, and ``closest`` shows
+            the snow instead of the street behind it.
+        support_m, support_frac: that tolerance (metres, fraction of the range).
     """
 
     rows: int = 64
@@ -48,6 +57,9 @@ class RangeProjection:
     fov_down_deg: float = -25.0
     max_range: float = 80.0
     min_range: float = 1.0
+    pixel_return: str = "closest"
+    support_m: float = 0.3
+    support_frac: float = 0.05
 
     def __post_init__(self) -> None:
         if self.rows < 1 or self.cols < 1:
@@ -58,13 +70,21 @@ class RangeProjection:
             )
         if not self.max_range > self.min_range >= 0:
             raise ConfigError(f"need max_range > min_range >= 0, got {self.max_range}")
+        if self.pixel_return not in PIXEL_RETURNS:
+            raise ConfigError(f"pixel_return={self.pixel_return!r}: use one of {PIXEL_RETURNS}")
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.rows, self.cols
 
     def to_dict(self) -> dict[str, float]:
-        return asdict(self)
+        """The fields; the pixel rule's only when it is not ``closest``, so that cache keys
+        and the projections recorded before it existed stay what they were."""
+        out = asdict(self)
+        if self.pixel_return == "closest":
+            for key in ("pixel_return", "support_m", "support_frac"):
+                out.pop(key)
+        return out
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -180,17 +200,19 @@ class RangeProjection:
             )
 
     def project(self, points: np.ndarray) -> dict[str, np.ndarray]:
-        """Range image of ``(N, 3+)`` points: the closest return per pixel.
+        """Range image of ``(N, 3+)`` points: one return per pixel, by ``pixel_return``.
 
         Returns ``range`` (float32 (H, W), metres, 0 where empty), ``intensity`` (float32,
         0 where empty, column 3 of the scan or 0), ``index`` (int64, -1 where empty).
         """
         v, u, r = self.pixel_coords(points)
         keep = np.flatnonzero(v >= 0)
-        order = keep[np.argsort(-r[keep], kind="stable")]  # far first, near overwrites
-        flat = v[order] * self.cols + u[order]
-        index = np.full(self.rows * self.cols, -1, dtype=np.int64)
-        index[flat] = order
+        if self.pixel_return == "closest":
+            order = keep[np.argsort(-r[keep], kind="stable")]  # far first, near overwrites
+            index = np.full(self.rows * self.cols, -1, dtype=np.int64)
+            index[v[order] * self.cols + u[order]] = order
+        else:
+            index = self._supported_index(keep, v[keep] * self.cols + u[keep], r[keep])
         index = index.reshape(self.rows, self.cols)
         valid = index >= 0
         rng = np.zeros((self.rows, self.cols), dtype=np.float32)
@@ -200,6 +222,23 @@ class RangeProjection:
         if pts.shape[1] > 3:
             inten[valid] = pts[index[valid], 3]
         return {"range": rng, "intensity": inten, "index": index}
+
+    def _supported_index(self, ids: np.ndarray, pixel: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Per flat pixel the point of ``ids`` (pixels ``pixel``, ranges ``r``) that
+        ``pixel_return=supported`` shows, -1 where empty."""
+        order = np.lexsort((r, pixel))  # by pixel, then near to far
+        ids, pixel, r = ids[order], pixel[order], r[order]
+        # a return is supported when the next one out in its pixel is within the tolerance
+        close = (pixel[1:] == pixel[:-1]) & (
+            np.diff(r) <= self.support_m + self.support_frac * r[1:]
+        )
+        supported = np.r_[False, close] | np.r_[close, False]
+        index = np.full(self.rows * self.cols, -1, dtype=np.int64)
+        pixels, first = np.unique(pixel, return_index=True)
+        index[pixels] = ids[first]  # the nearest return, where no return is supported
+        pixels, first = np.unique(pixel[supported], return_index=True)
+        index[pixels] = ids[supported][first]
+        return index
 
     def image(self, points: np.ndarray, channels: tuple[str, ...] = ("range", "intensity")):
         """Network input ``float32 (C, H, W)``: normalised range (r / max_range), intensity

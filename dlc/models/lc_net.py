@@ -37,6 +37,8 @@ class LCNetConfig:
     knn: int = 16
     descriptor_dim: int = 128
     max_range: float = 80.0
+    # which return of a range-image pixel the network sees (dlc.loop.range_image.RangeProjection)
+    pixel_return: str = "closest"
 
     def to_dict(self) -> dict:
         return asdict(self)

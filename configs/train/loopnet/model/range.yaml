@@ -11,3 +11,5 @@ point_columns: 90
 knn: 16
 descriptor_dim: 128
 max_range: 80.0
+pixel_return: closest     # closest | supported: the nearest return per pixel that another ray
+                          # of the pixel agrees with (dlc.loop.range_image.RangeProjection)
