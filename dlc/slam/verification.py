@@ -55,11 +55,10 @@ class VerificationResult:
 @dataclass(frozen=True)
 class PreparedMap:
     """A candidate map made ready for :meth:`LoopVerifier.verify` once, for every registration
-    of one candidate (:meth:`LoopVerifier.prepare`): the map at full resolution (metres,
-    candidate frame) with its kd-tree for scoring, and its voxel-thinned copy with normals,
-    the registration target."""
+    of one candidate (:meth:`LoopVerifier.prepare`): the kd-tree of the map at full resolution
+    (metres, candidate frame) for scoring, and its voxel-thinned copy with normals, the
+    registration target (both None when the thinned map has too few points)."""
 
-    points: np.ndarray
     thinned: np.ndarray
     with_normals: Any = None
     tree: Any = None
@@ -145,12 +144,11 @@ class LoopVerifier:
         Registering one query from several starts against one map prepares it once."""
         if isinstance(candidate_map, PreparedMap):
             return candidate_map
-        points = np.asarray(candidate_map)[:, :3]
         thinned = voxel_downsample_xyz(candidate_map, self.voxel_size_m)
         if len(thinned) < self.min_points:
-            return PreparedMap(points, thinned)
+            return PreparedMap(thinned)
         normals = cloud_with_normals(thinned, 3 * self.voxel_size_m)
-        return PreparedMap(points, thinned, normals, cKDTree(points))
+        return PreparedMap(thinned, normals, cKDTree(np.asarray(candidate_map)[:, :3]))
 
     def verify(
         self,
@@ -182,10 +180,9 @@ class LoopVerifier:
         target = self.prepare(candidate_map)
         if len(query) < self.min_points or len(target.thinned) < self.min_points:
             return VerificationResult(False, 0.0, np.inf, guess, "too few points")
-        with_normals = target.with_normals
         if self.method == "open3d":
-            pose = point_to_plane_icp(query, with_normals, guess, self.max_correspondence_m,
-                                      self.max_iterations)  # fmt: skip
+            pose = point_to_plane_icp(query, target.with_normals, guess,
+                                      self.max_correspondence_m, self.max_iterations)  # fmt: skip
         else:
             pose = self._icp_kiss(query, target.thinned, guess)
         # Score against the full-resolution map: voxel-thinned targets inflate distances.
@@ -201,7 +198,7 @@ class LoopVerifier:
         near = self.max_translation_m is None or apart_m <= self.max_translation_m
         # on the structure points: the ground holds under any horizontal shift
         moved = transform_points(pose, query[:, :3])[walls]
-        distinct = distinctiveness(moved, with_normals, self.distinctiveness_shift_m,
+        distinct = distinctiveness(moved, target.with_normals, self.distinctiveness_shift_m,
                                    self.inlier_distance_m) if len(moved) else 0.0  # fmt: skip
         fits = (
             fitness >= self.min_fitness
@@ -221,14 +218,13 @@ class LoopVerifier:
         return VerificationResult(accepted, fitness, rmse, pose, reason, structure, anchor,
                                   apart_m, distinct)  # fmt: skip
 
-    def score(self, query: np.ndarray, target: np.ndarray | PreparedMap, pose: np.ndarray):
+    def score(self, query: np.ndarray, target: PreparedMap, pose: np.ndarray):
         """Inlier fraction, inlier RMSE (metres), structure-point inlier fraction (None when
-        the query has too few structure points) of ``pose @ query`` against ``target`` (at
+        the query has too few structure points) of ``pose @ query`` against ``target``'s map (at
         full resolution), the query's structure-point mask and the target indices its inliers
         matched."""
         moved = transform_points(pose, query[:, :3].astype(np.float64))
-        tree = target.tree if isinstance(target, PreparedMap) else cKDTree(target[:, :3])
-        dist, nearest = tree.query(moved, distance_upper_bound=self.inlier_distance_m)
+        dist, nearest = target.tree.query(moved, distance_upper_bound=self.inlier_distance_m)
         inliers = np.isfinite(dist)
         fitness = float(inliers.mean()) if len(dist) else 0.0
         rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else np.inf
