@@ -1,7 +1,10 @@
-"""Range-image pixels: the closest return, or the supported one (a surface several rays of the
-pixel agree on) that a lone near return such as a snowflake does not hide."""
+"""Range-image pixels: the closest return, or the supported one (a surface: several rays of the
+pixel agree on it, or the next firing lies beside it) that a lone near return such as a
+snowflake does not hide."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dlc.errors import ConfigError
+from dlc.loop.lcnet import load_lcnet
 from dlc.loop.preprocess import network_projection
 from dlc.loop.range_image import RangeProjection
 from dlc.models.lc_net import LCNetConfig
@@ -45,6 +49,25 @@ def test_near_structure_that_rays_agree_on_is_kept_and_a_lone_ray_still_shows():
     assert shown(proj, alone)[shown(proj, alone) > 0].tolist() == pytest.approx([7.0])
 
 
+def test_a_pole_seen_by_one_ray_per_pixel_is_kept_through_its_neighbour_firings():
+    # a wall at 12 m fired every degree on two beams; a thin pole at 4 m hit by the firings at
+    # 9 and 10 deg, which fall into two pixels (columns 0-10 and 10-20 deg); a flake at 3 m
+    wall = [ray(az, el, 12.0) for az in range(60) for el in (2.0, -3.0)]
+    pole = [ray(9.0, 2.0, 4.0), ray(10.0, 2.0, 4.0)]
+    flake = [ray(25.0, 2.0, 3.0)]
+    points = np.array(wall + pole + flake, np.float32)
+    proj = RangeProjection(**GRID, pixel_return="supported")
+    image = proj.project(points)["range"]
+    rows, cols, _ = proj.pixel_coords(points[-3:])  # the pole's two pixels and the flake's
+    assert len(set(cols.tolist())) == 3
+    assert image[rows, cols].tolist() == pytest.approx([4.0, 4.0, 12.0])  # pole, pole, no flake
+    # without the neighbour test only rays of the same pixel count: the wall hides the pole
+    same_pixel = RangeProjection(**GRID, pixel_return="supported", support_spacing=0.0)
+    assert same_pixel.project(points)["range"][rows, cols].tolist() == pytest.approx([12.0] * 3)
+    with pytest.raises(ConfigError, match="support_spacing"):
+        RangeProjection(**GRID, pixel_return="supported", support_spacing=-1.0)
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.floats(0, 359), st.floats(-9, 9), st.floats(1.5, 70)),
                 min_size=1, max_size=60))  # fmt: skip
@@ -77,3 +100,11 @@ def test_the_network_projection_takes_the_rule_from_the_model():
     assert network_projection(sensor, LCNetConfig()).pixel_return == "closest"
     proj = network_projection(sensor, LCNetConfig(pixel_return="supported"))
     assert proj.pixel_return == "supported" and proj.shape == (16, 180)
+
+
+def test_the_shipped_checkpoints_record_their_pixel_rule_for_both_projections():
+    root = Path(__file__).resolve().parents[1] / "checkpoints"
+    for name, rule in (("lc_net.pt", "supported"), ("lc_net_narrow.pt", "closest")):
+        model, train_projection, _ = load_lcnet(root / name)
+        assert model.cfg.pixel_return == rule  # projection=sensor builds from the model config
+        assert train_projection.pixel_return == rule  # projection=checkpoint

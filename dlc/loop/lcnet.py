@@ -30,6 +30,7 @@ instead of the descriptor shortlist; the loop closer verifies the best ``top_k``
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +59,8 @@ WITHIN_CANDIDATES = 50
 
 
 def load_lcnet(path: str | Path) -> tuple[LCNet, RangeProjection, dict]:
-    """Model (eval mode), its training projection and the checkpoint dict.
+    """Model (eval mode), its training projection (with the pixel rule the model records) and
+    the checkpoint dict.
 
     Accepts the shipped weights and training checkpoints (``best.ckpt``, whose state dict is
     the task's: see :func:`dlc.checkpoint.network_state`)."""
@@ -72,7 +74,7 @@ def load_lcnet(path: str | Path) -> tuple[LCNet, RangeProjection, dict]:
     model = LCNet(LCNetConfig(**{k: v for k, v in mc.items() if k in fields}))
     load_network_weights(model, ckpt, path)
     model.eval()
-    return model, RangeProjection(**proj), ckpt
+    return model, replace(RangeProjection(**proj), pixel_return=model.cfg.pixel_return), ckpt
 
 
 def trained_context(ckpt: Mapping[str, Any]) -> float | str:

@@ -43,12 +43,17 @@ class RangeProjection:
         max_range: returns beyond this range (metres) are dropped.
         min_range: returns closer than this (metres, the ego vehicle) are dropped.
         pixel_return: which of the returns falling into one pixel it shows. ``closest``: the
-            nearest. ``supported``: the nearest one that another return of the same pixel
-            lies within ``support_m + support_frac x range`` of (a surface: several rays of
-            the pixel agree), the nearest where none does. A snowflake or a stray echo is one
-            ray: in heavy snow most pixels of a coarse image hold one, and ``closest`` shows
-            the snow instead of the street behind it.
-        support_m, support_frac: that tolerance (metres, fraction of the range).
+            nearest. ``supported``: the nearest return that lies on a surface, the nearest
+            where none does. A return lies on a surface when another ray of the same pixel
+            agrees with its range within ``support_m + support_frac x range``, or when its
+            nearest neighbour in the scan is within ``support_spacing`` times the scan's
+            median neighbour spacing (an angle) times its range: the next firing along a
+            pole or an edge. A snowflake or a stray echo is one ray with no neighbour: in
+            heavy snow most pixels of a coarse image hold one, and ``closest`` shows the snow
+            instead of the street behind it.
+        support_m, support_frac: the range tolerance (metres, fraction of the range).
+        support_spacing: the neighbour test's multiple of the median spacing; 0 turns it off
+            (then only rays of the same pixel support a return).
     """
 
     rows: int = 64
@@ -60,6 +65,7 @@ class RangeProjection:
     pixel_return: str = "closest"
     support_m: float = 0.3
     support_frac: float = 0.05
+    support_spacing: float = 3.0
 
     def __post_init__(self) -> None:
         if self.rows < 1 or self.cols < 1:
@@ -72,6 +78,8 @@ class RangeProjection:
             raise ConfigError(f"need max_range > min_range >= 0, got {self.max_range}")
         if self.pixel_return not in PIXEL_RETURNS:
             raise ConfigError(f"pixel_return={self.pixel_return!r}: use one of {PIXEL_RETURNS}")
+        if self.support_spacing < 0:
+            raise ConfigError(f"support_spacing must be >= 0, got {self.support_spacing}")
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -82,7 +90,7 @@ class RangeProjection:
         and the projections recorded before it existed stay what they were."""
         out = asdict(self)
         if self.pixel_return == "closest":
-            for key in ("pixel_return", "support_m", "support_frac"):
+            for key in ("pixel_return", "support_m", "support_frac", "support_spacing"):
                 out.pop(key)
         return out
 
@@ -212,7 +220,9 @@ class RangeProjection:
             index = np.full(self.rows * self.cols, -1, dtype=np.int64)
             index[v[order] * self.cols + u[order]] = order
         else:
-            index = self._supported_index(keep, v[keep] * self.cols + u[keep], r[keep])
+            index = self._supported_index(
+                np.asarray(points)[:, :3], keep, v[keep] * self.cols + u[keep], r
+            )
         index = index.reshape(self.rows, self.cols)
         valid = index >= 0
         rng = np.zeros((self.rows, self.cols), dtype=np.float32)
@@ -223,22 +233,43 @@ class RangeProjection:
             inten[valid] = pts[index[valid], 3]
         return {"range": rng, "intensity": inten, "index": index}
 
-    def _supported_index(self, ids: np.ndarray, pixel: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """Per flat pixel the point of ``ids`` (pixels ``pixel``, ranges ``r``) that
-        ``pixel_return=supported`` shows, -1 where empty."""
-        order = np.lexsort((r, pixel))  # by pixel, then near to far
-        ids, pixel, r = ids[order], pixel[order], r[order]
-        # a return is supported when the next one out in its pixel is within the tolerance
-        close = (pixel[1:] == pixel[:-1]) & (
-            np.diff(r) <= self.support_m + self.support_frac * r[1:]
-        )
+    def _supported_index(
+        self, xyz: np.ndarray, ids: np.ndarray, pixel: np.ndarray, r: np.ndarray
+    ) -> np.ndarray:
+        """Per flat pixel the point of ``ids`` (in pixels ``pixel``; ``xyz`` and ranges ``r``
+        index all points) that ``pixel_return=supported`` shows, -1 where empty."""
+        order = np.lexsort((r[ids], pixel))  # by pixel, then near to far
+        ids, pixel = ids[order], pixel[order]
+        rr = r[ids]
+        same = pixel[1:] == pixel[:-1]
+        close = same & (np.diff(rr) <= self.support_m + self.support_frac * rr[1:])
         supported = np.r_[False, close] | np.r_[close, False]
+        starts = np.r_[True, ~same]
+        if self.support_spacing > 0 and len(ids) > 1:
+            # only returns in front of their pixel's first range-supported one can change it
+            group = np.cumsum(starts) - 1
+            first_sup = np.full(group[-1] + 1, len(ids))
+            np.minimum.at(first_sup, group[supported], np.flatnonzero(supported))
+            ask = (np.arange(len(ids)) < first_sup[group]) & ~(starts & np.r_[~same, True])
+            if ask.any():
+                supported[ask] = self._has_neighbour(xyz[ids], rr, ask)
         index = np.full(self.rows * self.cols, -1, dtype=np.int64)
-        pixels, first = np.unique(pixel, return_index=True)
-        index[pixels] = ids[first]  # the nearest return, where no return is supported
+        index[pixel[starts]] = ids[starts]  # the nearest return, where no return is supported
         pixels, first = np.unique(pixel[supported], return_index=True)
         index[pixels] = ids[supported][first]
         return index
+
+    def _has_neighbour(self, xyz: np.ndarray, r: np.ndarray, ask: np.ndarray) -> np.ndarray:
+        """Whether each return in ``ask`` has a neighbour in ``xyz`` within
+        ``support_spacing`` x the median angular neighbour spacing x its range."""
+        from scipy.spatial import cKDTree  # noqa: PLC0415 - only the supported rule needs it
+
+        tree = cKDTree(xyz, balanced_tree=False, compact_nodes=False)
+        step = max(1, len(xyz) // 4096)  # the median spacing from an even sample of the scan
+        dist, _ = tree.query(xyz[::step], k=2)
+        spacing = float(np.median(dist[:, 1] / np.maximum(r[::step], 1e-3)))
+        dist, _ = tree.query(xyz[ask], k=2)
+        return dist[:, 1] <= self.support_spacing * spacing * np.maximum(r[ask], 1e-3)
 
     def image(self, points: np.ndarray, channels: tuple[str, ...] = ("range", "intensity")):
         """Network input ``float32 (C, H, W)``: normalised range (r / max_range), intensity

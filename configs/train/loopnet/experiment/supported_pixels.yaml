@@ -1,9 +1,10 @@
 # @package _global_
 # The five-sensor LC-Net fine-tuned on its own data (data=sensors, clear scenes) with range images
-# that show each pixel's supported return (model.pixel_return=supported: the nearest return that
-# another ray of the pixel agrees with) instead of the nearest: a single snowflake or stray echo
-# no longer hides the structure behind it (checkpoints/README.md, lc_net.pt). 20 epochs of 2048
-# pairs from the shipped weights, Adam 3e-4 x0.96 per epoch.
+# that show each pixel's supported return (model.pixel_return=supported: the nearest return on a
+# surface) instead of the nearest: a single snowflake or stray echo no longer hides the
+# structure behind it. The shipped lc_net.pt uses that rule with its closest-trained weights;
+# this fine-tune did worse than them (checkpoints/README.md). 20 epochs of 2048 pairs from the
+# shipped weights, Adam 3e-4 x0.96 per epoch.
 #   python scripts/make_synthetic.py suite=sensors
 #   python train.py loopnet experiment=supported_pixels out_dir=outputs/train/loopnet_supported
 defaults:

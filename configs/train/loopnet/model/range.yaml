@@ -11,5 +11,6 @@ point_columns: 90
 knn: 16
 descriptor_dim: 128
 max_range: 80.0
-pixel_return: closest     # closest | supported: the nearest return per pixel that another ray
-                          # of the pixel agrees with (dlc.loop.range_image.RangeProjection)
+pixel_return: closest     # closest | supported: the nearest return per pixel that lies on a
+                          # surface (dlc.loop.range_image.RangeProjection); the shipped
+                          # lc_net.pt was trained with closest and is used with supported
