@@ -62,6 +62,10 @@ def test_tables_from_two_tiny_runs(tmp_path_factory, tmp_path):
         ate_cm = f"{100 * metrics['ate_rmse_m']:.1f}"
         row = next(line for line in text.splitlines() if line.startswith(f"| {label} | 00 |"))
         assert ate_cm in row and f"{metrics['ms_per_frame_median']:.1f}" in row
+    # each run recorded what a later call must find unchanged to reuse it (dlc.eval.run_reuse)
+    odo_inputs = json.loads((runs / "00" / "odo" / "inputs.json").read_text())
+    assert str((REPO / "checkpoints" / "lc_net.pt").resolve()) in odo_inputs["weights"]
+    assert json.loads((runs / "00" / "kiss" / "inputs.json").read_text())["weights"] == {}
     assert "needs checkpoints/none_such.pt" in text and "skipped (skip=skipped)" in text
     none_row = next(line for line in text.splitlines() if line.startswith("| none |"))
     assert none_row.endswith("| n/a | n/a |")  # pipeline=odometry writes no map.ply

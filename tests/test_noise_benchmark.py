@@ -168,21 +168,22 @@ def test_missing_sequences_name_the_suite_to_generate(tmp_path, monkeypatch):
         nb.run(cfg)
 
 
-def test_a_finished_evaluation_of_the_same_command_is_reused(tmp_path, monkeypatch):
+def test_a_finished_evaluation_of_the_same_inputs_is_reused(tmp_path, monkeypatch):
     cfg = compose_script("bench_noise", ["sequences=[111]", "denoisers=[none,dnet]"])
     out = tmp_path / "loop_eval"
     args = loop_eval_args(cfg, tmp_path, ["111"], out, denoisers=["none", "dnet"],
                           extra=["val_sequence=none"])  # fmt: skip
-    (out / ".hydra").mkdir(parents=True)
-    (out / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(args))
+    out.mkdir()
     (out / "results.json").write_text(json.dumps({"results": {"lcnet": {"111": {}}}}))
     ran = []
     monkeypatch.setattr(nb, "run_script", lambda *a: ran.append(a))
-    assert nb.detector_level(cfg, tmp_path, ["111"], out) == {"lcnet": {"111": {}}}
-    assert ran == [] and nb.same_command(out, args) and not nb.same_command(out, args[:-1])
-    cfg.run = "all"  # or a partial one, or another command line: it runs again
-    nb.detector_level(cfg, tmp_path, ["111"], out)
+    nb.detector_level(cfg, tmp_path, ["111"], out)  # no record of its inputs yet: it runs
     assert len(ran) == 1 and ran[0][0] == "eval_loop_closure" and ran[0][1] == args
+    assert nb.detector_level(cfg, tmp_path, ["111"], out) == {"lcnet": {"111": {}}}
+    assert len(ran) == 1  # the same command line and checkpoints: reused
+    cfg.run = "all"
+    nb.detector_level(cfg, tmp_path, ["111"], out)
+    assert len(ran) == 2
 
 
 def test_removal_by_range_counts_by_hand():

@@ -23,9 +23,10 @@ loop. On a clear sequence: LC-Net on D-Net keyframes within ``max_clear_change``
 raw ones. A check whose inputs were not run (a shorter ``denoisers`` list) is left out.
 
 Both scripts run as subprocesses from the checkout (logs beside their results); with
-``run=missing`` a finished run of the same command line (Hydra's ``.hydra/overrides.yaml``) is
-reused. Writes ``results.json``, ``results.md`` and ``noise_rates.png`` (revisits linked and ATE
-against the weather rate, over sequences of one world at several rates).
+``run=missing`` a finished run of the same command line and the same checkpoint files is reused
+(:mod:`dlc.eval.run_reuse`). Writes ``results.json``, ``results.md`` and ``noise_rates.png``
+(revisits linked and ATE against the weather rate, over sequences of one world at several
+rates).
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from dlc.cache import cache_key
@@ -45,8 +45,10 @@ from dlc.eval.loop_closure import build_denoiser, method_label
 from dlc.eval.map_quality import map_quality
 from dlc.eval.paper_tables import finished
 from dlc.eval.removal_by_range import kept_by_range, kept_table
+from dlc.eval.run_reuse import record_inputs, run_inputs, same_inputs
 from dlc.eval.script_config import compose_script, sequence_name
 from dlc.eval.sensor_checks import (
+    REPO,
     checks_table,
     loop_eval_args,
     require_sequences,
@@ -96,15 +98,6 @@ def sequence_noise(seq: KittiSequence) -> dict:
 
 
 # -- running the scripts -----------------------------------------------------------------------
-def same_command(out: Path, args: Sequence[str]) -> bool:
-    """Whether the Hydra job in ``out`` ran with the overrides ``args`` (its
-    ``.hydra/overrides.yaml``)."""
-    try:
-        return yaml.safe_load((out / ".hydra" / "overrides.yaml").read_text()) == list(args)
-    except (OSError, yaml.YAMLError):
-        return False
-
-
 def detector_level(cfg: DictConfig, root: Path, sequences: list[str], out: Path) -> dict:
     """eval_loop_closure's ``results`` (method label -> sequence -> metrics) of ``cfg.loops`` x
     ``cfg.denoisers``, reused from ``out`` when it finished with the same command line and
@@ -112,13 +105,15 @@ def detector_level(cfg: DictConfig, root: Path, sequences: list[str], out: Path)
     args = loop_eval_args(cfg, root, sequences, out, denoisers=[str(d) for d in cfg.denoisers],
                           extra=[f"val_sequence={cfg.val_sequence}"])  # fmt: skip
     results = out / "results.json"
-    if cfg.run == "missing" and results.is_file() and same_command(out, args):
+    inputs = run_inputs("eval_loop_closure", args, REPO)
+    if cfg.run == "missing" and results.is_file() and same_inputs(out, inputs):
         content = json.loads(results.read_text())
         if "partial" not in content:  # written at the end of a finished evaluation
             print(f"detector level: reusing {out}", flush=True)
             return content["results"]
     t0 = time.perf_counter()
     run_script("eval_loop_closure", args, out / "stdout.log")
+    record_inputs(out, inputs)
     print(f"detector level: done in {time.perf_counter() - t0:.0f} s", flush=True)
     return json.loads(results.read_text())["results"]
 
@@ -130,12 +125,14 @@ def system_run(cfg: DictConfig, seq: KittiSequence, denoiser: str, out: Path) ->
     the mesh (m)."""
     overrides = [*cfg.slam_overrides, f"denoiser={denoiser}"]
     args = slam_args(cfg, seq.root, seq.name, out, overrides)
-    if cfg.run == "missing" and finished(out, len(seq)) and same_command(out, args):
+    inputs = run_inputs("run_slam", args, REPO)
+    if cfg.run == "missing" and finished(out, len(seq)) and same_inputs(out, inputs):
         print(f"  {seq.name} denoiser={denoiser}: reusing {out}", flush=True)
     else:
         print(f"  {seq.name} denoiser={denoiser}: run_slam ...", flush=True)
         t0 = time.perf_counter()
         run_script("run_slam", args, out / "stdout.log")
+        record_inputs(out, inputs)
         print(f"  {seq.name} denoiser={denoiser}: done in {time.perf_counter() - t0:.0f} s",
               flush=True)  # fmt: skip
     rv = cfg.revisit

@@ -26,6 +26,7 @@ from rich.console import Console
 from dlc.errors import ConfigError
 from dlc.eval.map_quality import NOISE_DISTANCE_M, map_quality
 from dlc.eval.odometry import errors_by_length, kitti_segment_errors
+from dlc.eval.run_reuse import record_inputs, run_inputs, same_inputs
 from dlc.eval.script_config import sequence_name
 from dlc.eval.slam_loops import loop_closure_counts
 from dlc.eval.tables import Table, fmt_number
@@ -56,14 +57,18 @@ def finished(path: Path, frames: int) -> bool:
 def run_configuration(
     cfg: DictConfig, scripts: Path, sequence: str, name: str
 ) -> tuple[Path, str | None]:
-    """Run configuration ``name`` on ``sequence`` unless finished; returns (dir, problem)."""
+    """Run configuration ``name`` on ``sequence`` unless a finished run of the same inputs is
+    there (:mod:`dlc.eval.run_reuse`); returns (dir, problem)."""
     repo = scripts.parent
     spec = cfg.configs[name]
     out = Path(cfg.runs_dir) / sequence / name
-    if finished(out, len(KittiSequence(cfg.dataset_root, sequence))) and cfg.run != "all":
-        return out, None
+    args = run_arguments(cfg, sequence, spec, out)
+    inputs = run_inputs(spec.script, args, repo, weights=spec.script == "run_slam")
+    done = finished(out, len(KittiSequence(cfg.dataset_root, sequence)))
     if cfg.run == "none":
-        return out, "not run (run=none)"
+        return out, None if done else "not run (run=none)"
+    if done and cfg.run == "missing" and same_inputs(out, inputs):
+        return out, None
     if entry := skip_entry(cfg.skip or [], sequence, name):
         return out, f"skipped (skip={entry}); run scripts/make_tables.py without it"
     required = spec.get("requires")  # optional per configuration
@@ -72,9 +77,24 @@ def run_configuration(
     script = RUN_SCRIPTS.get(spec.script)
     if script is None:
         raise ConfigError(f"configs.{name}.script={spec.script!r}: use run_slam or run_baseline")
+    args = [sys.executable, str(scripts / script), *args]
+    console.print(f"[bold]run[/] {name} on {sequence} -> {out}")
+    t0 = time.perf_counter()
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run(args, cwd=repo, env=env, capture_output=True, text=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "stdout.log").write_text(proc.stdout + proc.stderr)
+    if proc.returncode != 0:
+        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["?"]
+        return out, f"failed ({tail[0][:120]}); see {out / 'stdout.log'}"
+    record_inputs(out, inputs)
+    console.print(f"    done in {time.perf_counter() - t0:.0f} s")
+    return out, None
+
+
+def run_arguments(cfg: DictConfig, sequence: str, spec: DictConfig, out: Path) -> list[str]:
+    """The overrides configuration ``spec`` runs ``sequence`` with into ``out``."""
     args = [
-        sys.executable,
-        str(scripts / script),
         "dataset=synthetic",
         f"dataset.root={Path(cfg.dataset_root).resolve()}",
         f"dataset.sequence='{sequence}'",
@@ -85,17 +105,7 @@ def run_configuration(
     ]
     if spec.script == "run_slam":
         args.append(f"sensor={cfg.sensor}")
-    console.print(f"[bold]run[/] {name} on {sequence} -> {out}")
-    t0 = time.perf_counter()
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run(args, cwd=repo, env=env, capture_output=True, text=True)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "stdout.log").write_text(proc.stdout + proc.stderr)
-    if proc.returncode != 0:
-        tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["?"]
-        return out, f"failed ({tail[0][:120]}); see {out / 'stdout.log'}"
-    console.print(f"    done in {time.perf_counter() - t0:.0f} s")
-    return out, None
+    return [str(a) for a in args]
 
 
 def skip_entry(skip: Iterable[str], sequence: str, name: str) -> str | None:
