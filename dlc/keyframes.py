@@ -40,6 +40,9 @@ class Keyframe:
         local_map_labels: ``uint32 (M,)`` labels of the local-map points (evaluation only;
             None without labels).
         source_frames: frame indices whose scans built the local map.
+        removed_points: ``float32 (R, 3+)`` the local-map points the denoiser removed (LiDAR
+            frame), kept only where loop verification registers against the unfiltered map
+            (``pipeline=full`` ``verification_target: unfiltered``); None otherwise.
     """
 
     id: int
@@ -50,6 +53,7 @@ class Keyframe:
     local_map: np.ndarray | None = None
     local_map_labels: np.ndarray | None = None
     source_frames: list[int] = field(default_factory=list)
+    removed_points: np.ndarray | None = None
 
     @classmethod
     def of_cloud(
@@ -68,7 +72,18 @@ class Keyframe:
 
     def cloud(self) -> np.ndarray:
         """``float32 (N, 4)`` the local map, else the scan (x, y, z, intensity; LiDAR frame)."""
-        pts = self.local_map if self.local_map is not None else self.scan
+        return self._xyzi(self.local_map if self.local_map is not None else self.scan)
+
+    def verification_cloud(self) -> np.ndarray:
+        """What a loop registers against in this keyframe's neighbourhood map, ``float32 (N,
+        4)``: the local map before the denoiser (:meth:`cloud` plus :attr:`removed_points`)
+        where those were kept, else :meth:`cloud`."""
+        if self.removed_points is None:
+            return self.cloud()
+        return np.concatenate([self.cloud(), self._xyzi(self.removed_points)])
+
+    def _xyzi(self, pts: np.ndarray | None) -> np.ndarray:
+        """``pts`` ``(N, 3+)`` as ``(N, 4)`` (zero intensity added to x, y, z)."""
         if pts is None:
             return np.zeros((0, 4), np.float32)
         pts = np.asarray(pts)

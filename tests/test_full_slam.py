@@ -279,3 +279,43 @@ def test_worker_budget_skips_denoising_when_keyframes_pile_up(tmp_path):
     # hand-over of all ten takes well under 50 ms; the worker serialises the 200 ms sleeps
     assert np.all(latency_ms >= 200.0 * denoised_so_far - 50.0)
     assert len(stage.backend.poses()) == 10
+
+
+class HalfDenoiser(Denoiser):
+    """Removes the points with x < 0: a denoiser whose cut is easy to see."""
+
+    name = "half"
+
+    def filter(self, points):
+        return np.asarray(points)[:, 0] >= 0.0, None, None
+
+
+@pytest.mark.parametrize("target", ["denoised", "unfiltered"])
+def test_verification_target_chooses_the_candidate_maps_loops_register_against(tmp_path, target):
+    """The detector and map.ply see the denoised local maps either way; with
+    ``verification_target=unfiltered`` the neighbourhood maps verification registers against
+    are the local maps as they were before the denoiser."""
+    stage = KeyframeSlam(tmp_path, ISAM2Backend(), denoiser=HalfDenoiser(), map_voxel_m=None,
+                         asynchronous=False, verification_target=target)  # fmt: skip
+    state = RunState(sequence=None)
+    stage.start(state)
+    local_map = np.random.default_rng(0).normal(size=(200, 4)).astype(np.float32)
+    for k in range(2):
+        kf = Keyframe(k, k, 0.1 * k, make_pose(np.eye(3), [2.0 * k, 0, 0]), local_map=local_map)
+        state.poses.append(kf.pose)
+        stage.on_keyframe(state, kf)
+    stage.finish(state)
+    kept = int((local_map[:, 0] >= 0).sum())
+    assert all(len(kf.cloud()) == kept for kf in stage.history.keyframes.values())
+    expected = kept if target == "denoised" else len(local_map)
+    assert len(stage.history.neighbourhood_map(0, 1)) == 2 * expected
+    own = stage.history.neighbourhood_map(0, 0)  # keyframe 0 alone, in its own frame
+    full = local_map if target == "unfiltered" else local_map[local_map[:, 0] >= 0]
+    np.testing.assert_allclose(np.sort(own, axis=0), np.sort(full, axis=0), atol=1e-5)
+
+
+def test_verification_target_must_be_named(tmp_path):
+    from dlc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="verification_target='raw'.*unfiltered"):
+        KeyframeSlam(tmp_path, ISAM2Backend(), verification_target="raw")

@@ -31,3 +31,6 @@ stages:
     asynchronous: true
     map_voxel_m: 0.2         # map.ply voxel size (null: no map.ply)
     save_keyframe_points: false   # keyframes/NNNNNN_{kept,removed}.npy per denoised keyframe (view_run.py)
+    # a loop's denoised query registers against the candidates' maps before the denoiser
+    # (unfiltered; chosen on validation 19 / 100 / 104, docs/benchmarks.md) or after it (denoised)
+    verification_target: unfiltered

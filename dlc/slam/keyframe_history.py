@@ -57,10 +57,13 @@ class KeyframeHistory:
         self, centre: int, neighbours: int, owners: bool = False
     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Local maps of keyframes ``centre +- neighbours`` in ``centre``'s frame (chained
-        with odometry), ``float32 (N, 4)``, ``centre``'s first; with ``owners`` also each
-        point's keyframe as its position in :meth:`neighbourhood` ``(N,)``."""
+        with odometry), ``float32 (N, 4)``, ``centre``'s first, as verification registers
+        against them (:meth:`~dlc.keyframes.Keyframe.verification_cloud`); with ``owners``
+        also each point's keyframe as its position in :meth:`neighbourhood` ``(N,)``."""
         near = self.neighbourhood(centre, neighbours)
-        parts = [transform_points(T, self.keyframes[k].cloud()) for k, T in near.items()]
+        parts = [
+            transform_points(T, self.keyframes[k].verification_cloud()) for k, T in near.items()
+        ]
         cloud = np.concatenate(parts) if parts else np.zeros((0, 4), np.float32)
         if not owners:
             return cloud

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from dlc.denoise.base import Denoiser, NoDenoiser
+from dlc.errors import ConfigError
 from dlc.geometry.se3 import rotation_angle
 from dlc.keyframes import Keyframe
 from dlc.slam.async_stage import AsyncStage, Handover
@@ -50,6 +51,9 @@ from dlc.slam.outputs import (
 from dlc.slam.sensor_factors import SensorData, SensorFactors, add_gps_factors
 from dlc.slam.stage import RunState, Stage
 from dlc.slam.trajectory import corrected_trajectory
+
+#: ``verification_target`` options: the candidates' maps a loop's query registers against
+VERIFICATION_TARGETS = ("denoised", "unfiltered")
 
 
 class KeyframeSlam(Stage):
@@ -74,6 +78,12 @@ class KeyframeSlam(Stage):
         map_voxel_m: voxel size of ``map.ply`` (metres); None: no map.
         save_keyframe_points: write each denoised keyframe's kept and removed local-map points
             (``keyframes/NNNNNN_{kept,removed}.npy``, LiDAR frame) for ``view_run.py``.
+        verification_target: what a loop's query (its denoised local map) registers against:
+            the candidates' ``unfiltered`` local maps (as before the denoiser: the kept and
+            the removed points; the detector still describes the denoised maps) or their
+            ``denoised`` ones. A denoiser removes different real points from two visits of a
+            place, so two denoised maps agree less than a denoised query and the full map it
+            was cut from (validation: more revisits linked, no false loop; docs/benchmarks.md).
     """
 
     name = "slam"
@@ -91,7 +101,13 @@ class KeyframeSlam(Stage):
         asynchronous: bool = True,
         map_voxel_m: float | None = 0.2,
         save_keyframe_points: bool = False,
+        verification_target: str = "unfiltered",
     ):
+        if verification_target not in VERIFICATION_TARGETS:
+            raise ConfigError(
+                f"pipeline verification_target={verification_target!r}: use one of "
+                f"{list(VERIFICATION_TARGETS)}"
+            )
         self.out_dir = Path(out_dir)
         self.backend = backend
         self.denoiser = denoiser if denoiser is not None else NoDenoiser()
@@ -101,6 +117,7 @@ class KeyframeSlam(Stage):
         self.max_backlog = None if max_backlog is None else int(max_backlog)
         self.map_voxel_m = None if map_voxel_m is None else float(map_voxel_m)
         self.save_keyframe_points = bool(save_keyframe_points)
+        self.keep_unfiltered = verification_target == "unfiltered"
         self.history = KeyframeHistory()  # the worker's keyframes (denoised copies)
         self.loops: list[LoopRecord] = []
         self.asynchronous = bool(asynchronous)
@@ -162,11 +179,13 @@ class KeyframeSlam(Stage):
         denoised = kf.local_map is not None and len(kf.local_map) > 0 and not over_budget
         if denoised:
             result = self.denoiser(kf.local_map)
+            removed = kf.local_map[~result.kept]
             if self.save_keyframe_points:
-                removed = kf.local_map[~result.kept]
                 write_keyframe_points(self.out_dir, kf.id, result.points, removed)
             if kf.local_map_labels is not None:
                 kf.local_map_labels = kf.local_map_labels[result.kept]
+            if self.keep_unfiltered:
+                kf.removed_points = removed
             kf.local_map = result.points
         t1 = time.perf_counter()
         ms["denoise"] = (t1 - t0) * 1e3
