@@ -22,8 +22,8 @@ slam: true
 slam_sequences: null              # null: every sequence; or a subset, e.g. [112,117]
 slam_denoisers: [none, dror, sor, ror, dnet]
 slam_overrides: [loop=lcnet]      # appended to every run (denoiser=<d> comes after them)
-run: missing                      # missing: reuse finished runs of the same command line and
-                                  # checkpoint files (dlc.eval.run_reuse) | all
+run: missing                      # missing: reuse finished runs of the same command line,
+                                  # checkpoints, configs, code and data (dlc.eval.run_reuse) | all
 classical: [dror, sor, ror]       # the classical filters D-Net is compared with
 revisit:                          # ground-truth revisits (Table II's: dlc.eval.slam_loops)
   max_distance_m: 4.0

@@ -6,8 +6,9 @@
 dataset_root: datasets/synthetic
 sequences: ["60", "70", "00", "02", "05", "08"]   # garden (case 1), corridor (case 2), urban
 runs_dir: outputs/tables
-run: missing          # missing: only configurations without a finished run of the same overrides
-                      # and checkpoint files (dlc.eval.run_reuse) | all | none: reuse what is there
+run: missing          # missing: only configurations without a finished run of the same overrides,
+                      # checkpoints, configs, code and data (dlc.eval.run_reuse) | all | none: reuse
+                      # what is there
 format: markdown      # markdown | latex
 sensor: hdl64         # the sensor= group of every run (simulator sequences use their meta.yaml)
 common_overrides: [progress=false]   # appended to every run

@@ -45,7 +45,7 @@ from dlc.eval.loop_closure import build_denoiser, method_label
 from dlc.eval.map_quality import map_quality
 from dlc.eval.paper_tables import finished
 from dlc.eval.removal_by_range import kept_by_range, kept_table
-from dlc.eval.run_reuse import record_inputs, run_inputs, same_inputs
+from dlc.eval.run_reuse import kitti_data, record_inputs, run_inputs, same_inputs
 from dlc.eval.script_config import compose_script, sequence_name
 from dlc.eval.sensor_checks import (
     REPO,
@@ -105,7 +105,8 @@ def detector_level(cfg: DictConfig, root: Path, sequences: list[str], out: Path)
     args = loop_eval_args(cfg, root, sequences, out, denoisers=[str(d) for d in cfg.denoisers],
                           extra=[f"val_sequence={cfg.val_sequence}"])  # fmt: skip
     results = out / "results.json"
-    inputs = run_inputs("eval_loop_closure", args, REPO)
+    data = [path for name in sequences for path in kitti_data(root, sequence_name(name))]
+    inputs = run_inputs("eval_loop_closure", args, REPO, data=data)
     if cfg.run == "missing" and results.is_file() and same_inputs(out, inputs):
         content = json.loads(results.read_text())
         if "partial" not in content:  # written at the end of a finished evaluation
@@ -125,7 +126,7 @@ def system_run(cfg: DictConfig, seq: KittiSequence, denoiser: str, out: Path) ->
     the mesh (m)."""
     overrides = [*cfg.slam_overrides, f"denoiser={denoiser}"]
     args = slam_args(cfg, seq.root, seq.name, out, overrides)
-    inputs = run_inputs("run_slam", args, REPO)
+    inputs = run_inputs("run_slam", args, REPO, data=kitti_data(seq.root, seq.name))
     if cfg.run == "missing" and finished(out, len(seq)) and same_inputs(out, inputs):
         print(f"  {seq.name} denoiser={denoiser}: reusing {out}", flush=True)
     else:

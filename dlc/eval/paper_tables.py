@@ -26,7 +26,7 @@ from rich.console import Console
 from dlc.errors import ConfigError
 from dlc.eval.map_quality import NOISE_DISTANCE_M, map_quality
 from dlc.eval.odometry import errors_by_length, kitti_segment_errors
-from dlc.eval.run_reuse import record_inputs, run_inputs, same_inputs
+from dlc.eval.run_reuse import kitti_data, record_inputs, run_inputs, same_inputs
 from dlc.eval.script_config import sequence_name
 from dlc.eval.slam_loops import loop_closure_counts
 from dlc.eval.tables import Table, fmt_number
@@ -63,7 +63,8 @@ def run_configuration(
     spec = cfg.configs[name]
     out = Path(cfg.runs_dir) / sequence / name
     args = run_arguments(cfg, sequence, spec, out)
-    inputs = run_inputs(spec.script, args, repo, weights=spec.script == "run_slam")
+    inputs = run_inputs(spec.script, args, repo, weights=spec.script == "run_slam",
+                        data=kitti_data(cfg.dataset_root, sequence_name(sequence)))  # fmt: skip
     done = finished(out, len(KittiSequence(cfg.dataset_root, sequence)))
     if cfg.run == "none":
         return out, None if done else "not run (run=none)"
