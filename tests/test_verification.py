@@ -84,8 +84,8 @@ def corridor(n: int = 30000, seed: int = 0) -> np.ndarray:
 
 def test_an_alignment_that_holds_along_a_corridor_pins_no_loop():
     """The query 10 m further along a featureless corridor registers anywhere along it:
-    distinctiveness near 0, rejected with min_distinctiveness; a structured place is
-    distinctive and kept."""
+    distinctiveness near 0, rejected with min_distinctiveness (the default's 0.1 too, accepted
+    with the gate off); a structured place is distinctive and kept."""
     walls = corridor()
     query = walls.copy()
     query[:, 0] -= 10.0  # seen from 10 m further along
@@ -93,11 +93,10 @@ def test_an_alignment_that_holds_along_a_corridor_pins_no_loop():
     result = verifier.verify(query[np.abs(query[:, 0]) < 25], walls[np.abs(walls[:, 0]) < 25])
     assert result.distinctiveness < 0.3
     assert not result.accepted and result.reason.startswith("distinctiveness")
-    assert (
-        LoopVerifier(max_translation_m=None)
-        .verify(query[np.abs(query[:, 0]) < 25], walls[np.abs(walls[:, 0]) < 25])
-        .accepted
-    )
+    near_query, near_walls = query[np.abs(query[:, 0]) < 25], walls[np.abs(walls[:, 0]) < 25]
+    gate_off = LoopVerifier(min_distinctiveness=0.0, max_translation_m=None)
+    assert gate_off.verify(near_query, near_walls).accepted
+    assert not LoopVerifier(max_translation_m=None).verify(near_query, near_walls).accepted
     world = structured_scene(0)
     kept = verifier.verify(world, world)
     assert kept.accepted and kept.distinctiveness > 0.5

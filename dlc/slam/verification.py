@@ -86,7 +86,9 @@ class LoopVerifier:
         min_distinctiveness: an alignment that still holds with the query's structure points
             moved ``distinctiveness_shift_m`` along their least constrained direction (a flat
             street, a corridor) pins the loop nowhere along it: below this distinctiveness
-            (:func:`dlc.loop.refine.distinctiveness`) the loop is rejected; 0: off.
+            (:func:`dlc.loop.refine.distinctiveness`) the loop is rejected; 0: off. 0.1 (the
+            ``open3d`` default) was chosen on validation sequences 19, 100 and 104: a thinned
+            query (ROR) fits a full map anywhere along a street at 0-0.05, true loops 0.15-1.
         distinctiveness_shift_m: that shift (metres).
         max_translation_m: a loop joins keyframes at most this far apart (metres) by its own
             registration: the evaluation's 4 m loop radius less the registration's error in
@@ -111,7 +113,7 @@ class LoopVerifier:
     structure_max_abs_nz: float = 0.7
     max_rmse_m: float = 0.3
     max_translation_m: float | None = 3.8
-    min_distinctiveness: float = 0.0
+    min_distinctiveness: float = 0.1
     distinctiveness_shift_m: float = 3.0
     min_points: int = 100
     max_iterations: int | None = None
