@@ -23,10 +23,10 @@ loop. On a clear sequence: LC-Net on D-Net keyframes within ``max_clear_change``
 raw ones. A check whose inputs were not run (a shorter ``denoisers`` list) is left out.
 
 Both scripts run as subprocesses from the checkout (logs beside their results); with
-``run=missing`` a finished run of the same command line and the same checkpoint files is reused
-(:mod:`dlc.eval.run_reuse`). Writes ``results.json``, ``results.md`` and ``noise_rates.png``
-(revisits linked and ATE against the weather rate, over sequences of one world at several
-rates).
+``run=missing`` a finished run of the same command line, checkpoint files, configs, code and
+sequence files is reused (:mod:`dlc.eval.run_reuse`). Writes ``results.json``, ``results.md``
+and ``noise_rates.png`` (revisits linked and ATE against the weather rate, over sequences of one
+world at several rates).
 """
 
 from __future__ import annotations

@@ -179,13 +179,14 @@ class KeyframeSlam(Stage):
         denoised = kf.local_map is not None and len(kf.local_map) > 0 and not over_budget
         if denoised:
             result = self.denoiser(kf.local_map)
-            removed = kf.local_map[~result.kept]
-            if self.save_keyframe_points:
-                write_keyframe_points(self.out_dir, kf.id, result.points, removed)
+            if self.save_keyframe_points or self.keep_unfiltered:
+                removed = kf.local_map[~result.kept]
+                if self.save_keyframe_points:
+                    write_keyframe_points(self.out_dir, kf.id, result.points, removed)
+                if self.keep_unfiltered:
+                    kf.removed_points = removed
             if kf.local_map_labels is not None:
                 kf.local_map_labels = kf.local_map_labels[result.kept]
-            if self.keep_unfiltered:
-                kf.removed_points = removed
             kf.local_map = result.points
         t1 = time.perf_counter()
         ms["denoise"] = (t1 - t0) * 1e3
