@@ -179,12 +179,13 @@ class KeyframeSlam(Stage):
         denoised = kf.local_map is not None and len(kf.local_map) > 0 and not over_budget
         if denoised:
             result = self.denoiser(kf.local_map)
-            if self.save_keyframe_points or self.keep_unfiltered:
-                removed = kf.local_map[~result.kept]
-                if self.save_keyframe_points:
-                    write_keyframe_points(self.out_dir, kf.id, result.points, removed)
-                if self.keep_unfiltered:
-                    kf.removed_points = removed
+            # the removed points are cut only for what consumes them
+            wanted = self.save_keyframe_points or self.keep_unfiltered
+            removed = kf.local_map[~result.kept] if wanted else None
+            if self.save_keyframe_points:
+                write_keyframe_points(self.out_dir, kf.id, result.points, removed)
+            if self.keep_unfiltered:
+                kf.removed_points = removed
             if kf.local_map_labels is not None:
                 kf.local_map_labels = kf.local_map_labels[result.kept]
             kf.local_map = result.points
