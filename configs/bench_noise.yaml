@@ -21,7 +21,9 @@ removal: {every: 5}
 slam: true
 slam_sequences: null              # null: every sequence; or a subset, e.g. [112,117]
 slam_denoisers: [none, dror, sor, ror, dnet]
-slam_overrides: [loop=lcnet]      # appended to every run (denoiser=<d> comes after them)
+slam_overrides: [loop=lcnet, odometry.replay=true]   # appended to every run (denoiser=<d>
+                                  # comes after them); replay: the runs of a sequence register
+                                  # its scans once (the first saves the poses, the others replay)
 run: missing                      # missing: reuse finished runs of the same command line,
                                   # checkpoints, configs, code and data (dlc.eval.run_reuse) | all
 classical: [dror, sor, ror]       # the classical filters D-Net is compared with

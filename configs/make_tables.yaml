@@ -14,6 +14,8 @@ sensor: hdl64         # the sensor= group of every run (simulator sequences use 
 common_overrides: [progress=false]   # appended to every run
 parallel: 1           # runs at once for the configurations outside Table I (their cells hold no
                       #   timing); Table I's, whose ms/frame is reported, always run alone
+replay_odometry: true # run_slam configurations register each sequence once: Table I's save their
+                      #   odometry (odometry.replay=record), the others replay it (=true)
 skip: []              # configurations not to run now (their cells say so), e.g. [abl_no_geo];
                       #   NAME@SEQUENCE skips NAME on that sequence only, e.g. [kiss_slam@98]
 

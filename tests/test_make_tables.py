@@ -34,16 +34,23 @@ def test_tables_from_two_tiny_runs(tmp_path_factory, tmp_path):
             "overrides": [],
         },  # fmt: skip
         "skipped": {"script": "run_slam", "overrides": ["pipeline=odometry"]},
+        "odo_untimed": {"script": "run_slam", "overrides": ["pipeline=odometry", "sensor=vlp16"]},
     }
     cfg.tables = {
         "I": {"Ours": "odo", "KISS-ICP": "kiss"},
         "II": {"Ours": "odo"},
-        "III": {"none": "odo", "ablation": "needs_ckpt", "later": "skipped"},
+        "III": {
+            "none": "odo",
+            "ablation": "needs_ckpt",
+            "later": "skipped",
+            "again": "odo_untimed",
+        },
     }
     loop_eval = tmp_path / "loop_eval"
     loop_eval.mkdir()
     (loop_eval / "table.md").write_text("| method | P 00 |\n|---|---|\n| LC-Net | 0.5 |\n")
     cfg.sensor = "vlp16"
+    cfg.common_overrides = ["progress=false", f"odometry.replay_cache={tmp_path / 'odometry'}"]
     (tmp_path / "conf").mkdir()
     OmegaConf.save(cfg, tmp_path / "conf" / "tables.yaml")
     runs, out = tmp_path / "runs", tmp_path / "summary"
@@ -62,10 +69,16 @@ def test_tables_from_two_tiny_runs(tmp_path_factory, tmp_path):
         ate_cm = f"{100 * metrics['ate_rmse_m']:.1f}"
         row = next(line for line in text.splitlines() if line.startswith(f"| {label} | 00 |"))
         assert ate_cm in row and f"{metrics['ms_per_frame_median']:.1f}" in row
+        assert not metrics["odometry_replayed"]  # Table I's runs register every scan
+    metrics_odo = json.loads((runs / "00" / "odo" / "metrics.json").read_text())
     # each run recorded what a later call must find unchanged to reuse it (dlc.eval.run_reuse)
     odo_inputs = json.loads((runs / "00" / "odo" / "inputs.json").read_text())
     assert str((REPO / "checkpoints" / "lc_net.pt").resolve()) in odo_inputs["weights"]
     assert json.loads((runs / "00" / "kiss" / "inputs.json").read_text())["weights"] == {}
+    # outside Table I a run replays the odometry that Table I's run of the sequence saved
+    replayed = json.loads((runs / "00" / "odo_untimed" / "metrics.json").read_text())
+    assert replayed["odometry_replayed"] and replayed["ms_per_frame_median"] is None
+    assert replayed["ate_rmse_m"] == metrics_odo["ate_rmse_m"]
     assert "needs checkpoints/none_such.pt" in text and "skipped (skip=skipped)" in text
     none_row = next(line for line in text.splitlines() if line.startswith("| none |"))
     assert none_row.endswith("| n/a | n/a |")  # pipeline=odometry writes no map.ply

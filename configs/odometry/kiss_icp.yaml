@@ -17,3 +17,7 @@ fixed_threshold_m: null
 imu: false                  # true: gyro (imu.txt) as rotation prior and for deskewing
 min_points: 100             # fewer points: not registered, pose predicted (constant velocity)
 pose_reference: frame_time  # frame_time (ground-truth convention) | sweep_end (KISS-ICP raw)
+replay: false               # false | record | true: register every scan / and save the poses /
+                            # replay saved poses of the same scans and settings when there are
+                            # (a replayed run reports no ms/frame; dlc.slam.odometry_replay)
+replay_cache: datasets/cache/odometry   # the saved poses, one .npz per sequence and settings

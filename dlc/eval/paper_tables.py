@@ -62,7 +62,7 @@ def run_configuration(
     repo = scripts.parent
     spec = cfg.configs[name]
     out = Path(cfg.runs_dir) / sequence / name
-    args = run_arguments(cfg, sequence, spec, out)
+    args = run_arguments(cfg, sequence, spec, out, timed=name in cfg.tables.I.values())
     inputs = run_inputs(spec.script, args, repo, weights=spec.script == "run_slam",
                         data=kitti_data(cfg.dataset_root, sequence_name(sequence)))  # fmt: skip
     done = finished(out, len(KittiSequence(cfg.dataset_root, sequence)))
@@ -93,8 +93,12 @@ def run_configuration(
     return out, None
 
 
-def run_arguments(cfg: DictConfig, sequence: str, spec: DictConfig, out: Path) -> list[str]:
-    """The overrides configuration ``spec`` runs ``sequence`` with into ``out``."""
+def run_arguments(
+    cfg: DictConfig, sequence: str, spec: DictConfig, out: Path, timed: bool = True
+) -> list[str]:
+    """The overrides configuration ``spec`` runs ``sequence`` with into ``out``; ``timed``: its
+    ms/frame is reported (Table I), so with ``replay_odometry`` it registers every scan and
+    saves the odometry, which the untimed runs of the sequence replay."""
     args = [
         "dataset=synthetic",
         f"dataset.root={Path(cfg.dataset_root).resolve()}",
@@ -106,6 +110,8 @@ def run_arguments(cfg: DictConfig, sequence: str, spec: DictConfig, out: Path) -
     ]
     if spec.script == "run_slam":
         args.append(f"sensor={cfg.sensor}")
+        if cfg.get("replay_odometry"):
+            args.append(f"odometry.replay={'record' if timed else 'true'}")
     return [str(a) for a in args]
 
 

@@ -19,20 +19,13 @@ from collections.abc import Iterable, Sequence
 from functools import lru_cache
 from pathlib import Path
 
+from dlc.cache import data_digest, file_digest
+
 #: the record a run's folder holds next to its results
 RECORD = "inputs.json"
 _WEIGHTS = (".pt", ".ckpt")
 #: the repository files whose content decides what a run does besides its overrides
 CODE_GLOBS = ("configs/**/*.yaml", "dlc/**/*.py")
-
-
-def file_digest(path: Path) -> str:
-    """SHA-256 (hex) of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 @lru_cache(maxsize=8)
@@ -43,25 +36,6 @@ def code_digest(repo: Path) -> str:
     for path in sorted({p for pattern in CODE_GLOBS for p in repo.glob(pattern)}):
         if path.is_file():
             h.update(str(path.relative_to(repo)).encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()
-
-
-def data_digest(paths: Iterable[Path]) -> str:
-    """SHA-256 (hex) of the name, size and modification time (ns) of every file at or under
-    ``paths`` (a missing path counts as missing): a sequence written again differs."""
-    h = hashlib.sha256()
-    for root in paths:
-        root = Path(root)
-        files = sorted(root.rglob("*")) if root.is_dir() else [root]
-        h.update(f"{root.resolve()}\0".encode())
-        for path in files:
-            if path.is_file():
-                st = path.stat()
-                h.update(
-                    f"{path.relative_to(root.parent)}:{st.st_size}:{st.st_mtime_ns}\0".encode()
-                )
-            elif not path.exists():
-                h.update(b"missing\0")
     return h.hexdigest()
 
 

@@ -48,10 +48,13 @@ class FinalTrajectory:
             frames, in order (e.g. after the front end's own pose-graph optimisation); None
             when the poses returned by ``register`` stand.
         loops: loop closures the front end made itself.
+        replayed: the poses were replayed from an earlier registration
+            (:mod:`dlc.slam.odometry_replay`): the run's times per frame leave its odometry out.
     """
 
     poses: np.ndarray | None = None
     loops: int = 0
+    replayed: bool = False
 
 
 class FrontEnd(Protocol):

@@ -13,11 +13,14 @@ What the wrapper adds to ``KissICP.register_frame``:
   constant-velocity prediction, which KISS-ICP uses both as the ICP initial guess and to deskew.
 - scans with fewer than ``min_points`` points are not registered: the pose coasts on the
   constant-velocity model and the frame is reported ``degenerate``.
+- ``replay``: register a sequence once and replay its poses in later runs
+  (:mod:`dlc.slam.odometry_replay`).
 """
 
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 from kiss_icp.config import KISSConfig
@@ -34,6 +37,7 @@ from dlc.geometry.se3 import make_pose, scale_motion, se3_exp, se3_log
 from dlc.io.frame import Frame, Sequence
 from dlc.slam.frontend import FinalTrajectory, OdometryResult
 from dlc.slam.imu import GyroIntegrator
+from dlc.slam.odometry_replay import OdometryRecord, record_key, replay_mode
 
 SCAN_CORRECTIONS = ("none", "kitti_hdl64")
 
@@ -159,6 +163,12 @@ class KissOdometry:
             (KISS-ICP's raw output).
         deskew: true / false; ``auto`` is resolved per sequence by the pipeline
             (:func:`resolve_deskew`) and means true when no sequence is known.
+        replay: false | ``record`` | true: register every scan / and save the poses in
+            ``replay_cache`` / replay saved poses of the same scans and settings when there
+            are (:mod:`dlc.slam.odometry_replay`).
+        replay_cache: folder of the saved poses (one ``.npz`` per sequence and settings).
+        scan_correction: the correction the run applies to the scans before they reach
+            :meth:`register` (:func:`correct_scan`); part of the saved poses' key.
     """
 
     name = "odometry"
@@ -169,6 +179,9 @@ class KissOdometry:
         imu: bool = False,
         min_points: int = 100,
         pose_reference: str = "frame_time",
+        replay: bool | str = False,
+        replay_cache: str | Path = "datasets/cache/odometry",
+        scan_correction: str = "none",
         **kiss_settings,
     ):
         if pose_reference not in ("frame_time", "sweep_end"):
@@ -187,15 +200,35 @@ class KissOdometry:
         #: recover which input points the deskewed scan holds (``OdometryResult.keep``); the
         #: run turns it off when nothing consumes per-point attributes (no local maps)
         self.track_points = True
+        self.replay = replay_mode(replay)
+        self.replay_cache = Path(replay_cache)
+        self.scan_correction = scan_correction
+        self._record_path: Path | None = None
+        self._replayed: OdometryRecord | None = None  # the poses this run replays
+        self._recording: OdometryRecord | None = None  # the poses this run saves
 
     def start(self, sequence: Sequence, track_points: bool) -> None:
-        """Before the first frame: the sequence's IMU samples, whether to track points."""
+        """Before the first frame: the sequence's IMU samples, whether to track points, and
+        with ``replay`` the saved poses to replay or the record to fill."""
         self.set_imu(sequence.imu)
         self.track_points = bool(track_points)
+        if not self.replay:
+            return
+        settings = {"kiss": self.config.model_dump(), "imu": self.use_imu,
+                    "min_points": self.min_points,
+                    "scan_correction": self.scan_correction}  # fmt: skip
+        self._record_path = self.replay_cache / f"{record_key(settings, sequence)}.npz"
+        if self.replay is True:
+            self._replayed = OdometryRecord.load(self._record_path, len(sequence))
+        if self._replayed is None:
+            self._recording = OdometryRecord.empty(len(sequence))
 
     def finish(self) -> FinalTrajectory:
-        """The registered poses stand (no optimisation of its own)."""
-        return FinalTrajectory()
+        """The registered poses stand (no optimisation of its own); with ``replay`` a run that
+        registered saves them."""
+        if self._recording is not None:
+            self._recording.save(self._record_path)
+        return FinalTrajectory(replayed=self._replayed is not None)
 
     def set_imu(self, imu: np.ndarray | None) -> None:
         """Give the IMU samples of the sequence (``(M, 7)``); ignored unless ``imu=true``."""
@@ -233,7 +266,12 @@ class KissOdometry:
                 self._reference(pose, kiss.last_pose), kiss.last_pose.copy(), xyz, keep, True
             )
         prior = kiss.last_delta.copy()  # the motion KISS-ICP deskews with
-        deskewed, _ = kiss.register_frame(xyz, norm_stamps)
+        if self._replayed is not None:
+            deskewed = self._replay_frame(frame.index, xyz, norm_stamps)
+        else:
+            deskewed, _ = kiss.register_frame(xyz, norm_stamps)
+        if self._recording is not None:
+            self._recording.put(frame.index, xyz, kiss.last_pose)
         self._registered += 1
         self._prev_ref_time = ref_time
         sweep_pose = kiss.last_pose.copy()
@@ -243,6 +281,16 @@ class KissOdometry:
             keep = self._recover_keep(keep, xyz, norm_stamps, prior, len(deskewed))
         pose = sweep_to_frame_time(sweep_pose, prior, fraction)
         return OdometryResult(self._reference(pose, sweep_pose), sweep_pose, deskewed, keep)
+
+    def _replay_frame(self, index: int, xyz: np.ndarray, stamps: np.ndarray) -> np.ndarray:
+        """What ``KissICP.register_frame`` does to frame ``index``, its pose from the record:
+        the scan cropped (and deskewed) by KISS-ICP's preprocessing, pose and motion set."""
+        kiss = self.kiss
+        deskewed = kiss.preprocessor.preprocess(xyz, stamps, kiss.last_delta)
+        pose = self._replayed.pose(index, xyz, self._record_path)
+        kiss.last_delta = np.linalg.inv(kiss.last_pose) @ pose
+        kiss.last_pose = pose
+        return deskewed
 
     def _too_few_in_range(self, xyz: np.ndarray) -> bool:
         """Whether fewer than ``min_points`` returns lie inside the range crop (an empty or

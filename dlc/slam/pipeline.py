@@ -41,16 +41,17 @@ def build_pipeline(
     the ``sensor`` group, or the sensor a simulator sequence records:
     :func:`with_recorded_sensor`)."""
     cfg = with_recorded_sensor(cfg, sequence)
+    correction = resolve_scan_correction(
+        cfg.scan_correction, dataset_choice, sequence, OmegaConf.select(cfg, "sensor.name")
+    )
     odometry = instantiate(
         cfg.odometry,
         deskew=resolve_deskew(cfg.odometry.deskew, sequence),
         max_range_m=resolve_max_range(cfg.odometry.max_range_m, sequence),
+        scan_correction=correction,
     )
     keyframes = KeyframeBuilder(**cfg.pipeline.keyframes)
     stages = [instantiate(stage) for stage in cfg.pipeline.stages]
-    correction = resolve_scan_correction(
-        cfg.scan_correction, dataset_choice, sequence, OmegaConf.select(cfg, "sensor.name")
-    )
     return Pipeline(odometry, keyframes, stages, correction, name=cfg.pipeline.name)
 
 

@@ -105,6 +105,7 @@ class RunLoop:
         self.checks = ScanChecks()
         self.last_good: int | None = None
         self.front_end_loops = 0
+        self.front_end_replayed = False
         self.status, self.error = "running", None
         self.result: RunResult | None = None  # set by close()
         self.bar = _progress(len(sequence), progress, f"{pipeline.name} {_name(sequence)}")
@@ -209,6 +210,7 @@ class RunLoop:
                 state.poses[i] = pose
             refill_skipped(state.poses, self.times, state.skipped)
         self.front_end_loops = final.loops
+        self.front_end_replayed = final.replayed
         for stage in self.pipeline.stages:
             stage.finish(state)
         self.status = "ok"
@@ -239,8 +241,10 @@ class RunLoop:
         return self.result
 
     def summary(self) -> dict:
-        """The run's bookkeeping: status, frame / keyframe / loop counts, ms per frame."""
-        state, frame_ms = self.state, self.frame_ms
+        """The run's bookkeeping: status, frame / keyframe / loop counts, ms per frame (None
+        when the front end replayed its poses: the odometry was not timed)."""
+        state = self.state
+        frame_ms = [] if self.front_end_replayed else self.frame_ms
         median = float(np.median(frame_ms)) if frame_ms else None
         return {
             "status": self.status,
@@ -255,6 +259,7 @@ class RunLoop:
             "keyframes": len(state.keyframes) if self.pipeline.keyframes is not None else None,
             "loops": len(state.loops) + self.front_end_loops,
             "scan_correction": self.pipeline.scan_correction,
+            "odometry_replayed": self.front_end_replayed,
             "ms_per_frame_median": median,
             "ms_per_frame_mean": float(np.mean(frame_ms)) if frame_ms else None,
             "hz": 1000.0 / median if median else None,
