@@ -18,6 +18,7 @@ from dlc.cli import check_folder, user_error
 from dlc.config_path import config_dir
 from dlc.errors import ConfigError, DataError
 from dlc.eval import demo
+from dlc.eval.run_reuse import record_inputs
 from dlc.io.kitti import write_scan, write_times
 
 REPO = Path(__file__).resolve().parents[1]
@@ -203,12 +204,40 @@ def test_demo_fails_when_a_table_run_did_not_finish(tmp_path, monkeypatch):
     loop_eval.mkdir(parents=True)
     (loop_eval / "table.md").write_text("| LC-Net |\n")
     (loop_eval / "results.json").write_text(json.dumps({"sequences": ["80", "98"]}))
+    overrides = demo.loop_eval_overrides(cfg, tmp_path / "demo", "[80,98]")
+    record_inputs(loop_eval, demo.loop_eval_inputs(cfg, overrides, REPO))
     with pytest.raises(demo.StepFailed) as failed:
         demo.run(cfg, scripts=REPO / "scripts")
     assert ran == ["4/5 full system, baselines, Tables I-IV"]  # step 3 reused its table
     assert "4/5 full system" in str(failed.value.code) and "ours_full on 98" in failed.value.code
     assert "abl_no_geo" not in failed.value.code  # skipped configurations are documented n/a
     assert "kiss_slam on 80" in failed.value.code and "kiss_slam on 98" not in failed.value.code
+
+
+def test_demo_reruns_a_loop_evaluation_of_other_inputs(tmp_path, monkeypatch):
+    """Step 3 reuses an evaluation only when it recorded the same inputs: without a record, or
+    with another LC-Net checkpoint in the record, Table IV is evaluated again."""
+    ran = []
+    monkeypatch.setattr(demo, "generate_data", lambda cfg: {})
+    monkeypatch.setattr(demo, "run_step", lambda title, args, repo: ran.append(title) or 0.0)
+    monkeypatch.setattr(demo, "unfinished_runs", lambda cfg, out, sequences: [])
+    monkeypatch.setattr(demo, "print_outputs", lambda cfg, out, sequences: None)
+    cfg = demo_config(tmp_path)
+    loop_eval = tmp_path / "demo" / "runs" / "loop_closure"
+    loop_eval.mkdir(parents=True)
+    (loop_eval / "table.md").write_text("| LC-Net |\n")
+    (loop_eval / "results.json").write_text(json.dumps({"sequences": ["80", "98"]}))
+    demo.run(cfg, scripts=REPO / "scripts")  # no record: evaluated again, then recorded
+    assert ran[0] == "3/5 loop-closure evaluation (Table IV)"
+    ran.clear()
+    demo.run(cfg, scripts=REPO / "scripts")
+    assert "3/5 loop-closure evaluation (Table IV)" not in ran  # same inputs: reused
+    record = json.loads((loop_eval / "inputs.json").read_text())
+    record["weights"][str(REPO / "checkpoints" / "lc_net.pt")] = "another LC-Net"
+    (loop_eval / "inputs.json").write_text(json.dumps(record))
+    ran.clear()
+    demo.run(cfg, scripts=REPO / "scripts")
+    assert ran[0] == "3/5 loop-closure evaluation (Table IV)"
 
 
 def test_demo_reruns_a_loop_evaluation_without_every_sequence(tmp_path):

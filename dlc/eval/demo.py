@@ -16,7 +16,9 @@
 5. evaluate the denoisers, and the loss-ablation checkpoints that are present, on its local
    maps (``scripts/eval_denoise.py``: table, before/after PNGs).
 
-Finished runs are reused, so a second ``make demo`` only prints. A step that fails, or a table
+Finished runs and the loop-closure evaluation are reused while their overrides, checkpoint
+files, configs, code and sequence files are unchanged (:mod:`dlc.eval.run_reuse`), so a second
+``make demo`` only prints. A step that fails, or a table
 run that did not finish with ``status: ok``, stops the demo with one line naming the step and
 exit status 1. Ends with where every output went.
 """
@@ -36,6 +38,7 @@ from rich.console import Console
 from dlc.config_path import config_dir
 from dlc.errors import ConfigError
 from dlc.eval.paper_tables import skip_entry
+from dlc.eval.run_reuse import kitti_data, record_inputs, run_inputs, same_inputs
 from dlc.sim import base_config, generate_sequence, generate_suite, sequence_config
 
 console = Console()
@@ -89,6 +92,15 @@ def loop_eval_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
         f"out_dir={(out / 'runs' / 'loop_closure').resolve()}",
         "progress=false",
     ]
+
+
+def loop_eval_inputs(cfg: DictConfig, overrides: list[str], repo: Path) -> dict:
+    """What step 3's evaluation depends on (:func:`dlc.eval.run_reuse.run_inputs`): its
+    overrides, the checkpoints, configs and code, and the files of the demo sequences and of
+    the validation sequence."""
+    data = [p for s in cfg.sequences for p in kitti_data(cfg.dataset_root, str(s))]
+    data += kitti_data(cfg.validation.root, str(cfg.validation.sequence))
+    return run_inputs("eval_loop_closure", overrides, repo, data=data)
 
 
 def tables_overrides(cfg: DictConfig, out: Path, seq_list: str) -> list[str]:
@@ -197,12 +209,16 @@ def run(cfg: DictConfig, scripts: Path) -> dict[str, float]:
     seq_list = "[" + ",".join(sequences) + "]"
     times = generate_data(cfg)
     title = "3/5 loop-closure evaluation (Table IV)"
-    if loop_eval_done(out / "runs" / "loop_closure", sequences):
+    loop_dir = out / "runs" / "loop_closure"
+    overrides = loop_eval_overrides(cfg, out, seq_list)
+    inputs = loop_eval_inputs(cfg, overrides, repo)
+    if loop_eval_done(loop_dir, sequences) and same_inputs(loop_dir, inputs):
         console.rule(title)
-        console.print(f"found {out / 'runs' / 'loop_closure' / 'table.md'}")
+        console.print(f"found {loop_dir / 'table.md'} (same inputs)")
     else:
         script = str(scripts / "eval_loop_closure.py")
-        times["loop"] = run_step(title, [script, *loop_eval_overrides(cfg, out, seq_list)], repo)
+        times["loop"] = run_step(title, [script, *overrides], repo)
+        record_inputs(loop_dir, inputs)
     title = "4/5 full system, baselines, Tables I-IV"
     script = str(scripts / "make_tables.py")
     times["tables"] = run_step(title, [script, *tables_overrides(cfg, out, seq_list)], repo)
