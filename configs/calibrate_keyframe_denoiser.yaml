@@ -13,7 +13,8 @@ denoiser: dnet            # the configs/denoiser option that loads it
 name: single_scan         # the operating point's name
 offsets: [0.0, 1.0, 2.0, 3.0, 4.0]
 root: datasets/synthetic_noise_val      # python scripts/make_synthetic.py suite=noise_val
-sequences: ["100", "101", "102", "103", "104"]   # snow, heavy snow, rain, two glass-dense
+sequences: ["100", "101", "102", "103", "104", "105"]   # snow, heavy snow, rain, two glass-dense,
+                          # VLP-16 heavy snow
 loops: [lcnet]            # the detector scored (the first of the list)
 lcnet_checkpoint: null    # null: configs/loop/lcnet.yaml's checkpoints/lc_net.pt
 loop_eval_overrides: []   # more eval_loop_closure overrides

@@ -1,7 +1,7 @@
 # Validation sequences for the noisy-scene benchmark (scripts/bench_noise.py): where the
 # settings it reports with are chosen (the operating point of the denoisers on the loop path,
 # LC-Net's noise training); never scored as a result. Like suite=noise_test (same route shapes,
-# noise types and sensors), on other seeds and rates. Seeds 8000 + id; ids 100-104 collide with
+# noise types and sensors), on other seeds and rates. Seeds 8000 + id; ids 100-105 collide with
 # no other suite.
 #   python scripts/make_synthetic.py suite=noise_val
 name: noise_val
@@ -55,3 +55,13 @@ sequences:
     gps: {enabled: false}
     scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [20.0, 30.0], glass_wall_prob: 0.95}
     route: [[0, 0], [0, 1], [1, 1], [1, 0], [0, 0], [0, 1], [0, 0]]
+  "105":   # heavy snow on a 16-beam sensor: the sparsest single scans the loop path cleans
+    scene: urban
+    sensor: vlp16
+    seed: 8105
+    frames: route
+    gps: {enabled: false}
+    scene_overrides: {blocks_x: 2, blocks_y: 2, block_size_m: [30.0, 40.0]}
+    route: [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 0], [0, 0]]
+    noise:
+      weather: {rate: 0.3, range_scale_m: 6.0, intensity: [0.0, 0.04]}
