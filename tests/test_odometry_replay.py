@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from kiss_icp.kiss_icp import KissICP
 from slam_fixtures import tiny_synthetic
 
 from dlc.errors import ConfigError, DataError
@@ -32,6 +33,10 @@ def drive(sequence, out: Path, cache: Path, replay, **settings):
     return result, odometry, loop.state.keyframes
 
 
+def _no_registration(*args, **kwargs):
+    raise AssertionError("KISS-ICP registered a frame of a replayed run")
+
+
 @pytest.mark.parametrize("deskew", [False, True])
 def test_a_replayed_run_is_the_registered_run(sequence, tmp_path, deskew):
     cache = tmp_path / "cache"
@@ -40,7 +45,9 @@ def test_a_replayed_run_is_the_registered_run(sequence, tmp_path, deskew):
     assert first.summary["odometry_replayed"] is False
     assert first.summary["ms_per_frame_median"] is not None
 
-    again, odo_b, kfs_b = drive(sequence, tmp_path / "b", cache, True, deskew=deskew)
+    with pytest.MonkeyPatch.context() as patch:  # a replayed run registers nothing
+        patch.setattr(KissICP, "register_frame", _no_registration)
+        again, odo_b, kfs_b = drive(sequence, tmp_path / "b", cache, True, deskew=deskew)
     assert again.summary["odometry_replayed"] is True
     assert again.summary["ms_per_frame_median"] is None  # the odometry was not timed
     np.testing.assert_array_equal(again.poses, first.poses)

@@ -62,7 +62,7 @@ def run_configuration(
     repo = scripts.parent
     spec = cfg.configs[name]
     out = Path(cfg.runs_dir) / sequence / name
-    args = run_arguments(cfg, sequence, spec, out, timed=name in cfg.tables.I.values())
+    args = run_arguments(cfg, sequence, spec, out, timed=name in timed_configurations(cfg))
     inputs = run_inputs(spec.script, args, repo, weights=spec.script == "run_slam",
                         data=kitti_data(cfg.dataset_root, sequence_name(sequence)))  # fmt: skip
     done = finished(out, len(KittiSequence(cfg.dataset_root, sequence)))
@@ -91,6 +91,12 @@ def run_configuration(
     record_inputs(out, inputs)
     console.print(f"    done in {time.perf_counter() - t0:.0f} s")
     return out, None
+
+
+def timed_configurations(cfg: DictConfig) -> set[str]:
+    """The configurations of Table I, whose ms/frame is reported: they run alone and register
+    every scan."""
+    return set(cfg.tables.I.values())
 
 
 def run_arguments(
@@ -272,7 +278,7 @@ def collect_runs(cfg: DictConfig, scripts: Path, sequences: list[str]) -> dict:
     parallel = int(cfg.get("parallel", 1))
     if parallel < 1:
         raise ConfigError(f"parallel={parallel}: runs at once, at least 1")
-    timed = set(cfg.tables.I.values())
+    timed = timed_configurations(cfg)
     jobs = [(s, name) for s in sequences for name in needed]
     results = {job: run_result(*run_configuration(cfg, scripts, *job))
                for job in jobs if job[1] in timed}  # fmt: skip
